@@ -1,0 +1,312 @@
+"""Reading one CSV table with unit-bearing headers into SI values, collecting every problem.
+
+``parse_table`` maps headers like ``"length [cm]"`` to canonical names, converts values to SI,
+pairs ``<name>_sd`` columns with their values and reports each problem as a
+:class:`~physval_data.errors.Problem` naming the file, the row as a spreadsheet shows it (the
+header is row 1), the column and the reason. Domain checks (positivity, bounds, choices,
+uniqueness) run through a pandera schema so that they are declared, not hand-looped.
+"""
+
+from __future__ import annotations
+
+import io
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+import pandera.pandas as pa
+
+from physval_data.errors import Problem
+from physval_data.schema import ColumnSpec
+from physval_data.units import UnitProblem, parse_header, si_factor
+
+SD_SUFFIX = "_sd"
+
+
+@dataclass
+class ParsedTable:
+    """A table in SI with canonical column names.
+
+    Attributes
+    ----------
+    data : pandas.DataFrame
+        Canonical columns (SI floats or text), ``<name>_sd`` columns where given, extra columns.
+    headers : dict
+        Canonical name -> the header exactly as written (for messages).
+    extra : list of str
+        Unknown columns kept as extra variables.
+    warnings : list of str
+        Non-fatal remarks (unknown columns, ...).
+    """
+
+    data: pd.DataFrame
+    headers: dict[str, str] = field(default_factory=dict)
+    extra: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+
+def spreadsheet_row(index: int) -> int:
+    """Row number of a data row as a spreadsheet shows it (header is row 1)."""
+    return int(index) + 2
+
+
+def read_csv_text(raw: bytes, filename: str, problems: list[Problem]) -> pd.DataFrame | None:
+    """Decode and split a CSV file into a frame of strings, or record why it cannot be read."""
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        problems.append(Problem(filename, None, None, f"not UTF-8 text ({exc.reason})"))
+        return None
+    if not text.strip():
+        problems.append(Problem(filename, None, None, "file is empty"))
+        return None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            frame = pd.read_csv(
+                io.StringIO(text), dtype=str, keep_default_na=False, skipinitialspace=True,
+                engine="c",
+            )
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError, csv_error()) as exc:
+        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        problems.append(Problem(filename, None, None, f"not a readable CSV table: {reason}"))
+        return None
+    if frame.shape[1] == 0:
+        problems.append(Problem(filename, None, None, "no columns"))
+        return None
+    return frame
+
+
+def csv_error() -> type[Exception]:
+    """The csv module's error type (pandas may raise it for malformed quoting)."""
+    import csv
+
+    return csv.Error
+
+
+def _to_number(cell: str) -> float | None:
+    """A cell as a float, or None when it is not a number (NaN text is a number here)."""
+    try:
+        return float(cell)
+    except (TypeError, ValueError):
+        return None
+
+
+def parse_table(
+    frame: pd.DataFrame,
+    specs: dict[str, ColumnSpec],
+    filename: str,
+    problems: list[Problem],
+) -> ParsedTable:
+    """Convert a frame of strings to SI with canonical names, recording every problem.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The table as strings (from :func:`read_csv_text`).
+    specs : dict
+        Canonical column name -> :class:`~physval_data.schema.ColumnSpec`.
+    filename : str
+        Name used in messages.
+    problems : list of Problem
+        Problems are appended here.
+
+    Returns
+    -------
+    ParsedTable
+        The converted table; columns with problems hold NaN where the cell was bad.
+    """
+    out = pd.DataFrame(index=frame.index)
+    parsed = ParsedTable(out)
+    seen: dict[str, str] = {}
+    for header in frame.columns:
+        header_text = str(header)
+        try:
+            name, unit = parse_header(header_text)
+        except UnitProblem as exc:
+            problems.append(Problem(filename, 1, header_text, str(exc)))
+            continue
+        if name in seen:
+            problems.append(
+                Problem(filename, 1, header_text, f"duplicated column (also '{seen[name]}')")
+            )
+            continue
+        seen[name] = header_text
+        base = name[: -len(SD_SUFFIX)] if name.endswith(SD_SUFFIX) else name
+        spec = specs.get(base)
+        if spec is None or (name != base and not spec.has_sd):
+            parsed.extra.append(name)
+            parsed.warnings.append(
+                f"{filename}: unknown column '{header_text}' kept as an extra variable"
+            )
+            out[name] = _extra_column(frame[header], unit)
+            parsed.headers[name] = header_text
+            continue
+        parsed.headers[name] = header_text
+        if spec.is_text:
+            if unit is not None:
+                problems.append(Problem(filename, 1, header_text, "a text column takes no unit"))
+            out[name] = frame[header].astype(str).str.strip()
+            continue
+        factor = _unit_factor(spec, unit, header_text, filename, problems)
+        out[name] = _numeric_column(frame[header], factor, header_text, filename, problems)
+    for spec in specs.values():
+        if spec.required and spec.name not in out.columns:
+            problems.append(Problem(filename, None, spec.name, "missing required column"))
+    return parsed
+
+
+def _unit_factor(
+    spec: ColumnSpec, unit: str | None, header: str, filename: str, problems: list[Problem]
+) -> float | None:
+    """SI factor of a column's unit, or None (and a problem) when it is wrong or missing."""
+    if unit is None:
+        if spec.dimension in ("dimensionless",):
+            return 1.0
+        if spec.dimension == "angle":
+            problems.append(
+                Problem(filename, 1, header, "missing unit: write e.g. 'tilt [deg]' or '[rad]'")
+            )
+            return None
+        problems.append(
+            Problem(filename, 1, header, f"missing unit: write e.g. '{spec.name} [m]'-style header")
+        )
+        return None
+    try:
+        return si_factor(unit, spec.dimension)
+    except UnitProblem as exc:
+        problems.append(Problem(filename, 1, header, str(exc)))
+        return None
+
+
+def _numeric_column(
+    column: pd.Series, factor: float | None, header: str, filename: str, problems: list[Problem]
+) -> pd.Series:
+    """Cells as SI floats; empty cells become NaN, non-numeric and NaN cells are problems."""
+    text = column.astype(str).str.strip()
+    present = text != ""
+    numbers = pd.to_numeric(text.where(present), errors="coerce").astype(float)
+    bad = present & ~np.isfinite(numbers)
+    for index in np.flatnonzero(bad.to_numpy()):
+        label = column.index[index]
+        cell = text.iloc[index]
+        if cell.lower().lstrip("+-") == "nan":
+            reason = "NaN is not a value: leave the cell empty or give a number"
+        elif _to_number(cell) is not None:
+            reason = f"not a finite number: {cell!r}"
+        else:
+            reason = f"not a number: {cell!r}"
+        problems.append(Problem(filename, spreadsheet_row(label), header, reason))
+    numbers[bad] = np.nan
+    if factor is None:
+        return pd.Series(np.nan, index=column.index)
+    return numbers * factor
+
+
+def _extra_column(column: pd.Series, unit: str | None) -> pd.Series:
+    """An unknown column: numbers where every cell is a number, else text."""
+    numbers = column.map(lambda c: _to_number(str(c)) if str(c).strip() else np.nan)
+    if numbers.notna().sum() == (column.astype(str).str.strip() != "").sum():
+        return numbers.astype(float)
+    return column.astype(str)
+
+
+def check_values(
+    parsed: ParsedTable,
+    specs: dict[str, ColumnSpec],
+    filename: str,
+    problems: list[Problem],
+    required_rows: dict[str, pd.Series] | None = None,
+    unique: tuple[str, ...] = (),
+) -> None:
+    """Declared domain checks through a pandera schema; failures become problems.
+
+    Parameters
+    ----------
+    parsed : ParsedTable
+        The converted table.
+    specs : dict
+        Column specs by canonical name.
+    filename : str
+        Name used in messages.
+    problems : list of Problem
+        Problems are appended here.
+    required_rows : dict, optional
+        Column name -> boolean mask of rows where that column must have a value (for columns
+        required only for some rows, such as thickness for rectangles). Columns with
+        ``required=True`` need a value on every row.
+    unique : tuple of str
+        Columns whose values must be unique.
+    """
+    data = parsed.data
+    required_rows = dict(required_rows or {})
+    columns: dict[str, pa.Column] = {}
+    for name, spec in specs.items():
+        for col in (name, name + SD_SUFFIX):
+            if col not in data.columns:
+                continue
+            checks = []
+            if col == name and spec.is_text:
+                mask = required_rows.get(name)
+                if spec.required or mask is not None:
+                    checks.append(pa.Check(lambda s: s != "", error="missing value"))
+                if spec.choices:
+                    checks.append(
+                        pa.Check(
+                            lambda s, c=spec.choices: s.isin(c) | (s == ""),
+                            error=f"must be one of {', '.join(spec.choices)}",
+                        )
+                    )
+            elif col == name:
+                mask = required_rows.get(name)
+                if spec.required or mask is not None:
+                    checks.append(
+                        pa.Check(
+                            lambda s, m=mask: s.notna() | (~m if m is not None else False),
+                            error="missing value",
+                        )
+                    )
+                if spec.positive:
+                    checks.append(
+                        pa.Check(lambda s: (s > 0) | s.isna(), error="must be strictly positive")
+                    )
+                if spec.bounds is not None:
+                    low, high = spec.bounds
+                    checks.append(
+                        pa.Check(
+                            lambda s, lo=low, hi=high: s.between(lo, hi) | s.isna(),
+                            error=f"outside the physical range [{low:g}, {high:g}] (SI)",
+                        )
+                    )
+            else:
+                checks.append(
+                    pa.Check(lambda s: (s >= 0) | s.isna(), error="a standard deviation is >= 0")
+                )
+            columns[col] = pa.Column(
+                None, checks=checks, nullable=True, unique=col in unique, required=False
+            )
+    schema = pa.DataFrameSchema(columns, strict=False, coerce=False)
+    try:
+        schema.validate(data, lazy=True)
+    except pa.errors.SchemaErrors as exc:
+        _collect_failures(exc.failure_cases, parsed, filename, problems)
+
+
+def _collect_failures(
+    failures: pd.DataFrame, parsed: ParsedTable, filename: str, problems: list[Problem]
+) -> None:
+    """Turn pandera's failure cases into problems with spreadsheet rows."""
+    for record in failures.itertuples(index=False):
+        column = getattr(record, "column", None)
+        index = getattr(record, "index", None)
+        check = str(getattr(record, "check", ""))
+        header = parsed.headers.get(str(column), str(column)) if column is not None else None
+        if check.startswith("field_uniqueness"):
+            reason = f"duplicated value {getattr(record, 'failure_case', '')!r}"
+        else:
+            reason = check
+        row = spreadsheet_row(index) if index is not None and not pd.isna(index) else None
+        problem = Problem(filename, row, header, reason)
+        if problem not in problems:
+            problems.append(problem)

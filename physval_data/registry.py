@@ -1,0 +1,158 @@
+"""The solver registry: one base class, filled by built-ins and the ``physval.solvers`` group.
+
+A solver subclasses :class:`Solver` and is registered through the entry-point group
+``physval.solvers`` (``name = "module:Class"``). The built-in ones in the top-level ``solvers``
+package are registered the same way by physval's own ``pyproject.toml``: the core never imports
+them by name.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from importlib.metadata import entry_points
+from typing import Any, ClassVar
+
+import pandas as pd
+import xarray as xr
+
+from physval_data.errors import UnknownSolverError
+
+ENTRY_POINT_GROUP = "physval.solvers"
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One variant parameter of a solver.
+
+    Attributes
+    ----------
+    default : object
+        Value used when the user gives none.
+    values : tuple
+        The values a full sweep (``physval report``) runs; any value of the same type is
+        accepted on the command line unless ``choices`` restricts it.
+    choices : tuple
+        Allowed values (empty: any value of the default's type).
+    description : str
+        What the parameter means, with units.
+    """
+
+    default: Any
+    values: tuple = ()
+    choices: tuple = ()
+    description: str = ""
+
+    def parse(self, name: str, text: Any) -> Any:
+        """Convert a command-line value to the default's type, checking the choices."""
+        kind = type(self.default)
+        try:
+            value = kind(text) if not isinstance(text, kind) else text
+        except (TypeError, ValueError) as exc:
+            raise UnknownSolverError(
+                f"variant {name}={text!r}: expected a {kind.__name__}") from exc
+        if self.choices and value not in self.choices:
+            raise UnknownSolverError(
+                f"variant {name}={text!r}: must be one of {', '.join(map(str, self.choices))}")
+        return value
+
+
+@dataclass(frozen=True)
+class SolverInfo:
+    """What Table 1 of the seed says of a code: how it takes parameters and solves."""
+
+    parameters: str = "dimensional"
+    time: str = "static"
+    adaptive: bool = False
+    reference: str = ""
+
+
+class Solver:
+    """Base class of every simulator physval can run.
+
+    Subclasses set ``name``, ``protocols``, ``variants``, ``info`` and implement :meth:`run`,
+    which takes the physical cases of a protocol's sweep (SI, one row per case) and returns a
+    simulated dataset on the same ``point`` grid.
+    """
+
+    name: ClassVar[str] = ""
+    protocols: ClassVar[tuple[str, ...]] = ()
+    variants: ClassVar[dict[str, Variant]] = {}
+    info: ClassVar[SolverInfo] = SolverInfo()
+    description: ClassVar[str] = ""
+
+    def resolve_variant(self, given: dict[str, Any] | None = None) -> dict[str, Any]:
+        """Complete a (possibly partial) variant with defaults, checking names and values."""
+        given = dict(given or {})
+        unknown = set(given) - set(self.variants)
+        if unknown:
+            raise UnknownSolverError(
+                f"solver {self.name} has no variant parameter {', '.join(sorted(unknown))};"
+                f" known: {', '.join(self.variants) or 'none'}")
+        return {
+            key: spec.parse(key, given[key]) if key in given else spec.default
+            for key, spec in self.variants.items()
+        }
+
+    def sweep_variants(self) -> list[dict[str, Any]]:
+        """The variants ``physval report`` runs: the default, then each listed value of each
+        parameter with the others at their defaults (one-at-a-time, as the seed's figures)."""
+        base = self.resolve_variant()
+        out = [base]
+        for key, spec in self.variants.items():
+            for value in spec.values:
+                candidate = dict(base, **{key: value})
+                if candidate not in out:
+                    out.append(candidate)
+        return out
+
+    def run(self, protocol: str, inputs: pd.DataFrame, **variant: Any) -> xr.Dataset:
+        """Simulate every case of ``inputs``; return the simulated dataset."""
+        raise NotImplementedError
+
+
+@dataclass
+class Registry:
+    """Solvers by name, loaded once from the entry-point group."""
+
+    solvers: dict[str, type[Solver]] = field(default_factory=dict)
+    errors: dict[str, str] = field(default_factory=dict)
+
+    @classmethod
+    def load(cls) -> Registry:
+        """Load every solver of the ``physval.solvers`` entry-point group."""
+        registry = cls()
+        for point in entry_points(group=ENTRY_POINT_GROUP):
+            try:
+                solver = point.load()
+            except Exception as exc:  # an optional extra that is not installed, a broken plugin
+                registry.errors[point.name] = f"{type(exc).__name__}: {exc}"
+                continue
+            if not (isinstance(solver, type) and issubclass(solver, Solver)):
+                registry.errors[point.name] = "not a physval_data.registry.Solver subclass"
+                continue
+            registry.solvers[point.name] = solver
+        return registry
+
+    def get(self, name: str) -> Solver:
+        """An instance of the named solver; UnknownSolverError names the known ones."""
+        if name in self.solvers:
+            return self.solvers[name]()
+        hint = f" (failed to load: {self.errors[name]})" if name in self.errors else ""
+        raise UnknownSolverError(
+            f"unknown solver {name!r}{hint}; known: {', '.join(sorted(self.solvers)) or 'none'}")
+
+    def for_protocol(self, protocol: str) -> list[Solver]:
+        """Instances of every solver that runs a protocol, by name."""
+        return [self.solvers[n]() for n in sorted(self.solvers)
+                if protocol in self.solvers[n].protocols]
+
+
+_REGISTRY: Registry | None = None
+
+
+def registry() -> Registry:
+    """The process-wide registry (loaded on first use)."""
+    global _REGISTRY
+    if _REGISTRY is None:
+        _REGISTRY = Registry.load()
+    return _REGISTRY

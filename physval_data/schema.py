@@ -1,0 +1,159 @@
+"""Canonical names, dimensions and long names of every column and variable, per protocol.
+
+One table describes what a campaign may contain; the reader, the reductions, the dataset
+attributes and the plots all read it, so a name or unit is defined in exactly one place.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+PROTOCOLS = ("cantilever", "bend_twist", "lateral_buckling", "stick_slip")
+"""The four validation protocols of Romero et al. 2021."""
+
+
+@dataclass(frozen=True)
+class ColumnSpec:
+    """One column of ``samples.csv`` or ``measurements.csv``.
+
+    Attributes
+    ----------
+    name : str
+        Canonical name (the header without its unit).
+    dimension : str
+        Key of :data:`physval_data.units.DIMENSIONS`; ``"text"`` for text columns.
+    long_name : str
+        Human-readable description, written into dataset attributes.
+    required : bool
+        Whether the column must be present.
+    positive : bool
+        Whether values must be strictly positive.
+    bounds : tuple of float, optional
+        Closed physical bounds ``(low, high)`` in SI.
+    choices : tuple of str
+        Allowed values of a text column (empty: any).
+    has_sd : bool
+        Whether the column is a reading or a material value that carries an uncertainty.
+    """
+
+    name: str
+    dimension: str
+    long_name: str
+    required: bool = True
+    positive: bool = False
+    bounds: tuple[float, float] | None = None
+    choices: tuple[str, ...] = ()
+    has_sd: bool = True
+
+    @property
+    def is_text(self) -> bool:
+        """Whether the column holds text rather than numbers."""
+        return self.dimension == "text"
+
+
+SAMPLE_COLUMNS: tuple[ColumnSpec, ...] = (
+    ColumnSpec("sample_id", "text", "sample identifier", has_sd=False),
+    ColumnSpec("material", "text", "material name", has_sd=False),
+    ColumnSpec(
+        "cross_section", "text", "cross-section shape", choices=("rectangle", "circle"),
+        has_sd=False,
+    ),
+    ColumnSpec("thickness", "length", "thickness h", required=False, positive=True),
+    ColumnSpec("width", "length", "width w", required=False, positive=True),
+    ColumnSpec("diameter", "length", "diameter d", required=False, positive=True),
+    ColumnSpec("density", "density", "mass density rho", positive=True),
+    ColumnSpec("young_modulus", "pressure", "Young's modulus E", positive=True),
+    ColumnSpec("poisson_ratio", "dimensionless", "Poisson's ratio nu", bounds=(-1.0, 0.5)),
+    ColumnSpec("natural_curvature", "inverse_length", "natural curvature kappa", required=False),
+    ColumnSpec("natural_torsion", "inverse_length", "natural torsion tau", required=False),
+)
+"""Columns of ``samples.csv``. Rectangles need thickness and width, circles a diameter."""
+
+SECTION_COLUMNS = {"rectangle": ("thickness", "width"), "circle": ("diameter",)}
+"""Geometry columns each cross-section needs."""
+
+_SAMPLE_ID = ColumnSpec("sample_id", "text", "sample identifier", has_sd=False)
+
+MEASUREMENT_COLUMNS: dict[str, tuple[ColumnSpec, ...]] = {
+    "cantilever": (
+        _SAMPLE_ID,
+        ColumnSpec("length", "length", "free length L", positive=True),
+        ColumnSpec("H", "length", "vertical drop of the free end H"),
+        ColumnSpec("W", "length", "horizontal reach of the free end W"),
+    ),
+    "lateral_buckling": (
+        _SAMPLE_ID,
+        ColumnSpec("length", "length", "free length L", positive=True),
+        ColumnSpec("tilt", "angle", "clamp tilt from the vertical alpha", bounds=(0.0, 1.5708)),
+        ColumnSpec("lateral_displacement", "length", "lateral displacement of the free end"),
+    ),
+    "bend_twist": (
+        _SAMPLE_ID,
+        ColumnSpec("length", "length", "free length L", positive=True),
+        ColumnSpec("shape", "text", "observed shape", choices=("2D", "3D"), has_sd=False),
+    ),
+    "stick_slip": (
+        _SAMPLE_ID,
+        ColumnSpec("clamp_displacement", "length", "vertical clamp displacement Delta_y"),
+        ColumnSpec("Q", "force", "tangential contact force Q"),
+        ColumnSpec("P", "force", "normal contact force P"),
+        ColumnSpec("length", "length", "free length L", required=False, positive=True),
+        ColumnSpec("step", "dimensionless", "loading step index", required=False, has_sd=False),
+        ColumnSpec("time", "time", "time of the load-cell sample", required=False, has_sd=False),
+        ColumnSpec(
+            "phase", "text", "loading phase", required=False,
+            choices=("descending", "ascending"), has_sd=False,
+        ),
+    ),
+}
+"""Columns of ``measurements.csv`` per protocol."""
+
+
+@dataclass(frozen=True)
+class SettingSpec:
+    """One protocol setting of ``campaign.toml`` (a quantity string)."""
+
+    name: str
+    dimension: str
+    long_name: str
+    required: bool = True
+    has_sd: bool = False
+
+
+PROTOCOL_SETTINGS: dict[str, tuple[SettingSpec, ...]] = {
+    "cantilever": (),
+    "bend_twist": (),
+    "lateral_buckling": (),
+    "stick_slip": (
+        SettingSpec("clamp_angle", "angle", "clamp angle from the floor"),
+        SettingSpec("clamp_height", "length", "clamp height above the floor"),
+        SettingSpec("friction_coefficient", "dimensionless", "sample/floor friction mu",
+                    has_sd=True),
+        SettingSpec("length", "length", "free length L", required=False),
+    ),
+}
+"""Protocol settings read from ``campaign.toml`` (top level or a ``[settings]`` table)."""
+
+REDUCED_VARIABLES: dict[str, tuple[str, str]] = {
+    "gamma": ("1", "gravito-bending parameter Gamma = rho g S L^3 / B"),
+    "gamma_star": ("1", "plate gravito-bending parameter Gamma* = rho g h L^3 / D"),
+    "H_over_L": ("1", "vertical drop over free length H/L"),
+    "W_over_L": ("1", "horizontal reach over free length W/L"),
+    "H_over_W": ("1", "aspect ratio H/W"),
+    "w_over_L": ("1", "width over free length w/L"),
+    "lateral_displacement_over_L": ("1", "lateral displacement of the free end over L"),
+    "kappa_lg": ("1", "natural curvature times gravito-bending length kappa l_g"),
+    "clamp_displacement_over_L": ("1", "clamp displacement over free length Delta_y/L"),
+    "Q_over_P": ("1", "tangential over normal contact force Q/P"),
+}
+"""Dimensionless variables produced by the reductions: name -> (units, long name)."""
+
+
+def measurement_columns(protocol: str) -> dict[str, ColumnSpec]:
+    """Columns of ``measurements.csv`` for a protocol, by canonical name."""
+    return {c.name: c for c in MEASUREMENT_COLUMNS[protocol]}
+
+
+def sample_columns() -> dict[str, ColumnSpec]:
+    """Columns of ``samples.csv``, by canonical name."""
+    return {c.name: c for c in SAMPLE_COLUMNS}
