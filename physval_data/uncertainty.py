@@ -82,11 +82,12 @@ def monte_carlo(
         Sample mean and sample standard deviation over the draws.
     """
     rng = np.random.default_rng(seed)
+    shape = np.broadcast(*[np.asarray(v) for v in values.values()],
+                         *[np.asarray(v) for v in sds.values()]).shape
     sampled = {}
     for name, value in values.items():
-        value = np.asarray(value, dtype=float)
-        sd = np.asarray(sds.get(name, 0.0), dtype=float)
-        noise = rng.standard_normal((draws,) + np.broadcast(value, sd).shape)
-        sampled[name] = value + sd * noise
+        value = np.broadcast_to(np.asarray(value, dtype=float), shape)
+        sd = np.broadcast_to(np.asarray(sds.get(name, 0.0), dtype=float), shape)
+        sampled[name] = value + sd * rng.standard_normal((draws,) + shape)
     out = np.asarray(function(**sampled), dtype=float)
     return out.mean(axis=0), out.std(axis=0, ddof=1)

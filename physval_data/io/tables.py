@@ -9,8 +9,8 @@ uniqueness) run through a pandera schema so that they are declared, not hand-loo
 
 from __future__ import annotations
 
+import csv
 import io
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,37 +52,40 @@ def spreadsheet_row(index: int) -> int:
 
 
 def read_csv_text(raw: bytes, filename: str, problems: list[Problem]) -> pd.DataFrame | None:
-    """Decode and split a CSV file into a frame of strings, or record why it cannot be read."""
+    """Decode and split a CSV file into a frame of strings, or record why it cannot be read.
+
+    Every row must have as many fields as the header; a ragged row is a problem naming it.
+    """
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         problems.append(Problem(filename, None, None, f"not UTF-8 text ({exc.reason})"))
         return None
-    if not text.strip():
-        problems.append(Problem(filename, None, None, "file is empty"))
+    if "\x00" in text:
+        problems.append(Problem(filename, None, None, "not a text file (NUL bytes)"))
         return None
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            frame = pd.read_csv(
-                io.StringIO(text), dtype=str, keep_default_na=False, skipinitialspace=True,
-                engine="c",
-            )
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError, csv_error()) as exc:
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        problems.append(Problem(filename, None, None, f"not a readable CSV table: {reason}"))
+        rows = list(csv.reader(io.StringIO(text, newline=""), skipinitialspace=True))
+    except csv.Error as exc:
+        problems.append(Problem(filename, None, None, f"not a readable CSV table: {exc}"))
         return None
-    if frame.shape[1] == 0:
-        problems.append(Problem(filename, None, None, "no columns"))
+    rows = [row for row in rows if any(cell.strip() for cell in row)]
+    if not rows:
+        problems.append(Problem(filename, None, None, "file is empty"))
         return None
+    header = [cell.strip() for cell in rows[0]]
+    body = rows[1:]
+    ragged = False
+    for number, row in enumerate(body, start=2):
+        if len(row) != len(header):
+            ragged = True
+            problems.append(Problem(filename, number, None,
+                                    f"{len(row)} fields where the header has {len(header)}"))
+    if ragged:
+        return None
+    frame = pd.DataFrame(body, columns=range(len(header)), dtype=str)
+    frame.columns = header
     return frame
-
-
-def csv_error() -> type[Exception]:
-    """The csv module's error type (pandas may raise it for malformed quoting)."""
-    import csv
-
-    return csv.Error
 
 
 def _to_number(cell: str) -> float | None:
@@ -120,8 +123,9 @@ def parse_table(
     out = pd.DataFrame(index=frame.index)
     parsed = ParsedTable(out)
     seen: dict[str, str] = {}
-    for header in frame.columns:
+    for position, header in enumerate(frame.columns):
         header_text = str(header)
+        column = frame.iloc[:, position]
         try:
             name, unit = parse_header(header_text)
         except UnitProblem as exc:
@@ -140,17 +144,17 @@ def parse_table(
             parsed.warnings.append(
                 f"{filename}: unknown column '{header_text}' kept as an extra variable"
             )
-            out[name] = _extra_column(frame[header], unit)
+            out[name] = _extra_column(column, unit)
             parsed.headers[name] = header_text
             continue
         parsed.headers[name] = header_text
         if spec.is_text:
             if unit is not None:
                 problems.append(Problem(filename, 1, header_text, "a text column takes no unit"))
-            out[name] = frame[header].astype(str).str.strip()
+            out[name] = column.astype(str).str.strip()
             continue
         factor = _unit_factor(spec, unit, header_text, filename, problems)
-        out[name] = _numeric_column(frame[header], factor, header_text, filename, problems)
+        out[name] = _numeric_column(column, factor, header_text, filename, problems)
     for spec in specs.values():
         if spec.required and spec.name not in out.columns:
             problems.append(Problem(filename, None, spec.name, "missing required column"))

@@ -51,8 +51,15 @@ from physval_data.errors import ConvergenceError
 
 __all__ = ["CantileverSolution", "master_curve", "solve_cantilever"]
 
-_N = 40
-"""Polynomial degree of the collocation (number of nodes minus one)."""
+_DEGREES = (40, 64, 96, 144, 216)
+"""Polynomial degrees of the collocation (number of nodes minus one), tried in turn."""
+
+_TAIL_TERMS = 6
+"""Number of highest Chebyshev coefficients of θ that measure the resolution."""
+
+_TAIL_TOLERANCE = 1e-9
+"""A point is resolved when its ``_TAIL_TERMS`` last Chebyshev coefficients of θ are below
+this. [rad]"""
 
 _MAX_ITER = 30
 """Newton iterations allowed per point from the initial guess before falling back on
@@ -368,19 +375,50 @@ def _continuation(
     return theta, (current >= target) & ~failed, iterations
 
 
-def _newton(
+@lru_cache(maxsize=16)
+def _chebyshev_values(n_rows: int, degree: int) -> np.ndarray:
+    """Chebyshev polynomials T_0..T_degree at the ``n_rows − 1``-degree nodes, (n_rows, degree+1).
+
+    Parameters
+    ----------
+    n_rows : int
+        Number of Gauss–Lobatto nodes at which to evaluate. [-]
+    degree : int
+        Highest polynomial degree. [-]
+
+    Returns
+    -------
+    numpy.ndarray
+        Read-only matrix ``T_k(x_j)``. [-]
+    """
+    x = _chebyshev(n_rows - 1)[0]
+    values = np.cos(np.arange(degree + 1)[None, :] * np.arccos(np.clip(x, -1.0, 1.0))[:, None])
+    values.setflags(write=False)
+    return values
+
+
+@lru_cache(maxsize=8)
+def _to_coefficients(degree: int) -> np.ndarray:
+    """Matrix taking nodal values to Chebyshev coefficients, (degree+1, degree+1). [-]"""
+    inverse = np.linalg.inv(_chebyshev_values(degree + 1, degree))
+    inverse.setflags(write=False)
+    return inverse
+
+
+def _solve_at_degree(
     ge: np.ndarray,
     alpha: np.ndarray,
     kbar: np.ndarray,
     c: np.ndarray,
     dp1: np.ndarray,
     tol: float,
-    degree: int = _N,
+    degree: int,
+    theta_start: np.ndarray | None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Solve the collocation system for every point with Γ_e > 0.
+    """Solve the collocation system of degree ``degree`` for every point (Γ_e > 0).
 
-    Newton starts from the guess of :func:`_initial_guess`; points where it fails are solved
-    again by continuation in Γ_e from the unloaded arc.
+    Newton starts from ``theta_start`` or from :func:`_initial_guess`; points where it fails
+    are solved again by continuation in Γ_e from the unloaded arc.
 
     Parameters
     ----------
@@ -388,24 +426,25 @@ def _newton(
         Γ_e, α [rad], k̄, c and 1 + δ, shape (P,). [-]
     tol : float
         Newton stops when the largest update of θ is below ``tol``. [rad]
-    degree : int, optional
-        Polynomial degree of the collocation (the resolution studies raise it). [-]
+    degree : int
+        Polynomial degree of the collocation. [-]
+    theta_start : numpy.ndarray or None
+        Starting nodal angles, shape (P, degree + 1), or None for the built-in guess. [rad]
 
     Returns
     -------
-    int_cos, int_sin : numpy.ndarray
-        ∫ cos θ dσ and ∫ sin θ dσ. [-]
-    tip, slope0 : numpy.ndarray
-        θ(1) [rad] and θ'(0) in σ. [-]
+    theta : numpy.ndarray
+        Nodal angles, shape (P, degree + 1). [rad]
+    ds : numpy.ndarray
+        dσ/dx at the nodes (for the quadrature). [-]
+    slope0 : numpy.ndarray
+        θ'(0) in σ. [-]
+    converged : numpy.ndarray
+        Boolean per point. [-]
     iterations : numpy.ndarray
         Newton iterations per point. [-]
-
-    Raises
-    ------
-    ConvergenceError
-        If some point converges neither directly nor by continuation.
     """
-    x, d1x, d2x, wcc = _chebyshev(degree)
+    x, d1x, d2x, _ = _chebyshev(degree)
     beta = np.maximum(0.0, np.log(np.sqrt(ge) / 4.0))
     s, ds, d2s = _mapping(beta, x)
     d1 = d1x[None, :, :] / ds[:, :, None]
@@ -420,8 +459,11 @@ def _newton(
     rhs1 = -kbar_e  # θ'(1) = −k̄ (1 + δ)
     shape_load = 1.0 - s
 
-    guess = _initial_guess(s, ge, alpha, kbar_e, c, kbar, ce)
-    theta, converged, iterations = _iterate(guess, jac0, rhs0, rhs1, shape_load, ge, _MAX_ITER, tol)
+    if theta_start is None:
+        theta_start = _initial_guess(s, ge, alpha, kbar_e, c, kbar, ce)
+    theta, converged, iterations = _iterate(
+        theta_start, jac0, rhs0, rhs1, shape_load, ge, _MAX_ITER, tol
+    )
     if not converged.all():
         retry = np.flatnonzero(~converged)
         arc = -alpha[retry, None] - kbar_e[retry, None] * s[retry]
@@ -431,17 +473,91 @@ def _newton(
         theta[retry] = th
         iterations[retry] += it
         converged[retry] = conv
-    if not converged.all():
-        worst = ge[~converged] / dp1[~converged] ** 3
-        raise ConvergenceError(
-            f"cantilever elastica did not converge at Γ = {_format_list(worst)} "
-            "(Newton and continuation in Γ both failed; the equilibrium branch may fold)"
-        )
-    weights = wcc[None, :] * ds
-    int_cos = (weights * np.cos(theta)).sum(axis=1)
-    int_sin = (weights * np.sin(theta)).sum(axis=1)
     slope0 = np.einsum("pj,pj->p", d1[:, 0, :], theta)
-    return int_cos, int_sin, theta[:, -1], slope0, iterations
+    return theta, ds, slope0, converged, iterations
+
+
+def _newton(
+    ge: np.ndarray,
+    alpha: np.ndarray,
+    kbar: np.ndarray,
+    c: np.ndarray,
+    dp1: np.ndarray,
+    tol: float,
+    degree: int | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Solve every point with Γ_e > 0, raising the degree until θ is resolved.
+
+    A point is resolved when its last Chebyshev coefficients of θ are below
+    ``_TAIL_TOLERANCE``; unresolved points are solved again on the next degree of
+    ``_DEGREES``, starting from the interpolated solution.
+
+    Parameters
+    ----------
+    ge, alpha, kbar, c, dp1 : numpy.ndarray
+        Γ_e, α [rad], k̄, c and 1 + δ, shape (P,). [-]
+    tol : float
+        Newton stops when the largest update of θ is below ``tol``. [rad]
+    degree : int or None, optional
+        A fixed polynomial degree (no adaptivity; for resolution studies), or None. [-]
+
+    Returns
+    -------
+    int_cos, int_sin : numpy.ndarray
+        ∫ cos θ dσ and ∫ sin θ dσ. [-]
+    tip, slope0 : numpy.ndarray
+        θ(1) [rad] and θ'(0) in σ. [-]
+    iterations : numpy.ndarray
+        Newton iterations per point (all degrees). [-]
+
+    Raises
+    ------
+    ConvergenceError
+        If some point converges neither directly nor by continuation, or stays unresolved at
+        the highest degree.
+    """
+    degrees = _DEGREES if degree is None else (degree,)
+    int_cos = np.empty_like(ge)
+    int_sin = np.empty_like(ge)
+    tip = np.empty_like(ge)
+    slope0 = np.empty_like(ge)
+    iterations = np.zeros(ge.shape, dtype=int)
+    todo = np.arange(ge.size)
+    start = None
+    previous = None
+    for deg in degrees:
+        if previous is not None:
+            # Interpolate the previous solution onto the new nodes (same map: same x).
+            start = start @ _chebyshev_values(deg + 1, previous).T
+        theta, ds, sl, conv, it = _solve_at_degree(
+            ge[todo], alpha[todo], kbar[todo], c[todo], dp1[todo], tol, deg, start
+        )
+        iterations[todo] += it
+        if not conv.all():
+            bad = todo[~conv]
+            measured = ge[bad] / dp1[bad] ** 3
+            raise ConvergenceError(
+                f"cantilever elastica did not converge at Γ = {_format_list(measured)}"
+                " (Newton and continuation in Γ both failed; the equilibrium branch may fold)"
+            )
+        coefficients = theta @ _to_coefficients(deg).T
+        tail = np.abs(coefficients[:, -_TAIL_TERMS:]).max(axis=1)
+        done = (tail < _TAIL_TOLERANCE) | (degree is not None)
+        weights = _chebyshev(deg)[3][None, :] * ds[done]
+        index = todo[done]
+        int_cos[index] = (weights * np.cos(theta[done])).sum(axis=1)
+        int_sin[index] = (weights * np.sin(theta[done])).sum(axis=1)
+        tip[index] = theta[done, -1]
+        slope0[index] = sl[done]
+        todo = todo[~done]
+        if todo.size == 0:
+            return int_cos, int_sin, tip, slope0, iterations
+        start = coefficients[~done]
+        previous = deg
+    raise ConvergenceError(
+        f"cantilever elastica not resolved at Γ = {_format_list(ge[todo] / dp1[todo] ** 3)}"
+        f" (θ has Chebyshev coefficients above {_TAIL_TOLERANCE:g} at degree {degrees[-1]})"
+    )
 
 
 def _format_list(values: np.ndarray, limit: int = 5) -> str:
@@ -459,7 +575,7 @@ def solve_cantilever(
     length_offset=0.0,
     *,
     tol: float = 1e-11,
-    _degree: int = _N,
+    _degree: int | None = None,
 ) -> CantileverSolution:
     """Equilibrium of a cantilever sagging under its own weight, with optional imperfections.
 
@@ -479,8 +595,9 @@ def solve_cantilever(
         δ = (L_e − L) / L > −1, the effective free length L_e minus the measured one, over L. [-]
     tol : float, optional
         Newton tolerance on the nodal angles. [rad]
-    _degree : int, optional
-        Private: polynomial degree of the collocation, for resolution studies only. [-]
+    _degree : int or None, optional
+        Private, for resolution studies only: a fixed polynomial degree of the collocation
+        instead of the adaptive choice. [-]
 
     Returns
     -------
