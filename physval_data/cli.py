@@ -108,8 +108,7 @@ def cmd_synth(args: argparse.Namespace) -> int:
     """Write a synthetic campaign (marked synthetic) from the built-in reference models."""
     from physval_data.synth import write_synthetic_campaign
 
-    written = write_synthetic_campaign(args.protocol, Path(args.outdir), seed=args.seed,
-                                       hidden_effect=args.hidden_effect)
+    written = write_synthetic_campaign(args.protocol, Path(args.outdir), seed=args.seed)
     print(f"wrote synthetic {args.protocol} campaign to {written}")
     return 0
 
@@ -213,7 +212,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("protocol", choices=PROTOCOLS)
     p.add_argument("outdir")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--hidden-effect", default=None)
     p.set_defaults(func=cmd_synth)
 
     p = sub.add_parser("reference", help="print reference curves")

@@ -254,7 +254,7 @@ def check_values(
             if col == name and spec.is_text:
                 mask = required_rows.get(name)
                 if spec.required or mask is not None:
-                    checks.append(pa.Check(lambda s: s != "", error="missing value"))
+                    checks.append(pa.Check(lambda s: s != "", error="missing value", ignore_na=False))
                 if spec.choices:
                     checks.append(
                         pa.Check(
@@ -268,7 +268,7 @@ def check_values(
                     checks.append(
                         pa.Check(
                             lambda s, m=mask: s.notna() | (~m if m is not None else False),
-                            error="missing value",
+                            error="missing value", ignore_na=False,
                         )
                     )
                 if spec.positive:
