@@ -222,3 +222,21 @@ def test_bad_inputs_raise_value_error(kw):
     args.update(kw)
     with pytest.raises(ValueError):
         simulate_cantilever(**args, clamp_edge=clamp)
+
+
+def test_relaxes_from_a_twisted_out_of_plane_start_to_the_planar_equilibrium():
+    gamma, n = 10.0, 20
+    length = length_for(gamma)
+    ref = simulate_cantilever(length, B, C, MU, n)
+    s = np.linspace(0.0, 1.0, n - 1)
+    t = np.stack([np.cos(s) * np.cos(0.5 * s), np.sin(s) * np.cos(0.5 * s), -np.sin(0.5 * s)], 1)
+    x = np.vstack([np.zeros(3), np.cumsum(t, axis=0)])  # edge lengths are reset by the solver
+    d = np.zeros((n - 1, 3))
+    d[:, 2] = 1.0
+    d[:, 1] = 0.5 * s
+    d -= t * np.sum(d * t, axis=1)[:, None]
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    sol = simulate_cantilever(length, B, C, MU, n, initial_positions=x, initial_directors=d)
+    assert np.max(np.abs(sol.positions[:, 1])) < 3e-9 * length
+    assert np.max(np.abs(sol.directors[:, 1])) < 3e-9  # material frame untwisted again
+    assert abs(sol.H - ref.H) < 3e-9 * length

@@ -254,7 +254,9 @@ def check_values(
             if col == name and spec.is_text:
                 mask = required_rows.get(name)
                 if spec.required or mask is not None:
-                    checks.append(pa.Check(lambda s: s != "", error="missing value", ignore_na=False))
+                    checks.append(
+                        pa.Check(lambda s: s != "", error="missing value", ignore_na=False)
+                    )
                 if spec.choices:
                     checks.append(
                         pa.Check(

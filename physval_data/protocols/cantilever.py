@@ -31,8 +31,8 @@ def _inputs(campaign: Campaign) -> tuple[dict, dict]:
     values: dict[str, np.ndarray] = {}
     sds: dict[str, np.ndarray] = {}
     for name in ("length", "H", "W"):
-        values[name] = meas[name].to_numpy(dtype=float)
-        sds[name] = meas[name + "_sd"].to_numpy(dtype=float)
+        values[name] = meas[name].to_numpy().astype(float)
+        sds[name] = meas[name + "_sd"].to_numpy().astype(float)
     for name in ("density", "young_modulus", "poisson_ratio", "thickness", "diameter"):
         values[name], sds[name] = per_point(campaign, name, default=np.nan)
     section = campaign.samples["cross_section"].reindex(meas["sample_id"]).to_numpy()
@@ -73,7 +73,8 @@ def reduce(campaign: Campaign) -> xr.Dataset:
     chord = lambda H, W, length, **_: np.hypot(H, W) - length  # noqa: E731
     excess, excess_sd = propagate(chord, values, sds)
     campaign.warnings.extend(
-        out_of_bounds_warnings(campaign, excess, excess_sd, "free end farther than L from the clamp")
+        out_of_bounds_warnings(campaign, excess, excess_sd,
+                               "free end farther than L from the clamp")
     )
     natural, natural_sd = per_point(campaign, "natural_curvature", default=0.0)
     ds["natural_curvature_L"] = ("point", natural * values["length"], {
@@ -127,3 +128,74 @@ def sweep_inputs(measured: xr.Dataset) -> pd.DataFrame:
         rows["mass_per_length"] * rows["gravity"] * rows["length"] ** 3 / rows["bending_rigidity"]
     )
     return rows
+
+
+def simulated_dataset(
+    inputs: pd.DataFrame, H: np.ndarray, W: np.ndarray, converged: np.ndarray,
+    solver: str, variant: dict, messages: list[str] | None = None,
+) -> xr.Dataset:
+    """A simulated cantilever dataset on the measured ``point`` grid.
+
+    Parameters
+    ----------
+    inputs : pandas.DataFrame
+        The sweep of :func:`sweep_inputs` the solver ran.
+    H, W : array
+        Simulated drop and reach of the free end per case (NaN where not converged). [m]
+    converged : array of bool
+        Whether each case converged; a False is a flagged point, never a silent value.
+    solver : str
+        Solver name.
+    variant : dict
+        Variant parameters the solver ran with.
+    messages : list of str, optional
+        Why cases did not converge.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``H_over_L``, ``W_over_L``, ``H_over_W``, ``gamma``, ``converged`` per point.
+    """
+    length = inputs["length"].to_numpy().astype(float)
+    H = np.where(converged, H, np.nan)
+    W = np.where(converged, W, np.nan)
+    ds = xr.Dataset(coords={"point": inputs["point"].to_numpy()})
+    ds["sample_id"] = ("point", inputs["sample_id"].to_numpy().astype(str))
+    ds["length"] = ("point", length, {"units": "m", "long_name": "free length L"})
+    ds["H"] = ("point", H, {"units": "m", "long_name": "simulated drop of the free end"})
+    ds["W"] = ("point", W, {"units": "m", "long_name": "simulated reach of the free end"})
+    ds["gamma"] = ("point", inputs["gamma"].to_numpy().astype(float),
+                   {"units": "1", "long_name": "gravito-bending parameter of the case"})
+    ds["H_over_L"] = ("point", H / length, {"units": "1"})
+    ds["W_over_L"] = ("point", W / length, {"units": "1"})
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ds["H_over_W"] = ("point", H / W, {"units": "1"})
+    ds["converged"] = ("point", np.asarray(converged, dtype=np.int8),
+                       {"long_name": "1 where the solver converged"})
+    ds.attrs.update({
+        "protocol": NAME, "kind": "simulated", "solver": solver,
+        "variant": ",".join(f"{k}={v}" for k, v in variant.items()),
+        "all_converged": int(np.all(converged)),
+        "convergence_messages": "; ".join(messages or []) or "none",
+    })
+    return ds
+
+
+SCORED_OBSERVABLE = "H_over_W"
+"""The observable grades are computed on (the seed's H/W against Γ)."""
+
+
+def model_sensitivity(measured: xr.Dataset, name: str = SCORED_OBSERVABLE) -> np.ndarray:
+    """∂(observable)/∂Γ of the reference master curve at the measured Γ (for u_input).
+
+    The material and length uncertainty enters the comparison through Γ; its effect on the
+    simulated observable is propagated with the reference model's slope (central differences
+    of relative step 1e-4), which is the slope of every solver that passes.
+    """
+    from physval_data.reference.elastica import master_curve
+
+    gamma = measured["gamma"].to_numpy().astype(float)
+    step = 1e-4 * gamma
+    plus = getattr(master_curve(gamma + step), name)
+    minus = getattr(master_curve(gamma - step), name)
+    return (plus - minus) / (2 * step)

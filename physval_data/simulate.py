@@ -1,0 +1,106 @@
+"""Simulate: run a solver variant on the sweep of a stored measured dataset, store the result.
+
+Inputs travel one way: measured dataset -> protocol sweep (SI cases) -> solver -> simulated
+dataset -> store. A simulated dataset whose inputs (sweep, solver, variant, versions) are
+unchanged is reused, not recomputed. The numerical uncertainty ``<observable>_unum`` is a
+Richardson estimate from a second run at half the resolution, |S_n − S_n/2| / (2^p − 1), with
+the solver's stated order p.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+import physval_data
+from physval_data.errors import PhysvalError
+from physval_data.protocols import PROTOCOL_MODULES
+from physval_data.registry import Solver, registry
+from physval_data.store import Entry, Store
+
+
+def input_digest(inputs, solver: Solver, variant: dict[str, Any]) -> str:
+    """sha256 of everything a simulated dataset depends on."""
+    digest = hashlib.sha256()
+    digest.update(inputs.to_csv(index=False, float_format="%.17g").encode())
+    digest.update(json.dumps({"solver": solver.name, "variant": variant,
+                              "solver_version": getattr(solver, "version", "1"),
+                              "physval": physval_data.__version__},
+                             sort_keys=True, default=str).encode())
+    return digest.hexdigest()
+
+
+def numerical_uncertainty(solver: Solver, protocol: str, inputs, variant: dict[str, Any],
+                          fine: xr.Dataset) -> dict[str, np.ndarray]:
+    """Richardson estimate of the discretisation error of each observable (see module doc)."""
+    key = getattr(solver, "resolution", None)
+    observables = PROTOCOL_MODULES[protocol].OBSERVABLES
+    if key is None:
+        return {name: np.zeros(fine.sizes["point"]) for name in observables}
+    coarse_variant = dict(variant, **{key: max(2, int(variant[key]) // 2)})
+    coarse = solver.run(protocol, inputs, **coarse_variant)
+    factor = 2.0 ** float(getattr(solver, "order", 1.0)) - 1.0
+    return {name: np.abs(fine[name].to_numpy() - coarse[name].to_numpy()) / factor
+            for name in observables}
+
+
+def simulate_entry(store: Store, measured: Entry, solver: Solver,
+                   variant: dict[str, Any]) -> tuple[int, bool]:
+    """Simulate one measured dataset with one solver variant (reusing a stored result).
+
+    Returns
+    -------
+    dataset_id : int
+        The simulated dataset's id in the store.
+    created : bool
+        False when an identical stored result was reused.
+    """
+    protocol = measured.protocol
+    variant = solver.resolve_variant(variant)
+    ds = store.get(measured.id)
+    inputs = PROTOCOL_MODULES[protocol].sweep_inputs(ds)
+    digest = input_digest(inputs, solver, variant)
+    found = store.find("simulated", protocol, solver.name, variant, digest, [measured.id])
+    if found is not None:
+        return found.id, False
+    simulated = solver.run(protocol, inputs, **variant)
+    for name, unum in numerical_uncertainty(solver, protocol, inputs, variant,
+                                            simulated).items():
+        simulated[f"{name}_unum"] = ("point", unum, {
+            "units": "1", "long_name": f"numerical uncertainty of {name} (Richardson)"})
+    simulated.attrs["measured_dataset"] = int(measured.id)
+    simulated.attrs["physval_version"] = physval_data.__version__
+    put = store.put_result(simulated, "simulated", campaign_id=measured.campaign_id,
+                           solver=solver.name, variant=variant, input_digest=digest,
+                           parents=[measured.id])
+    return put.id, put.created
+
+
+def measured_entries(store: Store, protocol: str, campaign: int | None = None) -> list[Entry]:
+    """Measured datasets of a protocol (of one campaign id when given)."""
+    entries = store.entries(protocol=protocol, kind="measured", campaign_id=campaign)
+    if not entries:
+        raise PhysvalError(f"no measured {protocol} dataset in store {store.path}"
+                           + (f" for campaign {campaign}" if campaign else "")
+                           + ": run 'physval ingest' first")
+    return entries
+
+
+def simulate_campaigns(store: Store, protocol: str, solver_name: str, variant: dict[str, Any],
+                       campaign: int | None = None) -> list[dict[str, Any]]:
+    """Run a solver variant on every stored campaign of a protocol (CLI ``simulate``)."""
+    solver = registry().get(solver_name)
+    if protocol not in solver.protocols:
+        raise PhysvalError(f"solver {solver_name} does not run {protocol}"
+                           f" (it runs {', '.join(solver.protocols)})")
+    resolved = solver.resolve_variant(variant)
+    out = []
+    for entry in measured_entries(store, protocol, campaign):
+        dataset_id, created = simulate_entry(store, entry, solver, resolved)
+        out.append({"campaign": entry.campaign_id, "measured": entry.id, "id": dataset_id,
+                    "created": created, "solver": solver.name, "variant": resolved})
+    return out

@@ -1,0 +1,673 @@
+"""Built-in ``discrete-elastic-rod`` solver core: a clamped cantilever relaxed to equilibrium.
+
+Model
+-----
+Discrete Elastic Rod of Bergou et al. (2008) with the time-parallel-transported reference frames
+of "Discrete Viscous Threads" (Bergou et al. 2010), in maximal coordinates (vertex positions and
+one twist angle per edge); energy and analytic gradient in :mod:`solvers.der_energy`. Stretching
+is stiff but finite.
+
+Hessian
+-------
+The Hessian is NOT analytic: it is the central finite difference of the analytic gradient,
+computed column-compressed with a graph colouring of the band (21 colours for the half bandwidth
+10 of the interleaved ordering, i.e. 42 gradient evaluations per Hessian), symmetrised, and
+factorised with :func:`scipy.linalg.solveh_banded` (banded Cholesky). The equilibrium is set by the
+analytic gradient only; the Hessian only affects the Newton convergence rate.
+
+Dynamics
+--------
+Backward Euler with lumped masses and mass-proportional Rayleigh damping ``−c M v``:
+``M (q − q₀ − Δt v₀)/Δt² + c M (q − q₀)/Δt + ∇E(q) − F = 0``, solved by Newton with a backtracking
+(Armijo) line search on the incremental potential. Vertex ``i`` carries the mass
+``μ (ē_{i−1} + ē_i)/2`` (μ the mass per length); the twist angle of edge ``j`` carries the
+rotational inertia ``μ ē_j r_g²`` with ``r_g² = 2 B / EA`` (polar radius of gyration of a solid
+circular section with the same ``B/EA``), so that twist is practically quasi-static.
+
+Each Newton update is applied as a curvilinear (length-preserving to second order) update of the
+edges, see :func:`_retract`; without it the stiff stretching forces tiny line-search steps.
+A time step whose Newton iteration fails (25 iterations or a failed line search) is split into
+two halves, recursively (at most 8 levels); the equilibrium does not depend on this.
+
+Time scales and defaults: ``ω₁ = 1.8751² √(B / (μ L⁴))`` (first bending mode of the straight,
+linear cantilever), ``ω_ref = √(ω₁² + g/L)`` (which tends to the pendulum frequency of a rod
+hanging under its weight when Γ ≫ 12) and ``T = 1/ω_ref``. Default damping ``c = 2 ω_ref``
+[1/s]: critical for the first bending mode of the linear cantilever (Γ → 0), and of the order of
+critical for the hanging rod. Default time step ``Δt = T``: backward Euler then damps the linear
+first mode by a factor 0.5 per step and the higher modes more, so a relaxation to ``tol = 1e-9``
+takes about 30 steps (measured: 28–35 steps for Γ = 0.01 … 100).
+
+Static-equilibrium criterion (checked after every step, both required):
+
+1. the largest displacement of any vertex over the last simulated time ``T`` (from the state at
+   ``t − T`` to ``t``) is below ``tol · L``;
+2. the static Newton correction ``δ = K⁻¹ (∇E − F)`` (K the elastic Hessian, which must be
+   positive definite: the equilibrium is stable) satisfies ``max|δx| < tol · L`` and
+   ``max|δθ| < tol`` [rad].
+
+Condition 1 over a whole time scale rules out stopping at a turning point of an oscillation.
+If ``max_steps`` steps pass without both, :class:`~physval_data.errors.ConvergenceError` is raised.
+
+Clamp
+-----
+Vertices 0 and 1 (one clamped edge, along +x) and the material frame of edge 0 (``m1 = +z``) are
+fixed; gravity is along −z. Where the free length starts relative to the clamped edge matters:
+
+* ``clamp_edge="centered"`` (default): the clamped edge straddles the clamp, its midpoint at the
+  origin (``x₀ = −Δ/2``, ``x₁ = +Δ/2``, ``Δ = L/(n − 1.5)``); the tip is at arclength L from
+  the origin. Edge tangents live at edge midpoints, so this imposes θ(0) = 0 exactly at s = 0 on
+  the staggered grid: the error in H/L is O(1/n²).
+* ``clamp_edge="behind"``: the clamped edge ends at the origin (``x₁ = 0``, ``Δ = L/(n − 2)``);
+  the clamp condition then acts at s = −Δ/2 and the error in H/L is O(1/n).
+
+W and H are measured from the origin (the clamp edge): ``W = x_tip``, ``H = −z_tip``.
+
+Measured accuracy
+-----------------
+Against the inextensible elastica master curve, default settings, errors ``H/L − ref``:
+
+=====  ============  ============  ============  ============  =====================
+Γ      n = 20        n = 50        n = 100       n = 200       "behind", n = 100
+=====  ============  ============  ============  ============  =====================
+1      −1.96e−4      −2.85e−5      −6.92e−6      −1.70e−6      +2.49e−3
+10     −2.92e−3      −4.30e−4      −1.05e−4      −2.57e−5      +7.26e−3
+100    −7.22e−3      −1.16e−3      −2.87e−4      −7.08e−5      +5.01e−3
+=====  ============  ============  ============  ============  =====================
+
+Observed order 2.0–2.1 with ``clamp_edge="centered"`` and 0.86–1.09 with ``"behind"``. The
+maximum strain is below 1e−7 (default EA), and the planar cantilever stays exactly planar.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import LinAlgError, solveh_banded
+
+from physval_data.errors import ConvergenceError
+from solvers.der_energy import (
+    HALF_BANDWIDTH,
+    FrameState,
+    RodModel,
+    angle_index,
+    banded_hessian,
+    elastic_energy,
+    elastic_gradient,
+    frames_of,
+    kinematics,
+    parallel_transport,
+    position_index,
+)
+
+FIRST_MODE = 1.8751040687119611**2
+"""``(β₁ L)²`` of the first bending mode of a clamped-free beam. [-]"""
+
+FREE_START = 7
+"""Index of the first free DOF: ``x₀``, ``θ₀``, ``x₁`` (entries 0..6) are clamped."""
+
+
+@dataclass(frozen=True)
+class RodDynamicsSolution:
+    """Static equilibrium of a clamped discrete elastic rod reached by damped dynamics.
+
+    Attributes
+    ----------
+    H : float
+        Vertical drop of the free end below the clamp (positive when it sags). [m]
+    W : float
+        Horizontal reach of the free end from the clamp edge. [m]
+    positions : numpy.ndarray
+        Vertex positions, shape (n, 3), clamp edge at the origin. [m]
+    twist_angles : numpy.ndarray
+        Twist angle of each edge relative to its reference frame, shape (n-1,). [rad]
+    directors : numpy.ndarray
+        First material director ``m1`` of each edge, shape (n-1, 3). [-]
+    steps : int
+        Time steps taken. [-]
+    simulated_time : float
+        Simulated time. [s]
+    converged : bool
+        True (a run that does not converge raises instead of returning).
+    tip_history : numpy.ndarray
+        Free-end position after each step, shape (steps + 1, 3) (row 0: initial state). [m]
+    time_history : numpy.ndarray
+        Times of ``tip_history``, shape (steps + 1,). [s]
+    length : float
+        Free length L. [m]
+    gamma : float
+        Gravito-bending parameter ``μ g L³ / B``. [-]
+    time_step : float
+        Time step used. [s]
+    damping : float
+        Rayleigh mass-damping coefficient used. [1/s]
+    stretching_rigidity : float
+        Stretching rigidity EA used. [N]
+    max_strain : float
+        Largest absolute edge strain ``|e|/ē − 1`` at equilibrium. [-]
+    residual_force : float
+        Largest static residual force component on a free vertex at equilibrium. [N]
+    residual_moment : float
+        Largest static residual moment on a free twist angle at equilibrium. [N m]
+    newton_iterations : int
+        Total Newton iterations over all steps. [-]
+    """
+
+    H: float
+    W: float
+    positions: np.ndarray
+    twist_angles: np.ndarray
+    directors: np.ndarray
+    steps: int
+    simulated_time: float
+    converged: bool
+    tip_history: np.ndarray
+    time_history: np.ndarray
+    length: float
+    gamma: float
+    time_step: float
+    damping: float
+    stretching_rigidity: float
+    max_strain: float
+    residual_force: float
+    residual_moment: float
+    newton_iterations: int
+
+
+def first_mode_frequency(length: float, bending_rigidity: float, mass_per_length: float) -> float:
+    """Angular frequency of the first bending mode of the straight cantilever. [rad/s]"""
+    return FIRST_MODE * math.sqrt(bending_rigidity / (mass_per_length * length**4))
+
+
+def reference_frequency(
+    length: float, bending_rigidity: float, mass_per_length: float, gravity: float
+) -> float:
+    """``ω_ref = √(ω₁² + g/L)``: the solver's time scale is ``T = 1/ω_ref``. [rad/s]
+
+    It is the first bending frequency ω₁ for a stiff rod (Γ ≪ 12) and the pendulum frequency
+    ``√(g/L)`` of a rod hanging under its weight (Γ ≫ 12).
+    """
+    omega1 = first_mode_frequency(length, bending_rigidity, mass_per_length)
+    return math.sqrt(omega1**2 + gravity / length)
+
+
+def default_stretching_rigidity(length: float, bending_rigidity: float, gamma: float) -> float:
+    """Default EA: ``10⁷ (B/L²) max(1, Γ)`` [N].
+
+    The axial force never exceeds the weight ``μ g L = Γ B/L²``, so the strain stays below
+    ``10⁻⁷``, far below the discretisation error of H/L, while the Newton matrices stay well
+    conditioned (stretch/bend stiffness ratio ``10⁷ max(1, Γ)/n²``).
+    """
+    return 1e7 * bending_rigidity / length**2 * max(1.0, gamma)
+
+
+def _clamp_geometry(length: float, n: int, clamp_edge: str) -> tuple[float, float]:
+    """Edge rest length Δ and abscissa of vertex 0 for a clamp placement."""
+    if clamp_edge == "centered":
+        delta = length / (n - 1.5)
+        return delta, -0.5 * delta
+    if clamp_edge == "behind":
+        delta = length / (n - 2)
+        return delta, -delta
+    raise ValueError(f"clamp_edge must be 'centered' or 'behind', not {clamp_edge!r}")
+
+
+def _space_parallel_frames(x: np.ndarray) -> FrameState:
+    """Reference frames transported along the curve from ``u₀ = +z`` on the clamped edge."""
+    e = x[1:] - x[:-1]
+    t = e / np.linalg.norm(e, axis=1)[:, None]
+    u = np.zeros_like(t)
+    u[0] = (0.0, 0.0, 1.0)
+    for j in range(1, len(t)):
+        u[j] = parallel_transport(u[j - 1 : j], t[j - 1 : j], t[j : j + 1])[0]
+    u -= t * np.einsum("ij,ij->i", u, t)[:, None]
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    return FrameState(t, u, np.zeros(len(t) - 1))
+
+
+def _solve_spd(ab: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+    try:
+        return solveh_banded(ab, rhs, lower=True, check_finite=False)
+    except LinAlgError:
+        return None
+
+
+def _retract(q: np.ndarray, step: np.ndarray, alpha: float) -> np.ndarray:
+    """``q + α step`` with the edges' second-order stretch removed (curvilinear update).
+
+    Each edge becomes ``(e + α δe) |e + α δe|⁻¹ (|e| + α t·δe)``: the same first-order change as
+    the linear update, but a rotation no longer lengthens the edge by ``|e| φ²/2``. With a stiff
+    EA this lets Newton take large rotation steps; near the solution the change is of second order,
+    so the quadratic convergence is kept. Positions are rebuilt from the clamped vertex ``x₁``.
+    """
+    n = (q.size + 1) // 4
+    ix = position_index(n)
+    x, dx = q[ix], alpha * step[ix]
+    e = x[1:] - x[:-1]
+    de = dx[1:] - dx[:-1]
+    length = np.linalg.norm(e, axis=1)
+    moved = e + de
+    new_len = length + np.einsum("ij,ij->i", e, de) / length
+    e_new = moved * (new_len / np.linalg.norm(moved, axis=1))[:, None]
+    out = q + alpha * step
+    x_new = np.empty_like(x)
+    x_new[:2] = x[:2]
+    x_new[2:] = x[1] + np.cumsum(e_new[1:], axis=0)
+    out[ix] = x_new
+    return out
+
+
+class _StepFailed(Exception):
+    """Newton iteration of one time step failed (internal; the step is then split)."""
+
+
+class _Stepper:
+    """Backward-Euler step of the damped rod (internal)."""
+
+    def __init__(self, rod, mass, force, damping, length, newton_tol, fd_steps):
+        self.rod = rod
+        self.mass = mass
+        self.force = force
+        self.damping = damping
+        self.length = length
+        self.newton_tol = newton_tol
+        self.fd_steps = fd_steps
+        n = (mass.size + 1) // 4
+        self.is_angle = np.zeros(mass.size, dtype=bool)
+        self.is_angle[angle_index(n)] = True
+        self.iterations = 0
+
+    def static_residual(self, q, frames):
+        return elastic_gradient(q, self.rod, frames) - self.force
+
+    def stiffness(self, q, frames):
+        return banded_hessian(
+            lambda z: elastic_gradient(z, self.rod, frames), q, FREE_START, self.fd_steps
+        )
+
+    def advance(self, q0, v0, frames, dt, depth=0):
+        """One step of ``dt``; a step whose Newton iteration fails is split in two halves."""
+        try:
+            return self.step(q0, v0, frames, dt)
+        except _StepFailed:
+            if depth >= 8:
+                raise ConvergenceError(
+                    "discrete-elastic-rod: Newton failed even after 8 step halvings"
+                ) from None
+        q1 = self.advance(q0, v0, frames, 0.5 * dt, depth + 1)
+        v1 = (q1 - q0) / (0.5 * dt)
+        f1 = frames_of(q1, frames)
+        q2 = self.advance(q1, v1, f1, 0.5 * dt, depth + 1)
+        return q2
+
+    def step(self, q0, v0, frames, dt):
+        c, m = self.damping, self.mass
+        a = m * (1.0 / dt**2 + c / dt)
+        fs = slice(FREE_START, None)
+
+        def merit(q):
+            dq = q - q0
+            inertial = np.sum(m * ((dq - dt * v0) ** 2 / (2 * dt**2) + c * dq**2 / (2 * dt)))
+            return inertial + elastic_energy(q, self.rod, frames) - self.force @ q
+
+        def residual(q):
+            dq = q - q0
+            r = m * ((dq - dt * v0) / dt**2 + c * dq / dt) + self.static_residual(q, frames)
+            return r[fs]
+
+        predictor = dt * v0
+        predictor[:FREE_START] = 0.0
+        q = _retract(q0, predictor, 1.0)
+        for _ in range(25):
+            self.iterations += 1
+            r = residual(q)
+            ab = self.stiffness(q, frames)
+            ab[0] += a[fs]
+            d = _solve_spd(ab, -r)
+            shift = 1e-8 * np.max(np.abs(ab[0]))
+            while d is None or r @ d >= 0.0:
+                ab[0] += shift
+                shift *= 10.0
+                d = _solve_spd(ab, -r)
+            step = np.zeros_like(q)
+            step[fs] = d
+            small = self._size(step)
+            if small < 1e-6:
+                q = _retract(q, step, 1.0)
+            else:
+                phi0 = merit(q)
+                slope = r @ d
+                alpha = 1.0
+                slack = 1e-12 * (abs(phi0) + abs(self.force @ q))
+                while alpha > 1e-10:
+                    trial = _retract(q, step, alpha)
+                    if merit(trial) <= phi0 + 1e-4 * alpha * slope + slack:
+                        break
+                    alpha *= 0.5
+                else:
+                    raise _StepFailed
+                q = trial
+                small = alpha * small
+            if small < self.newton_tol:
+                return q
+        raise _StepFailed
+
+    def _size(self, step):
+        """max(|δx|/L, |δθ|) of a DOF increment."""
+        sx = np.max(np.abs(step[~self.is_angle])) / self.length
+        st = np.max(np.abs(step[self.is_angle]), initial=0.0)
+        return max(sx, st)
+
+
+def simulate_cantilever(
+    length: float,
+    bending_rigidity: float,
+    twisting_rigidity: float,
+    mass_per_length: float,
+    n_vertices: int,
+    *,
+    time_step: float | None = None,
+    stretching_rigidity: float | None = None,
+    natural_curvature: float = 0.0,
+    gravity: float = 9.80665,
+    damping: float | None = None,
+    tol: float = 1e-9,
+    max_steps: int = 20000,
+    clamp_edge: str = "centered",
+    initial_positions: np.ndarray | None = None,
+    initial_directors: np.ndarray | None = None,
+) -> RodDynamicsSolution:
+    """Relax a horizontally clamped discrete elastic rod under gravity to static equilibrium.
+
+    Parameters
+    ----------
+    length : float
+        Free length L, measured from the clamp edge (the origin). [m]
+    bending_rigidity : float
+        Bending rigidity B (isotropic section). [N m²]
+    twisting_rigidity : float
+        Twisting rigidity C. [N m²]
+    mass_per_length : float
+        Mass per length μ. [kg/m]
+    n_vertices : int
+        Number of vertices n ≥ 4, including the two clamped ones.
+    time_step : float, optional
+        Time step Δt; default ``T = 1/ω_ref`` (see module docstring). [s]
+    stretching_rigidity : float, optional
+        EA; default :func:`default_stretching_rigidity`. [N]
+    natural_curvature : float
+        Natural curvature in the vertical plane; positive curls the free end upward. [1/m]
+    gravity : float
+        Gravitational acceleration g (along −z). [m/s²]
+    damping : float, optional
+        Rayleigh mass-damping coefficient c (force ``−c M v``); default ``2 ω_ref`` (critical for
+        the first bending mode when Γ → 0). [1/s]
+    tol : float
+        Relative equilibrium tolerance (module docstring). [-]
+    max_steps : int
+        Maximum number of time steps.
+    clamp_edge : {"centered", "behind"}
+        Placement of the clamped edge relative to the clamp (module docstring).
+    initial_positions : numpy.ndarray, optional
+        Initial shape (n, 3) [m]. Only the directions of its free edges are used: the clamped
+        edge is put in place and the free edges get their rest length. Default straight along
+        +x.
+    initial_directors : numpy.ndarray, optional
+        Initial first material directors (n-1, 3); default the reference frames (no twist).
+
+    Returns
+    -------
+    RodDynamicsSolution
+
+    Raises
+    ------
+    ConvergenceError
+        If the equilibrium criterion is not met within ``max_steps`` steps, or a step's Newton
+        iteration fails.
+    ValueError
+        For non-physical inputs.
+    """
+    n = int(n_vertices)
+    if n < 4:
+        raise ValueError("n_vertices must be at least 4")
+    for name, val in (
+        ("length", length),
+        ("bending_rigidity", bending_rigidity),
+        ("twisting_rigidity", twisting_rigidity),
+        ("mass_per_length", mass_per_length),
+    ):
+        if not (val > 0 and math.isfinite(val)):
+            raise ValueError(f"{name} must be positive and finite, got {val!r}")
+    if gravity < 0 or max_steps < 1 or not tol > 0:
+        raise ValueError("gravity must be >= 0, max_steps >= 1 and tol > 0")
+    big_l, b, mu = float(length), float(bending_rigidity), float(mass_per_length)
+    gamma = mu * gravity * big_l**3 / b
+    omega = reference_frequency(big_l, b, mu, gravity)
+    t_scale = 1.0 / omega
+    dt = t_scale if time_step is None else float(time_step)
+    c = 2.0 * omega if damping is None else float(damping)
+    ea = (
+        default_stretching_rigidity(big_l, b, gamma)
+        if stretching_rigidity is None
+        else float(stretching_rigidity)
+    )
+    if not (dt > 0 and c >= 0 and ea > 0):
+        raise ValueError("time_step and stretching_rigidity must be > 0, damping >= 0")
+
+    delta, x0 = _clamp_geometry(big_l, n, clamp_edge)
+    rest = np.full(n - 1, delta)
+    vor = 0.5 * (rest[:-1] + rest[1:])
+    kappa_bar = 2.0 * np.tan(0.5 * natural_curvature * vor)
+    rod = RodModel(rest, kappa_bar, b, float(twisting_rigidity), ea)
+
+    ix, ith = position_index(n), angle_index(n)
+    size = 4 * n - 1
+    vertex_mass = np.zeros(n)
+    vertex_mass[:-1] += 0.5 * mu * rest
+    vertex_mass[1:] += 0.5 * mu * rest
+    mass = np.zeros(size)
+    mass[ix] = vertex_mass[:, None]
+    mass[ith] = mu * rest * (2.0 * b / ea)
+    force = np.zeros(size)
+    force[ix[:, 2]] = -vertex_mass * gravity
+
+    clamp = np.array([[x0, 0.0, 0.0], [x0 + delta, 0.0, 0.0]])
+    if initial_positions is None:
+        x = np.zeros((n, 3))
+        x[:, 0] = x0 + delta * np.arange(n)
+    else:
+        given = np.array(initial_positions, dtype=float)
+        if given.shape != (n, 3):
+            raise ValueError("initial_positions must have shape (n_vertices, 3)")
+        e = np.diff(given, axis=0)[1:]
+        norm = np.linalg.norm(e, axis=1)
+        if not np.all(norm > 0):
+            raise ValueError("initial_positions has coincident vertices")
+        x = np.empty((n, 3))
+        x[2:] = clamp[1] + np.cumsum(delta * e / norm[:, None], axis=0)
+    x[:2] = clamp
+    frames = _space_parallel_frames(x)
+    q = np.zeros(size)
+    q[ix] = x
+    if initial_directors is not None:
+        d1 = np.asarray(initial_directors, dtype=float)
+        t = frames.tangents
+        cross = np.einsum("ij,ij->i", np.cross(frames.u, d1), t)
+        q[ith] = np.arctan2(cross, np.einsum("ij,ij->i", frames.u, d1))
+        q[ith[0]] = 0.0
+    frames = frames_of(q, frames)
+
+    fd_steps = np.where(np.isin(np.arange(size), ith), 1e-6, 1e-6 * delta)
+    newton_tol = max(1e-3 * tol, 1e-13)
+    stepper = _Stepper(rod, mass, force, c, big_l, newton_tol, fd_steps)
+
+    lag = max(1, math.ceil(t_scale / dt - 1e-9))
+    window: deque[np.ndarray] = deque([q[ix].copy()], maxlen=lag + 1)
+    tips = [q[ix[-1]].copy()]
+    v = np.zeros(size)
+    for step in range(1, max_steps + 1):
+        q_new = stepper.advance(q, v, frames, dt)
+        v = (q_new - q) / dt
+        q = q_new
+        frames = frames_of(q, frames)
+        x = q[ix]
+        window.append(x.copy())
+        tips.append(x[-1].copy())
+        if len(window) <= lag:
+            continue
+        moved = np.max(np.linalg.norm(x - window[0], axis=1))
+        if moved >= tol * big_l:
+            continue
+        r = stepper.static_residual(q, frames)
+        correction = _solve_spd(stepper.stiffness(q, frames), r[FREE_START:])
+        if correction is None:
+            continue  # not a stable equilibrium (K not positive definite): keep going
+        full = np.zeros(size)
+        full[FREE_START:] = correction
+        if stepper._size(full) >= tol:
+            continue
+        kin = kinematics(q, frames)
+        free_x = ix[2:].ravel()
+        return RodDynamicsSolution(
+            H=float(-x[-1, 2]),
+            W=float(x[-1, 0]),
+            positions=x.copy(),
+            twist_angles=q[ith].copy(),
+            directors=kin.m1.copy(),
+            steps=step,
+            simulated_time=step * dt,
+            converged=True,
+            tip_history=np.array(tips),
+            time_history=dt * np.arange(step + 1),
+            length=big_l,
+            gamma=gamma,
+            time_step=dt,
+            damping=c,
+            stretching_rigidity=ea,
+            max_strain=float(np.max(np.abs(kin.lengths / rest - 1.0))),
+            residual_force=float(np.max(np.abs(r[free_x]))),
+            residual_moment=float(np.max(np.abs(r[ith[1:]]), initial=0.0)),
+            newton_iterations=stepper.iterations,
+        )
+    raise ConvergenceError(
+        f"discrete-elastic-rod: no static equilibrium after {max_steps} steps "
+        f"(simulated {max_steps * dt:.3g} s, {max_steps * dt / t_scale:.3g} time scales; "
+        f"Gamma={gamma:.4g}, n={n}, tol={tol:g})"
+    )
+
+
+def simulate_cantilever_sweep(
+    lengths: Sequence[float],
+    bending_rigidity: float,
+    twisting_rigidity: float,
+    mass_per_length: float,
+    n_vertices: int,
+    *,
+    warm_start: bool = False,
+    **kw,
+) -> list[RodDynamicsSolution]:
+    """:func:`simulate_cantilever` for several free lengths, in the given order.
+
+    Parameters
+    ----------
+    lengths : sequence of float
+        Free lengths. [m]
+    bending_rigidity, twisting_rigidity, mass_per_length, n_vertices
+        As in :func:`simulate_cantilever`.
+    warm_start : bool
+        Start each length from the previous equilibrium scaled by the length ratio (same
+        directors) instead of from the straight rod. The stopping criterion is unchanged, so this
+        changes the cost, not the answer (to within ``tol``). Off by default: measured on
+        Γ = 1.2 … 17 at n = 40 it saves about 10 % of the steps and no wall time, because the
+        relaxation to ``tol`` is dominated by the exponential decay, not by the initial distance.
+    **kw
+        Keyword arguments of :func:`simulate_cantilever` (not ``initial_positions`` /
+        ``initial_directors``).
+
+    Returns
+    -------
+    list of RodDynamicsSolution
+    """
+    out: list[RodDynamicsSolution] = []
+    for length in lengths:
+        start: dict[str, np.ndarray] = {}
+        if warm_start and out:
+            prev = out[-1]
+            start = {
+                "initial_positions": prev.positions * (float(length) / prev.length),
+                "initial_directors": prev.directors,
+            }
+        out.append(
+            simulate_cantilever(
+                length, bending_rigidity, twisting_rigidity, mass_per_length, n_vertices,
+                **start, **kw,
+            )
+        )
+    return out
+
+
+__all__ = [
+    "HALF_BANDWIDTH",
+    "RodDynamicsSolution",
+    "default_stretching_rigidity",
+    "first_mode_frequency",
+    "reference_frequency",
+    "simulate_cantilever",
+    "simulate_cantilever_sweep",
+]
+
+
+# --- physval solver registration -----------------------------------------------------------------
+from physval_data.protocols import cantilever as _cantilever  # noqa: E402
+from physval_data.registry import Solver, SolverInfo, Variant  # noqa: E402
+from solvers._sweep import run_by_sample  # noqa: E402
+
+
+class DiscreteElasticRodSolver(Solver):
+    """``discrete-elastic-rod``: Bergou et al.'s DER in maximal coordinates, damped implicit
+    Euler to static equilibrium (:func:`simulate_cantilever`).
+
+    ``time_step`` is a multiple of the rod's natural time scale 1/ω_ref (see
+    :func:`reference_frequency`), so that one value means the same thing for every case.
+    Torsional rigidity: G J with G = E / (2 (1 + ν)) and J of the section (circle: π d⁴/32;
+    strip: w h³/3).
+    """
+
+    name = "discrete-elastic-rod"
+    protocols = ("cantilever",)
+    variants = {
+        "n_vertices": Variant(50, values=(10, 20, 100), description="number of vertices"),
+        "time_step": Variant(1.0, values=(0.25, 4.0),
+                             description="time step in units of the rod's time scale 1/omega"),
+    }
+    info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
+                      reference="Bergou et al. 2008/2010")
+    resolution = "n_vertices"
+    order = 2.0
+
+    def run(self, protocol: str, inputs, **variant):
+        variant = self.resolve_variant(variant)
+
+        def solve_sample(rows):
+            out = []
+            for _, row in rows.iterrows():
+                E, nu = float(row["young_modulus"]), float(row["poisson_ratio"])
+                if row["cross_section"] == "circle":
+                    polar = np.pi * float(row["diameter"]) ** 4 / 32
+                else:
+                    polar = float(row["width"]) * float(row["thickness"]) ** 3 / 3
+                twisting = E / (2 * (1 + nu)) * polar
+                B, mu = float(row["bending_rigidity"]), float(row["mass_per_length"])
+                L, g = float(row["length"]), float(row["gravity"])
+                dt = float(variant["time_step"]) / reference_frequency(L, B, mu, g)
+                s = simulate_cantilever(L, B, twisting, mu, int(variant["n_vertices"]),
+                                        time_step=dt, natural_curvature=float(
+                                            row["natural_curvature"]), gravity=g)
+                out.append((s.H, s.W))
+            return out
+
+        H, W, ok, messages = run_by_sample(inputs, solve_sample)
+        return _cantilever.simulated_dataset(inputs, H, W, ok, self.name, variant, messages)

@@ -1,0 +1,265 @@
+"""Bending energies of a triangle mesh: hinge (dihedral-angle) models and a quadratic model.
+
+Hinge ``(v0, v1, v2, v3)``: shared edge ``e = x1 − x0``, triangles ``(v0, v1, v2)`` and
+``(v1, v0, v3)`` with unnormalised normals ``n1 = e × (x2 − x0)``, ``n2 = (x0 − x1) × (x3 − x1)``.
+The dihedral (bending) angle is ``θ = atan2((n1 × n2)·ê, n1·n2)`` — robust at any angle, zero
+when flat. Its exact gradient (Bridson et al. 2003; Tamstorf & Grinspun 2013) is
+
+    ∂θ/∂x2 = −|e| n1/|n1|²,   ∂θ/∂x3 = −|e| n2/|n2|²,
+    ∂θ/∂x0 = −((x2 − x1)·ê) n1/|n1|² − ((x3 − x1)·ê) n2/|n2|²,
+    ∂θ/∂x1 = ((x2 − x0)·ê) n1/|n1|² + ((x3 − x0)·ê) n2/|n2|².
+
+Models (``D = E h³ / (12 (1 − ν²))``, bars = rest values, ``A = A1 + A2``):
+
+``grinspun``
+    Σ k_B (3 |ē|²/Ā)(θ − θ̄)² with k_B = D/2 (Grinspun et al. 2003, k_B after Tamstorf &
+    Grinspun 2013).
+``arcsim``
+    Σ (k_E/2)(l²/(4Ā))(θ − θ̄)² with the Arcsim input k_E = D ("D·diag(1,1,1)" in its material
+    file), ``l = |x1 − x0|`` the *current* edge length as in Arcsim's ``bending_force``. This is
+    12× softer than ``grinspun``: kept on purpose (the paper's finding).
+``arcsim-fixed``
+    Grinspun's hinge inside the Arcsim pipeline: Σ k_B (3 l²/Ā)(θ − θ̄)², k_B = D/2, with the
+    current edge length l. Differences from ``grinspun``: only l (current vs rest; relative
+    change of the order of the membrane strain, ≲ 1e-5 here). Arcsim's dihedral-angle sign
+    convention (``e = x0 − x1``) flips the sign of θ and θ̄ together and leaves the energy
+    unchanged. Unlike Arcsim, whose force drops ∂l/∂x and whose Jacobian is the Gauss–Newton
+    term ``∇θ ∇θᵀ``, the gradient and Hessian here are exact (same equilibrium).
+``linear``
+    Quadratic bending (Bergou et al. 2006, used by Projective Dynamics):
+    ``E = ½ xᵀ Q x``, ``Q = Σ_e 2 k_B (3/Ā) (K_e ⊗ I₃)ᵀ (K_e ⊗ I₃)`` with the rest cotangent
+    weights ``K_e = (cot α1 + cot β1, cot α0 + cot β0, −cot α0 − cot α1, −cot β0 − cot β1)``
+    (α at v0, v1 in the first triangle, β in the second). For isometric deformations
+    ``|K_e x| = 2 |e| sin(θ/2)``, so ``linear`` equals ``grinspun`` with θ → 2 sin(θ/2): the same
+    stiffness for small hinge angles. Flat rest state only.
+
+Hessian of the hinge models: exact, as the complex-step derivative of the analytic gradient
+(12 complex gradient evaluations per hinge, vectorised); complex-step differentiation has no
+subtractive cancellation, so the result is exact to round-off (checked against finite
+differences in the tests).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from .mesh import assemble_blocks
+
+BENDING_MODELS = ("grinspun", "arcsim", "arcsim-fixed", "linear")
+
+_CSTEP = 1e-30  # complex step [m]; any tiny value works (no cancellation)
+
+
+@dataclass(frozen=True)
+class HingeModel:
+    """A dihedral-angle hinge energy ``Σ c w(x) (θ − θ̄)²``.
+
+    Attributes
+    ----------
+    hinges : numpy.ndarray
+        Shape (k, 4).
+    coef : numpy.ndarray
+        Shape (k,): c. ``[J]`` with ``w = 1``, ``[J/m²]`` with ``w = l²``.
+    theta_rest : numpy.ndarray
+        Shape (k,): θ̄. [rad]
+    current_length : bool
+        ``w = l²`` (current edge length squared) if True, else ``w = 1``.
+    """
+
+    hinges: np.ndarray
+    coef: np.ndarray
+    theta_rest: np.ndarray
+    current_length: bool
+
+
+@dataclass(frozen=True)
+class QuadraticBending:
+    """Quadratic bending ``½ xᵀ Q x`` (``Q`` sparse, 3n × 3n, [N/m])."""
+
+    q: sp.csr_matrix
+
+
+def plate_rigidity(young_modulus: float, thickness: float, poisson_ratio: float) -> float:
+    """Plate bending rigidity ``D = E h³ / (12 (1 − ν²))``. [N·m]"""
+    return young_modulus * thickness**3 / (12.0 * (1.0 - poisson_ratio**2))
+
+
+def dihedral_angles(x: np.ndarray, hinges: np.ndarray) -> np.ndarray:
+    """Dihedral angle of every hinge, shape (k,). [rad]
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Positions, shape (n, 3). [m]
+    hinges : numpy.ndarray
+        Shape (k, 4).
+    """
+    x0, x1, x2, x3 = (x[hinges[:, i]] for i in range(4))
+    e = x1 - x0
+    n1 = np.cross(e, x2 - x0)
+    n2 = np.cross(x0 - x1, x3 - x1)
+    ehat = e / np.linalg.norm(e, axis=1)[:, None]
+    s = np.einsum("ij,ij->i", np.cross(n1, n2), ehat)
+    c = np.einsum("ij,ij->i", n1, n2)
+    return np.arctan2(s, c)
+
+
+def _dot(a, b):
+    return np.sum(a * b, axis=-1)
+
+
+def _theta_gradient(xh):
+    """∇θ of each hinge, shape (k, 4, 3); analytic in ``xh`` (works on complex input)."""
+    x0, x1, x2, x3 = xh[:, 0], xh[:, 1], xh[:, 2], xh[:, 3]
+    e = x1 - x0
+    le = np.sqrt(_dot(e, e))
+    ehat = e / le[:, None]
+    n1 = np.cross(e, x2 - x0)
+    n2 = np.cross(x0 - x1, x3 - x1)
+    m1 = n1 / _dot(n1, n1)[:, None]
+    m2 = n2 / _dot(n2, n2)[:, None]
+    g = np.empty(xh.shape, dtype=xh.dtype)
+    g[:, 2] = -le[:, None] * m1
+    g[:, 3] = -le[:, None] * m2
+    g[:, 0] = -_dot(x2 - x1, ehat)[:, None] * m1 - _dot(x3 - x1, ehat)[:, None] * m2
+    g[:, 1] = _dot(x2 - x0, ehat)[:, None] * m1 + _dot(x3 - x0, ehat)[:, None] * m2
+    return g
+
+
+def _local_gradient(model: HingeModel, xh, dtheta, grad_theta):
+    """Per-hinge energy gradient, shape (k, 4, 3), given θ − θ̄ and ∇θ (real or complex)."""
+    c = model.coef
+    if not model.current_length:
+        return (2.0 * c * dtheta)[:, None, None] * grad_theta
+    e = xh[:, 1] - xh[:, 0]
+    w = _dot(e, e)
+    g = (2.0 * c * w * dtheta)[:, None, None] * grad_theta
+    gw = (c * dtheta**2)[:, None] * 2.0 * e
+    g[:, 1] += gw
+    g[:, 0] -= gw
+    return g
+
+
+def hinge_model(
+    rest: np.ndarray,
+    triangles: np.ndarray,
+    hinges: np.ndarray,
+    kind: str,
+    rigidity: float,
+):
+    """Build a bending model on a rest mesh.
+
+    Parameters
+    ----------
+    rest : numpy.ndarray
+        Rest positions, shape (n, 3). [m]
+    triangles : numpy.ndarray
+        Shape (m, 3).
+    hinges : numpy.ndarray
+        Shape (k, 4).
+    kind : str
+        One of :data:`BENDING_MODELS`.
+    rigidity : float
+        Plate bending rigidity D. [N·m]
+
+    Returns
+    -------
+    HingeModel or QuadraticBending
+    """
+    if kind not in BENDING_MODELS:
+        raise ValueError(f"unknown bending model {kind!r}; expected one of {BENDING_MODELS}")
+    x0, x1, x2, x3 = (rest[hinges[:, i]] for i in range(4))
+    e = x1 - x0
+    a1 = 0.5 * np.linalg.norm(np.cross(e, x2 - x0), axis=1)
+    a2 = 0.5 * np.linalg.norm(np.cross(x0 - x1, x3 - x1), axis=1)
+    area = a1 + a2
+    le2 = np.einsum("ij,ij->i", e, e)
+    k_b = 0.5 * rigidity
+    if kind == "linear":
+        return QuadraticBending(_quadratic_q(rest, hinges, 2.0 * k_b * 3.0 / area))
+    theta_rest = dihedral_angles(rest, hinges)
+    if kind == "grinspun":
+        return HingeModel(hinges, k_b * 3.0 * le2 / area, theta_rest, False)
+    if kind == "arcsim":
+        k_e = rigidity  # Arcsim material input "D diag(1, 1, 1)"
+        return HingeModel(hinges, 0.5 * k_e / (4.0 * area), theta_rest, True)
+    return HingeModel(hinges, k_b * 3.0 / area, theta_rest, True)  # arcsim-fixed
+
+
+def _cot(a, b):
+    """Cotangent of the angle between vectors a and b (rows)."""
+    return np.einsum("ij,ij->i", a, b) / np.linalg.norm(np.cross(a, b), axis=1)
+
+
+def _quadratic_q(rest: np.ndarray, hinges: np.ndarray, weight: np.ndarray) -> sp.csr_matrix:
+    x0, x1, x2, x3 = (rest[hinges[:, i]] for i in range(4))
+    ca0 = _cot(x1 - x0, x2 - x0)  # angle at v0 in (v0, v1, v2)
+    ca1 = _cot(x0 - x1, x2 - x1)
+    cb0 = _cot(x1 - x0, x3 - x0)
+    cb1 = _cot(x0 - x1, x3 - x1)
+    k = np.column_stack([ca1 + cb1, ca0 + cb0, -ca0 - ca1, -cb0 - cb1])  # (k, 4)
+    kk = weight[:, None, None] * k[:, :, None] * k[:, None, :]  # (k, 4, 4)
+    blocks = np.einsum("mab,cd->macbd", kk, np.eye(3)).reshape(len(k), 12, 12)
+    return assemble_blocks(hinges, blocks, len(rest))
+
+
+def bending_energy(model, x: np.ndarray) -> float:
+    """Total bending energy. [J]
+
+    Parameters
+    ----------
+    model : HingeModel or QuadraticBending
+    x : numpy.ndarray
+        Positions, shape (n, 3). [m]
+    """
+    if isinstance(model, QuadraticBending):
+        v = x.ravel()
+        return float(0.5 * v @ (model.q @ v))
+    dth = dihedral_angles(x, model.hinges) - model.theta_rest
+    w = model.coef * dth**2
+    if model.current_length:
+        e = x[model.hinges[:, 1]] - x[model.hinges[:, 0]]
+        w = w * np.einsum("ij,ij->i", e, e)
+    return float(w.sum())
+
+
+def bending_gradient(model, x: np.ndarray) -> np.ndarray:
+    """Gradient of the bending energy, shape (n, 3). [N]"""
+    if isinstance(model, QuadraticBending):
+        return (model.q @ x.ravel()).reshape(x.shape)
+    xh = x[model.hinges]
+    dth = dihedral_angles(x, model.hinges) - model.theta_rest
+    g_loc = _local_gradient(model, xh, dth, _theta_gradient(xh))
+    g = np.zeros_like(x, dtype=float)
+    np.add.at(g, model.hinges, g_loc)
+    return g
+
+
+def bending_hessian(model, x: np.ndarray) -> sp.csr_matrix:
+    """Exact Hessian of the bending energy, sparse (3n × 3n). [N/m]"""
+    if isinstance(model, QuadraticBending):
+        return model.q
+    return assemble_blocks(model.hinges, hinge_hessian_blocks(model, x), len(x))
+
+
+def hinge_hessian_blocks(model: HingeModel, x: np.ndarray) -> np.ndarray:
+    """Per-hinge Hessian blocks, shape (k, 12, 12), dof order ``3 a + c``. [N/m]
+
+    Complex-step derivative of the analytic gradient along each of the 12 local coordinates.
+    """
+    xh = x[model.hinges]
+    k = len(xh)
+    dth = dihedral_angles(x, model.hinges) - model.theta_rest
+    gth = _theta_gradient(xh)
+    h = np.empty((k, 12, 12))
+    for a in range(4):
+        for c in range(3):
+            xc = xh.astype(complex)
+            xc[:, a, c] += 1j * _CSTEP
+            dth_c = dth + 1j * _CSTEP * gth[:, a, c]  # θ(x + i s δ) to first order (exact)
+            g = _local_gradient(model, xc, dth_c, _theta_gradient(xc))
+            h[:, :, 3 * a + c] = g.imag.reshape(k, 12) / _CSTEP
+    return 0.5 * (h + np.swapaxes(h, 1, 2))

@@ -1,0 +1,416 @@
+"""Static equilibrium of a clamped triangle-mesh plate sagging under its own weight.
+
+Total energy ``E(x) = E_membrane(x) + E_bending(x) + λ Σ_i m_i g z_i`` (lumped masses
+``m_i = ρ h Σ A_t / 3``), minimised over the free vertices by Newton's method:
+
+* sparse exact Hessian (scipy.sparse, ``splu``); if the factorisation fails or the step is not
+  a descent direction, a positive shift ``μ I`` (μ grown ×10 from ``1e-3`` of the smallest
+  diagonal entry) is added — the Hessian was indefinite there;
+* backtracking (Armijo) line search on the total energy, with a round-off allowance of
+  ``1e-12 |E|`` (energy differences below that are not resolvable);
+* load continuation: the load factor λ ramps gravity from 0 (or from a warm start) to 1; a step
+  that fails is halved and retried, a step that succeeds grows the next one ×2.
+
+Convergence criterion (per load step): the Newton step is a descent step of the unshifted
+Hessian with ``max |Δx| ≤ tol · L`` (displacement increment relative to the free length), after
+which it is taken. Failure (``max_newton_iterations`` reached at a load increment below
+``min_load_step``, line search stalled, ``max_load_steps`` exhausted) raises
+:class:`physval_data.errors.ConvergenceError`.
+
+Clamp: the vertices at ``x = 0`` and a ghost row at ``x = −dx`` are fixed in their rest
+positions (clamping position and slope); the free length is exactly L from ``x = 0``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from physval_data.errors import ConvergenceError
+
+from .bending import (
+    BENDING_MODELS,
+    bending_energy,
+    bending_gradient,
+    bending_hessian,
+    hinge_model,
+    plate_rigidity,
+)
+from .membrane import (
+    membrane_energy,
+    membrane_gradient,
+    membrane_hessian_blocks,
+    membrane_model,
+)
+from .mesh import MESH_KINDS, PlateMesh, assemble_blocks, lumped_masses, plate_mesh
+
+DEFAULT_WIDTH_RATIO = 0.4125  # w/L of the paper's cantilever plates
+
+
+@dataclass(frozen=True)
+class ShellSolution:
+    """Equilibrium of the clamped plate.
+
+    Attributes
+    ----------
+    H : float
+        Vertical drop of the free edge's midpoint below the clamp (positive when sagging). [m]
+    W : float
+        Horizontal reach of the free edge's midpoint from the clamp edge. [m]
+    vertices : numpy.ndarray
+        Equilibrium positions, shape (n, 3), ghost row included. [m]
+    triangles : numpy.ndarray
+        Shape (m, 3).
+    newton_iterations : int
+        Newton iterations over all load steps (failed attempts included).
+    converged : bool
+        Always True for a returned solution (failure raises ConvergenceError).
+    n_vertices : int
+        Vertices of the mesh, ghost row included.
+    gamma : float
+        Gravito-bending parameter Γ = 12 (1 − ν²) ρ g L³ / (E h²). [-]
+    load_steps : int
+        Accepted load-continuation steps.
+    step_norm : float
+        ``max |Δx| / L`` of the last Newton step. [-]
+    residual : float
+        Final ``‖∇E‖ / ‖f_gravity‖`` on the free dofs (informative; round-off in the stiff
+        membrane forces keeps it above ~1e-8). [-]
+    bending, mesh : str
+        Bending model and mesh kind.
+    mesh_x : int
+        Mesh points along the free length.
+    seconds : float
+        Wall-clock time of the solve. [s]
+    """
+
+    H: float
+    W: float
+    vertices: np.ndarray = field(repr=False)
+    triangles: np.ndarray = field(repr=False)
+    newton_iterations: int
+    converged: bool
+    n_vertices: int
+    gamma: float = math.nan
+    load_steps: int = 0
+    step_norm: float = math.nan
+    residual: float = math.nan
+    bending: str = "grinspun"
+    mesh: str = "regular"
+    mesh_x: int = 0
+    seconds: float = 0.0
+
+
+@dataclass(frozen=True)
+class _Problem:
+    mesh: PlateMesh
+    membrane: object
+    bending: object
+    weight: np.ndarray  # m_i g, shape (n,) [N]
+    free: np.ndarray  # free dof indices into the flattened (3n) vector
+    length: float
+
+
+def gravito_bending(length, thickness, density, young_modulus, poisson_ratio, gravity):
+    """Γ = 12 (1 − ν²) ρ g L³ / (E h²) of a plate. [-]"""
+    return 12.0 * (1.0 - poisson_ratio**2) * density * gravity * length**3 / (
+        young_modulus * thickness**2
+    )
+
+
+def _build(length, width, thickness, density, young_modulus, poisson_ratio, *, mesh_x,
+           bending, mesh, gravity, seed) -> _Problem:
+    if bending not in BENDING_MODELS:
+        raise ValueError(f"unknown bending model {bending!r}; expected one of {BENDING_MODELS}")
+    if mesh not in MESH_KINDS:
+        raise ValueError(f"unknown mesh kind {mesh!r}; expected one of {MESH_KINDS}")
+    for name, v in (("length", length), ("width", width), ("thickness", thickness),
+                    ("density", density), ("young_modulus", young_modulus)):
+        if not (v > 0 and math.isfinite(v)):
+            raise ValueError(f"{name} must be positive and finite, got {v!r}")
+    if not -1.0 < poisson_ratio < 0.5:
+        raise ValueError(f"poisson_ratio must be in (-1, 0.5), got {poisson_ratio!r}")
+    pm = plate_mesh(length, width, mesh_x, mesh, seed)
+    mem = membrane_model(pm.rest, pm.triangles, thickness, young_modulus, poisson_ratio)
+    d = plate_rigidity(young_modulus, thickness, poisson_ratio)
+    ben = hinge_model(pm.rest, pm.triangles, pm.hinges, bending, d)
+    weight = gravity * lumped_masses(pm.rest, pm.triangles, density * thickness)
+    free = np.flatnonzero(np.repeat(~pm.clamped, 3))
+    return _Problem(pm, mem, ben, weight, free, length)
+
+
+def _energy(p: _Problem, x: np.ndarray, lam: float) -> float:
+    return (membrane_energy(p.membrane, x) + bending_energy(p.bending, x)
+            + lam * float(np.dot(p.weight, x[:, 2])))
+
+
+def _gradient(p: _Problem, x: np.ndarray, lam: float) -> np.ndarray:
+    g = membrane_gradient(p.membrane, x) + bending_gradient(p.bending, x)
+    g[:, 2] += lam * p.weight
+    return g.ravel()[p.free]
+
+
+def _hessian(p: _Problem, x: np.ndarray) -> sp.csc_matrix:
+    n = len(x)
+    h = assemble_blocks(p.membrane.triangles, membrane_hessian_blocks(p.membrane, x), n)
+    h = h + bending_hessian(p.bending, x)
+    return h[p.free][:, p.free].tocsc()
+
+
+def _newton_direction(h: sp.csc_matrix, g: np.ndarray):
+    """Solve ``H d = −g``, shifting H if needed. Returns (d, shifted, solve)."""
+    diag = h.diagonal()
+    mu = 0.0
+    base = 1e-3 * max(float(np.min(np.abs(diag))), 1e-300)
+    eye = sp.identity(h.shape[0], format="csc")
+    for _ in range(40):
+        try:
+            lu = spla.splu(h + mu * eye if mu else h)
+            d = -lu.solve(g)
+            if np.all(np.isfinite(d)) and float(np.dot(g, d)) < 0.0:
+                return d, mu > 0.0, lu.solve
+        except RuntimeError:  # exactly singular factor
+            pass
+        mu = base if mu == 0.0 else 10.0 * mu
+    raise ConvergenceError("discrete-shell: no descent direction even with a large Hessian shift")
+
+
+def _newton(p: _Problem, x: np.ndarray, lam: float, tol: float, max_iter: int):
+    """Minimise at fixed load. Returns (x, iterations, converged, step_norm).
+
+    Curvilinear line search ``x + α d + α² c`` with the second-order correction
+    ``c = −H⁻¹ ∇E(x + d)`` (same factorisation) when the full Newton step is rejected: a
+    linearised bending step stretches the stiff membrane at second order, and ``c`` removes
+    that stretch (the Maratos-like effect of nearly inextensible plates).
+    """
+    x = x.copy()
+    flat = x.reshape(-1)
+    e = _energy(p, x, lam)
+    step_norm = math.inf
+    for it in range(1, max_iter + 1):
+        g = _gradient(p, x, lam)
+        d, shifted, solve = _newton_direction(_hessian(p, x), g)
+        step_norm = float(np.max(np.abs(d))) / p.length
+        slope = float(np.dot(g, d))
+        allowance = 1e-12 * abs(e)
+        trial = flat.copy()
+        trial[p.free] += d
+        xt = trial.reshape(x.shape)
+        et = _energy(p, xt, lam)
+        alpha = 1.0
+        if not et <= e + 1e-4 * slope + allowance:
+            c = -solve(_gradient(p, xt, lam))
+            if not np.all(np.isfinite(c)):
+                c = np.zeros_like(d)
+            while True:
+                trial = flat.copy()
+                trial[p.free] += alpha * d + alpha**2 * c
+                xt = trial.reshape(x.shape)
+                et = _energy(p, xt, lam)
+                if et <= e + 1e-4 * alpha * slope + allowance:
+                    break
+                alpha *= 0.5
+                if alpha < 1e-10:
+                    return x, it, False, step_norm
+        x, flat, e = xt, trial, et
+        if not shifted and alpha == 1.0 and step_norm <= tol:
+            return x, it, True, step_norm
+    return x, max_iter, False, step_norm
+
+
+def _continuation(p: _Problem, x: np.ndarray, lam0: float, tol: float, max_iter: int,
+                  first_step: float, min_step: float, max_steps: int):
+    lam = lam0
+    total_iters = 0
+    steps = 0
+    step_norm = math.nan
+    if lam0 > 0.0:  # re-equilibrate a warm start at its own load first
+        x1, it, ok, step_norm = _newton(p, x, lam0, tol, max_iter)
+        total_iters += it
+        if ok:
+            x = x1
+        else:
+            x, lam = p.mesh.rest.copy(), 0.0
+    dl = min(first_step, 1.0 - lam)
+    while lam < 1.0:
+        if steps + 1 > max_steps:
+            raise ConvergenceError(
+                f"discrete-shell: load continuation needs more than {max_steps} steps "
+                f"(reached load factor {lam:.4g})")
+        target = min(1.0, lam + dl)
+        x1, it, ok, sn = _newton(p, x, target, tol, max_iter)
+        total_iters += it
+        if ok:
+            x, lam, step_norm = x1, target, sn
+            steps += 1
+            dl = min(2.0 * dl, 1.0)
+        else:
+            dl *= 0.5
+            if dl < min_step:
+                raise ConvergenceError(
+                    f"discrete-shell: Newton did not converge (tol {tol:g} on max|Δx|/L, "
+                    f"{max_iter} iterations) even with a load increment below {min_step:g}; "
+                    f"reached load factor {lam:.4g}")
+    return x, total_iters, steps, step_norm
+
+
+def _tip(pm: PlateMesh, x: np.ndarray) -> tuple[float, float]:
+    i, j, t = pm.tip
+    p = (1.0 - t) * x[i] + t * x[j]
+    return float(-p[2]), float(p[0])
+
+
+def _solution(p, x, iters, steps, step_norm, gamma, bending, mesh, mesh_x, t0) -> ShellSolution:
+    h_drop, w_reach = _tip(p.mesh, x)
+    g = _gradient(p, x, 1.0)
+    f = p.weight[~p.mesh.clamped]
+    res = float(np.linalg.norm(g) / np.linalg.norm(f))
+    return ShellSolution(h_drop, w_reach, x, p.mesh.triangles, iters, True, len(x), gamma,
+                         steps, step_norm, res, bending, mesh, mesh_x, time.perf_counter() - t0)
+
+
+def simulate_cantilever_plate(
+    length: float,
+    width: float,
+    thickness: float,
+    density: float,
+    young_modulus: float,
+    poisson_ratio: float,
+    *,
+    mesh_x: int = 40,
+    bending: str = "grinspun",
+    mesh: str = "regular",
+    gravity: float = 9.80665,
+    seed: int = 0,
+    tol: float = 1e-9,
+    max_newton_iterations: int = 50,
+    min_load_step: float = 1e-3,
+    max_load_steps: int = 200,
+    _warm: tuple[np.ndarray, float] | None = None,
+) -> ShellSolution:
+    """Static sag of a plate clamped along its edge ``x = 0``, under its own weight.
+
+    Parameters
+    ----------
+    length : float
+        Free length L. [m]
+    width : float
+        Width w. [m]
+    thickness : float
+        Thickness h. [m]
+    density : float
+        Mass density ρ. [kg/m³]
+    young_modulus : float
+        Young's modulus E. [Pa]
+    poisson_ratio : float
+        Poisson's ratio ν. [-]
+    mesh_x : int
+        Mesh points along L (``max(2, round(mesh_x w / L))`` across w).
+    bending : str
+        One of ``"grinspun"``, ``"arcsim"``, ``"arcsim-fixed"``, ``"linear"``.
+    mesh : str
+        ``"regular"`` or ``"irregular"``.
+    gravity : float
+        Gravitational acceleration g (along −z). [m/s²]
+    seed : int
+        Seed of the irregular mesh.
+    tol : float
+        Newton stops when ``max |Δx| ≤ tol L`` for a full, unshifted step. [-]
+    max_newton_iterations : int
+        Newton iterations allowed per load step.
+    min_load_step : float
+        Smallest load-factor increment before giving up. [-]
+    max_load_steps : int
+        Accepted load steps allowed.
+
+    Returns
+    -------
+    ShellSolution
+
+    Raises
+    ------
+    ConvergenceError
+        If the static solve does not converge.
+    """
+    t0 = time.perf_counter()
+    p = _build(length, width, thickness, density, young_modulus, poisson_ratio, mesh_x=mesh_x,
+               bending=bending, mesh=mesh, gravity=gravity, seed=seed)
+    gamma = gravito_bending(length, thickness, density, young_modulus, poisson_ratio, gravity)
+    if _warm is not None:
+        x0, lam0 = _warm
+    else:
+        x0, lam0 = p.mesh.rest.copy(), 0.0
+    first = min(1.0, 4.0 / max(gamma * (1.0 - lam0), 1e-300))
+    x, iters, steps, sn = _continuation(p, x0, lam0, tol, max_newton_iterations, first,
+                                        min_load_step, max_load_steps)
+    return _solution(p, x, iters, steps, sn, gamma, bending, mesh, mesh_x, t0)
+
+
+def simulate_cantilever_plate_sweep(
+    lengths: Sequence[float],
+    width: float | Sequence[float] | None,
+    thickness: float,
+    density: float,
+    young_modulus: float,
+    poisson_ratio: float,
+    **kw,
+) -> list[ShellSolution]:
+    """Solve a series of lengths, warm-starting each from the previous (shorter) one.
+
+    Parameters
+    ----------
+    lengths : sequence of float
+        Free lengths. [m]
+    width : float, sequence of float, or None
+        One width for all, one per length, or None for ``0.4125 L`` (the paper's w/L). [m]
+    thickness, density, young_modulus, poisson_ratio : float
+        As in :func:`simulate_cantilever_plate`.
+    **kw
+        Keyword arguments of :func:`simulate_cantilever_plate`.
+
+    Returns
+    -------
+    list of ShellSolution
+        In the order of ``lengths``. A warm start (the previous solution's displacement scaled
+        by the length ratio, at the previous load factor Γ_prev/Γ) is used when the mesh
+        topology is the same; otherwise the solve starts flat.
+    """
+    lengths = [float(v) for v in lengths]
+    if width is None:
+        widths = [DEFAULT_WIDTH_RATIO * v for v in lengths]
+    elif np.ndim(width) == 0:
+        widths = [float(width)] * len(lengths)
+    else:
+        widths = [float(v) for v in width]
+        if len(widths) != len(lengths):
+            raise ValueError("width must be a scalar or have one value per length")
+    order = np.argsort(lengths, kind="stable")
+    out: list[ShellSolution | None] = [None] * len(lengths)
+    prev = None  # (solution, length, rest, gamma)
+    g = kw.get("gravity", 9.80665)
+    for k in order:
+        length, w = lengths[k], widths[k]
+        warm = None
+        if prev is not None:
+            sol_p, len_p, rest_p, gam_p = prev
+            pm = plate_mesh(length, w, kw.get("mesh_x", 40), kw.get("mesh", "regular"),
+                            kw.get("seed", 0))
+            if pm.triangles.shape == sol_p.triangles.shape and np.array_equal(
+                pm.triangles, sol_p.triangles
+            ):
+                gam = gravito_bending(length, thickness, density, young_modulus,
+                                      poisson_ratio, g)
+                x0 = pm.rest + (sol_p.vertices - rest_p) * (length / len_p)
+                warm = (x0, min(1.0, gam_p / gam))
+        sol = simulate_cantilever_plate(length, w, thickness, density, young_modulus,
+                                        poisson_ratio, _warm=warm, **kw)
+        rest = plate_mesh(length, w, sol.mesh_x, sol.mesh, kw.get("seed", 0)).rest
+        prev = (sol, length, rest, sol.gamma)
+        out[k] = sol
+    return [s for s in out if s is not None]
