@@ -43,9 +43,7 @@ def bvp_master_curve(gammas: np.ndarray, tol: float = 1e-10) -> tuple[np.ndarray
     for i, gamma in enumerate(gammas):
 
         def rhs(s, y, gamma=gamma):
-            return np.vstack(
-                [y[1], -gamma * (1.0 - s) * np.cos(y[0]), np.cos(y[0]), np.sin(y[0])]
-            )
+            return np.vstack([y[1], -gamma * (1.0 - s) * np.cos(y[0]), np.cos(y[0]), np.sin(y[0])])
 
         def bc(ya, yb):
             return np.array([ya[0], yb[1], ya[2], ya[3]])

@@ -163,8 +163,20 @@ def cmd_score(args: argparse.Namespace) -> int:
     """Grade stored simulated datasets (or an outside code's results) against campaigns."""
     from physval_data.scoring import score_protocol
 
-    rows = score_protocol(_store(args), args.protocol, campaign=args.campaign,
-                          solver=args.solver)
+    if args.results:
+        from physval_data.outside import score_outside
+
+        if not args.name:
+            raise PhysvalError("--results needs --name NAME (the outside code's name)")
+        info = {k: v for k, v in (("parameters", args.parameters), ("time", args.time),
+                                  ("adaptive", args.adaptive)) if v}
+        rows = score_outside(_store(args), args.protocol, Path(args.results), args.name,
+                             _variant(args.variant), info)
+    else:
+        if args.name or args.variant:
+            raise PhysvalError("--name and --variant go with --results")
+        rows = score_protocol(_store(args), args.protocol, campaign=args.campaign,
+                              solver=args.solver)
     if args.json:
         _print_json(rows)
     else:
@@ -173,6 +185,82 @@ def cmd_score(args: argparse.Namespace) -> int:
             print(f"{r['solver']:<22} {json.dumps(r['variant']):<40} campaign {r['campaign']}:"
                   f" {r['grade']:<4} (pass {p['pass']:.2f}, OK {p['OK']:.2f},"
                   f" fail {p['fail']:.2f}) max|E|/u_val = {r['max_abs_E_over_uval']:.2f}")
+    return 0
+
+
+def cmd_protocol(args: argparse.Namespace) -> int:
+    """Protocol utilities: export the sweep an outside code must run."""
+    from physval_data.outside import export_inputs
+
+    if not args.export_inputs:
+        raise PhysvalError("nothing to do: give --export-inputs DIR")
+    for path in export_inputs(_store(args), args.protocol, Path(args.export_inputs)):
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """The main job: ingest the bundled campaigns, run every built-in solver variant, score,
+    study convergence, and write the report."""
+    from physval_data.pipeline import run_pipeline
+    from physval_data.report.build import build_report
+
+    store = _store(args)
+    result = run_pipeline(store, Path(args.experiments), jobs=args.jobs,
+                          scheduler=args.scheduler, progress=not args.quiet)
+    for problem in result.problems:
+        print(f"error: {problem}", file=sys.stderr)
+    written = build_report(store, Path(args.out))
+    print(f"ingested {len(result.ingested)} campaign(s); simulated {result.simulated} sweep(s),"
+          f" reused {result.reused}; {len(result.scores)} grade(s);"
+          f" wrote {len(written)} file(s) to {args.out}")
+    return 2 if result.problems else 0
+
+
+def cmd_figures(args: argparse.Namespace) -> int:
+    """Plot every stored cantilever grade: one figure per campaign, one panel per variant."""
+    from physval_data.report.figures import cantilever_figure
+
+    if args.protocol != "cantilever":
+        raise PhysvalError(f"no figures for {args.protocol} yet")
+    store = _store(args)
+    out = Path(args.out)
+    for measured in store.entries(protocol="cantilever", kind="measured"):
+        scores = [e for e in store.entries(protocol="cantilever", kind="score")
+                  if e.parents and e.parents[0] == measured.id]
+        panels = [(store.get(e.parents[1]), store.get(e.id)) for e in scores]
+        written = cantilever_figure(store.get(measured.id), panels,
+                                    out / f"cantilever-dataset{measured.id:04d}",
+                                    title=f"{measured.title} v{measured.version}")
+        for path in written:
+            print(f"wrote {path}")
+    return 0
+
+
+def cmd_convergence(args: argparse.Namespace) -> int:
+    """Convergence study of a solver against the master curve; optional figure."""
+    from physval_data.convergence import convergence_study
+    from physval_data.registry import registry
+
+    solver = registry().get(args.solver)
+    resolutions = [int(n) for n in args.resolutions.split(",")]
+    study = convergence_study(solver, resolutions, variant=_variant(args.variant))
+    rows = [{"resolution": int(n), "max_error": float(e), "observed_order": float(o)}
+            for n, e, o in zip(study["resolution"].values, study["max_error"].values,
+                               study["observed_order"].values, strict=True)]
+    if args.plot:
+        from physval_data.report.figures import convergence_figure
+
+        convergence_figure([study], Path(args.plot))
+    if args.json:
+        _print_json({"solver": solver.name, "coarsest_passing": study.attrs["coarsest_passing"],
+                     "tolerance": study.attrs["tolerance"], "rows": rows})
+    else:
+        for r in rows:
+            print(f"{solver.resolution}={r['resolution']:<6} max error {r['max_error']:.3e}"
+                  f"  order {r['observed_order']:.2f}")
+        print(f"coarsest passing (max error <= {study.attrs['tolerance']:g}):"
+              f" {study.attrs['coarsest_passing']}")
     return 0
 
 
@@ -228,12 +316,47 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("score", help="grade simulated datasets against campaigns")
+    p = sub.add_parser("score", help="grade simulated datasets (or an outside code's results)")
     p.add_argument("protocol", choices=PROTOCOLS)
     p.add_argument("--campaign", type=int)
     p.add_argument("--solver")
+    p.add_argument("--results", help="an outside code's results CSV (units in brackets)")
+    p.add_argument("--name", help="the outside code's name, with --results")
+    p.add_argument("--variant", action="append", metavar="KEY=VALUE",
+                   help="variant parameters of the outside run, with --results")
+    p.add_argument("--parameters", choices=("dimensional", "dimensionless"),
+                   help="how the outside code takes parameters (code-configurations table)")
+    p.add_argument("--time", choices=("static", "dynamic"), help="static or dynamic solve")
+    p.add_argument("--adaptive", choices=("yes", "no"), help="adaptive grid or mesh")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_score)
+
+    p = sub.add_parser("protocol", help="export the sweep an outside code must run")
+    p.add_argument("protocol", choices=PROTOCOLS)
+    p.add_argument("--export-inputs", metavar="DIR")
+    p.set_defaults(func=cmd_protocol)
+
+    p = sub.add_parser("report", help="the main job: ingest, simulate, score, write reports/")
+    p.add_argument("--out", default="reports")
+    p.add_argument("--experiments", default="experiments")
+    p.add_argument("--jobs", type=int, default=1, help="dask.distributed worker processes")
+    p.add_argument("--scheduler", help="address of an existing dask.distributed scheduler")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("figures", help="plot stored grades (PNG and PDF)")
+    p.add_argument("protocol", choices=PROTOCOLS)
+    p.add_argument("--out", default="reports/figures")
+    p.set_defaults(func=cmd_figures)
+
+    p = sub.add_parser("convergence", help="convergence study of a solver (cantilever)")
+    p.add_argument("protocol", choices=("cantilever",))
+    p.add_argument("--solver", required=True)
+    p.add_argument("--resolutions", default="5,10,20,40,80")
+    p.add_argument("--variant", action="append", metavar="KEY=VALUE")
+    p.add_argument("--plot", help="write a convergence figure (path without suffix)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_convergence)
     return parser
 
 

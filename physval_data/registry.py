@@ -105,6 +105,12 @@ class Solver:
                     out.append(candidate)
         return out
 
+    def applicable(self, protocol: str, inputs: pd.DataFrame) -> pd.Series:
+        """Which cases this solver can simulate at all (default: every case). Points it cannot
+        (a plate code given a circular rod) are marked not applicable and left out of grades,
+        which is different from a case that did not converge."""
+        return pd.Series(True, index=inputs.index)
+
     def run(self, protocol: str, inputs: pd.DataFrame, **variant: Any) -> xr.Dataset:
         """Simulate every case of ``inputs``; return the simulated dataset."""
         raise NotImplementedError

@@ -95,6 +95,12 @@ def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.D
     name = module.SCORED_OBSERVABLE
     if simulated.sizes["point"] != measured.sizes["point"]:
         raise PhysvalError("simulated and measured datasets are not on the same points")
+    if "applicable" in simulated:
+        keep = simulated["applicable"].to_numpy().astype(bool)
+        if not keep.any():
+            raise PhysvalError(f"solver {simulated.attrs.get('solver')} applies to no point")
+        measured = measured.isel(point=keep)
+        simulated = simulated.isel(point=keep)
     D = measured[name].to_numpy().astype(float)
     S = simulated[name].to_numpy().astype(float)
     u_D = measured[f"{name}_sd"].to_numpy().astype(float)

@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import hashlib
 import json
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pandas as pd
 import xarray as xr
 
 import physval_data
@@ -48,6 +50,53 @@ def numerical_uncertainty(solver: Solver, protocol: str, inputs, variant: dict[s
             for name in observables}
 
 
+@dataclass(frozen=True)
+class SimulationTask:
+    """One solver variant on one measured dataset: everything a worker needs (picklable)."""
+
+    measured_id: int
+    campaign_id: int | None
+    protocol: str
+    solver: str
+    variant: dict[str, Any]
+    inputs: pd.DataFrame
+    digest: str
+
+
+def plan_simulation(store: Store, measured: Entry, solver: Solver,
+                    variant: dict[str, Any]) -> SimulationTask | int:
+    """The task to run, or the id of the stored result with identical inputs (reuse)."""
+    variant = solver.resolve_variant(variant)
+    inputs = PROTOCOL_MODULES[measured.protocol].sweep_inputs(store.get(measured.id))
+    digest = input_digest(inputs, solver, variant)
+    found = store.find("simulated", measured.protocol, solver.name, variant, digest,
+                       [measured.id])
+    if found is not None:
+        return found.id
+    return SimulationTask(measured.id, measured.campaign_id, measured.protocol, solver.name,
+                          variant, inputs, digest)
+
+
+def compute_simulation(task: SimulationTask) -> xr.Dataset:
+    """Run a task (in this process or on a dask worker): the simulated dataset with u_num."""
+    solver = registry().get(task.solver)
+    simulated = solver.run(task.protocol, task.inputs, **task.variant)
+    for name, unum in numerical_uncertainty(solver, task.protocol, task.inputs, task.variant,
+                                            simulated).items():
+        simulated[f"{name}_unum"] = ("point", unum, {
+            "units": "1", "long_name": f"numerical uncertainty of {name} (Richardson)"})
+    simulated.attrs["measured_dataset"] = int(task.measured_id)
+    simulated.attrs["physval_version"] = physval_data.__version__
+    return simulated
+
+
+def store_simulation(store: Store, task: SimulationTask, simulated: xr.Dataset) -> int:
+    """Put a computed simulation into the store (the client side of a sweep)."""
+    return store.put_result(simulated, "simulated", campaign_id=task.campaign_id,
+                            solver=task.solver, variant=task.variant, input_digest=task.digest,
+                            parents=[task.measured_id]).id
+
+
 def simulate_entry(store: Store, measured: Entry, solver: Solver,
                    variant: dict[str, Any]) -> tuple[int, bool]:
     """Simulate one measured dataset with one solver variant (reusing a stored result).
@@ -59,25 +108,10 @@ def simulate_entry(store: Store, measured: Entry, solver: Solver,
     created : bool
         False when an identical stored result was reused.
     """
-    protocol = measured.protocol
-    variant = solver.resolve_variant(variant)
-    ds = store.get(measured.id)
-    inputs = PROTOCOL_MODULES[protocol].sweep_inputs(ds)
-    digest = input_digest(inputs, solver, variant)
-    found = store.find("simulated", protocol, solver.name, variant, digest, [measured.id])
-    if found is not None:
-        return found.id, False
-    simulated = solver.run(protocol, inputs, **variant)
-    for name, unum in numerical_uncertainty(solver, protocol, inputs, variant,
-                                            simulated).items():
-        simulated[f"{name}_unum"] = ("point", unum, {
-            "units": "1", "long_name": f"numerical uncertainty of {name} (Richardson)"})
-    simulated.attrs["measured_dataset"] = int(measured.id)
-    simulated.attrs["physval_version"] = physval_data.__version__
-    put = store.put_result(simulated, "simulated", campaign_id=measured.campaign_id,
-                           solver=solver.name, variant=variant, input_digest=digest,
-                           parents=[measured.id])
-    return put.id, put.created
+    task = plan_simulation(store, measured, solver, variant)
+    if isinstance(task, int):
+        return task, False
+    return store_simulation(store, task, compute_simulation(task)), True
 
 
 def measured_entries(store: Store, protocol: str, campaign: int | None = None) -> list[Entry]:

@@ -2,7 +2,8 @@
 
 Layout of a store directory (``$PHYSVAL_STORE``, default ``./physval-store``)::
 
-    catalog.sqlite        campaigns, samples, datasets (kind measured | simulated | score)
+    catalog.sqlite        campaigns, samples, datasets (kind measured | simulated | score |
+                          convergence)
     datasets/<kind>-<id>.nc
     tmp/                  files being written (never read)
 
@@ -31,7 +32,7 @@ import xarray as xr
 
 from physval_data.errors import StoreError
 
-KINDS = ("measured", "simulated", "score")
+KINDS = ("measured", "simulated", "score", "convergence")
 DEFAULT_STORE = "physval-store"
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS campaigns (
@@ -54,7 +55,7 @@ CREATE TABLE IF NOT EXISTS samples (
 );
 CREATE TABLE IF NOT EXISTS datasets (
     id INTEGER PRIMARY KEY,
-    kind TEXT NOT NULL CHECK (kind IN ('measured', 'simulated', 'score')),
+    kind TEXT NOT NULL CHECK (kind IN ('measured', 'simulated', 'score', 'convergence')),
     protocol TEXT NOT NULL,
     campaign_id INTEGER REFERENCES campaigns(id),
     solver TEXT,

@@ -133,6 +133,7 @@ def sweep_inputs(measured: xr.Dataset) -> pd.DataFrame:
 def simulated_dataset(
     inputs: pd.DataFrame, H: np.ndarray, W: np.ndarray, converged: np.ndarray,
     solver: str, variant: dict, messages: list[str] | None = None,
+    applicable: np.ndarray | None = None,
 ) -> xr.Dataset:
     """A simulated cantilever dataset on the measured ``point`` grid.
 
@@ -150,6 +151,8 @@ def simulated_dataset(
         Variant parameters the solver ran with.
     messages : list of str, optional
         Why cases did not converge.
+    applicable : array of bool, optional
+        Cases the solver can simulate at all (default all); the others are left out of grades.
 
     Returns
     -------
@@ -170,15 +173,26 @@ def simulated_dataset(
     ds["W_over_L"] = ("point", W / length, {"units": "1"})
     with np.errstate(divide="ignore", invalid="ignore"):
         ds["H_over_W"] = ("point", H / W, {"units": "1"})
-    ds["converged"] = ("point", np.asarray(converged, dtype=np.int8),
+    applicable = np.ones(len(length), bool) if applicable is None else np.asarray(applicable)
+    ds["converged"] = ("point", np.asarray(converged & applicable, dtype=np.int8),
                        {"long_name": "1 where the solver converged"})
+    ds["applicable"] = ("point", applicable.astype(np.int8),
+                        {"long_name": "1 where the solver can simulate the case at all"})
     ds.attrs.update({
         "protocol": NAME, "kind": "simulated", "solver": solver,
         "variant": ",".join(f"{k}={v}" for k, v in variant.items()),
-        "all_converged": int(np.all(converged)),
+        "all_converged": int(np.all(np.asarray(converged)[applicable])),
         "convergence_messages": "; ".join(messages or []) or "none",
     })
     return ds
+
+
+def expand(mask, values: np.ndarray, fill) -> np.ndarray:
+    """Values computed on the rows where ``mask`` holds, spread back to every row."""
+    mask = np.asarray(mask, dtype=bool)
+    out = np.full(mask.shape, fill, dtype=np.asarray(values).dtype)
+    out[mask] = values
+    return out
 
 
 SCORED_OBSERVABLE = "H_over_W"

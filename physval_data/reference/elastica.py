@@ -28,16 +28,22 @@ so a rigid rod gives ``W/L = cos α`` whatever ``δ``.
 
 Method
 ------
-Chebyshev spectral collocation on ``N + 1 = 41`` Gauss–Lobatto nodes of ``x ∈ [−1, 1]``, mapped
-to ``σ = expm1(β u) / expm1(β)``, ``u = (1 + x) / 2``, which clusters nodes in the boundary
-layer of width ``Γ_e^(−1/2)`` at the clamp (``β = max(0, ln(√Γ_e / 4))``). The nonlinear
-collocation system of every point is solved by a damped Newton iteration, all points at once
-(stacked Jacobians, :func:`numpy.linalg.solve`), from an initial guess that is the first-order
-small-Γ solution for ``Γ_e < 3`` and a WKB-stretched pendulum boundary layer (the hanging
-shape) above. The integrals use Clenshaw–Curtis quadrature in the mapped coordinate. Γ = 0 is
-the closed-form circular arc. With this resolution the discretisation error of ``H/L`` and
-``W/L`` is below 1e-11 over ``Γ ∈ [1e−3, 4e5]`` (convergence in ``N`` is exponential; see the
-tests).
+Chebyshev spectral collocation on Gauss–Lobatto nodes of ``x ∈ [−1, 1]``, mapped to
+``σ = expm1(β u) / expm1(β)``, ``u = (1 + x) / 2``, which clusters nodes in the boundary layer of
+width ``Γ_e^(−1/2)`` at the clamp (``β = max(0, ln(√Γ_e / 4))``). The nonlinear collocation
+system of every point is solved by a damped Newton iteration, all points at once (stacked
+Jacobians, :func:`numpy.linalg.solve`), from an initial guess that is the first-order small-Γ
+solution for ``Γ_e < 3`` and a WKB-stretched pendulum boundary layer (the hanging shape) above;
+points where Newton fails are continued in Γ_e from the unloaded arc. The degree starts at 40
+and is raised (64, 96, 144, 216) for the points whose last Chebyshev coefficients of θ exceed
+1e-9 (in practice: large Γ with rest curvature, whose free end has an Airy layer of width
+``Γ_e^(−1/3)``). The integrals use Clenshaw–Curtis quadrature in the mapped coordinate. Γ = 0 is
+the closed-form circular arc. Convergence in the degree is exponential; at degree 40 the
+master-curve H/L and W/L agree with a degree-128 solve to ~1e-13 over Γ ∈ [1e−3, 1e5].
+
+Where several equilibria coexist (rods tilted and curled strongly upward, which can snap), the
+one returned is the one Newton reaches; its stability is not checked. For |α| ≤ 0.3, |k̄| ≤ 1,
+c ≤ 0.1 the direct Newton and the continuation from Γ = 0 were checked to agree.
 """
 
 from __future__ import annotations

@@ -48,7 +48,7 @@ import scipy.sparse as sp
 
 from .mesh import assemble_blocks
 
-BENDING_MODELS = ("grinspun", "arcsim", "arcsim-fixed", "linear")
+BENDING_MODELS = ("grinspun", "grinspun-heights", "arcsim", "arcsim-fixed", "linear")
 
 _CSTEP = 1e-30  # complex step [m]; any tiny value works (no cancellation)
 
@@ -77,9 +77,13 @@ class HingeModel:
 
 @dataclass(frozen=True)
 class QuadraticBending:
-    """Quadratic bending ``½ xᵀ Q x`` (``Q`` sparse, 3n × 3n, [N/m])."""
+    """Quadratic bending ``½ uᵀ Q u``, ``u = x − x̄`` (``Q`` sparse, 3n × 3n, [N/m]).
+
+    ``Q x̄ = 0`` for a flat rest state, so this equals ``½ xᵀ Q x`` but has no round-off at rest.
+    """
 
     q: sp.csr_matrix
+    rest: np.ndarray
 
 
 def plate_rigidity(young_modulus: float, thickness: float, poisson_ratio: float) -> float:
@@ -179,10 +183,15 @@ def hinge_model(
     le2 = np.einsum("ij,ij->i", e, e)
     k_b = 0.5 * rigidity
     if kind == "linear":
-        return QuadraticBending(_quadratic_q(rest, hinges, 2.0 * k_b * 3.0 / area))
+        return QuadraticBending(_quadratic_q(rest, hinges, 2.0 * k_b * 3.0 / area), rest.copy())
     theta_rest = dihedral_angles(rest, hinges)
     if kind == "grinspun":
         return HingeModel(hinges, k_b * 3.0 * le2 / area, theta_rest, False)
+    if kind == "grinspun-heights":
+        # The supplementary's "equivalent" coefficient L / ((h1 + h2) / 2) = L^2 / A, which is
+        # in fact 3x smaller than eq. (1)'s 3 L^2 / A; on a regular mesh it matches the
+        # continuum cylinder energy 1/2 D kappa^2 exactly with k_B = D / 2.
+        return HingeModel(hinges, k_b * le2 / area, theta_rest, False)
     if kind == "arcsim":
         k_e = rigidity  # Arcsim material input "D diag(1, 1, 1)"
         return HingeModel(hinges, 0.5 * k_e / (4.0 * area), theta_rest, True)
@@ -216,7 +225,7 @@ def bending_energy(model, x: np.ndarray) -> float:
         Positions, shape (n, 3). [m]
     """
     if isinstance(model, QuadraticBending):
-        v = x.ravel()
+        v = (x - model.rest).ravel()
         return float(0.5 * v @ (model.q @ v))
     dth = dihedral_angles(x, model.hinges) - model.theta_rest
     w = model.coef * dth**2
@@ -229,7 +238,7 @@ def bending_energy(model, x: np.ndarray) -> float:
 def bending_gradient(model, x: np.ndarray) -> np.ndarray:
     """Gradient of the bending energy, shape (n, 3). [N]"""
     if isinstance(model, QuadraticBending):
-        return (model.q @ x.ravel()).reshape(x.shape)
+        return (model.q @ (x - model.rest).ravel()).reshape(x.shape)
     xh = x[model.hinges]
     dth = dihedral_angles(x, model.hinges) - model.theta_rest
     g_loc = _local_gradient(model, xh, dth, _theta_gradient(xh))

@@ -11,6 +11,10 @@ Total energy ``E(x) = E_membrane(x) + E_bending(x) + λ Σ_i m_i g z_i`` (lumped
 * load continuation: the load factor λ ramps gravity from 0 (or from a warm start) to 1; a step
   that fails is halved and retried, a step that succeeds grows the next one ×2.
 
+Start: the isometric elastica predictor (:mod:`.predictor`) at full load; only if Newton fails
+from there does the solve fall back to load continuation from the flat plate (slow: a flat
+start makes Newton crawl, see the predictor's docstring).
+
 Convergence criterion (per load step): the Newton step is a descent step of the unshifted
 Hessian with ``max |Δx| ≤ tol · L`` (displacement increment relative to the free length), after
 which it is taken. Failure (``max_newton_iterations`` reached at a load increment below
@@ -49,6 +53,7 @@ from .membrane import (
     membrane_model,
 )
 from .mesh import MESH_KINDS, PlateMesh, assemble_blocks, lumped_masses, plate_mesh
+from .predictor import cylinder_stiffness_ratio, elastica_guess
 
 DEFAULT_WIDTH_RATIO = 0.4125  # w/L of the paper's cantilever plates
 
@@ -115,6 +120,7 @@ class _Problem:
     weight: np.ndarray  # m_i g, shape (n,) [N]
     free: np.ndarray  # free dof indices into the flattened (3n) vector
     length: float
+    rigidity: float  # D [N m]
 
 
 def gravito_bending(length, thickness, density, young_modulus, poisson_ratio, gravity):
@@ -142,7 +148,7 @@ def _build(length, width, thickness, density, young_modulus, poisson_ratio, *, m
     ben = hinge_model(pm.rest, pm.triangles, pm.hinges, bending, d)
     weight = gravity * lumped_masses(pm.rest, pm.triangles, density * thickness)
     free = np.flatnonzero(np.repeat(~pm.clamped, 3))
-    return _Problem(pm, mem, ben, weight, free, length)
+    return _Problem(pm, mem, ben, weight, free, length, d)
 
 
 def _energy(p: _Problem, x: np.ndarray, lam: float) -> float:
@@ -182,42 +188,28 @@ def _newton_direction(h: sp.csc_matrix, g: np.ndarray):
 
 
 def _newton(p: _Problem, x: np.ndarray, lam: float, tol: float, max_iter: int):
-    """Minimise at fixed load. Returns (x, iterations, converged, step_norm).
-
-    Curvilinear line search ``x + α d + α² c`` with the second-order correction
-    ``c = −H⁻¹ ∇E(x + d)`` (same factorisation) when the full Newton step is rejected: a
-    linearised bending step stretches the stiff membrane at second order, and ``c`` removes
-    that stretch (the Maratos-like effect of nearly inextensible plates).
-    """
+    """Minimise at fixed load. Returns (x, iterations, converged, step_norm)."""
     x = x.copy()
     flat = x.reshape(-1)
     e = _energy(p, x, lam)
     step_norm = math.inf
     for it in range(1, max_iter + 1):
         g = _gradient(p, x, lam)
-        d, shifted, solve = _newton_direction(_hessian(p, x), g)
+        d, shifted, _ = _newton_direction(_hessian(p, x), g)
         step_norm = float(np.max(np.abs(d))) / p.length
         slope = float(np.dot(g, d))
         allowance = 1e-12 * abs(e)
-        trial = flat.copy()
-        trial[p.free] += d
-        xt = trial.reshape(x.shape)
-        et = _energy(p, xt, lam)
         alpha = 1.0
-        if not et <= e + 1e-4 * slope + allowance:
-            c = -solve(_gradient(p, xt, lam))
-            if not np.all(np.isfinite(c)):
-                c = np.zeros_like(d)
-            while True:
-                trial = flat.copy()
-                trial[p.free] += alpha * d + alpha**2 * c
-                xt = trial.reshape(x.shape)
-                et = _energy(p, xt, lam)
-                if et <= e + 1e-4 * alpha * slope + allowance:
-                    break
-                alpha *= 0.5
-                if alpha < 1e-10:
-                    return x, it, False, step_norm
+        while True:
+            trial = flat.copy()
+            trial[p.free] += alpha * d
+            xt = trial.reshape(x.shape)
+            et = _energy(p, xt, lam)
+            if et <= e + 1e-4 * alpha * slope + allowance:
+                break
+            alpha *= 0.5
+            if alpha < 1e-10:
+                return x, it, False, step_norm
         x, flat, e = xt, trial, et
         if not shifted and alpha == 1.0 and step_norm <= tol:
             return x, it, True, step_norm
@@ -230,13 +222,6 @@ def _continuation(p: _Problem, x: np.ndarray, lam0: float, tol: float, max_iter:
     total_iters = 0
     steps = 0
     step_norm = math.nan
-    if lam0 > 0.0:  # re-equilibrate a warm start at its own load first
-        x1, it, ok, step_norm = _newton(p, x, lam0, tol, max_iter)
-        total_iters += it
-        if ok:
-            x = x1
-        else:
-            x, lam = p.mesh.rest.copy(), 0.0
     dl = min(first_step, 1.0 - lam)
     while lam < 1.0:
         if steps + 1 > max_steps:
@@ -292,7 +277,7 @@ def simulate_cantilever_plate(
     max_newton_iterations: int = 50,
     min_load_step: float = 1e-3,
     max_load_steps: int = 200,
-    _warm: tuple[np.ndarray, float] | None = None,
+    _warm: np.ndarray | None = None,
 ) -> ShellSolution:
     """Static sag of a plate clamped along its edge ``x = 0``, under its own weight.
 
@@ -323,7 +308,7 @@ def simulate_cantilever_plate(
     tol : float
         Newton stops when ``max |Δx| ≤ tol L`` for a full, unshifted step. [-]
     max_newton_iterations : int
-        Newton iterations allowed per load step.
+        Newton iterations allowed per load step (four times that from the predictor).
     min_load_step : float
         Smallest load-factor increment before giving up. [-]
     max_load_steps : int
@@ -342,13 +327,22 @@ def simulate_cantilever_plate(
     p = _build(length, width, thickness, density, young_modulus, poisson_ratio, mesh_x=mesh_x,
                bending=bending, mesh=mesh, gravity=gravity, seed=seed)
     gamma = gravito_bending(length, thickness, density, young_modulus, poisson_ratio, gravity)
+    iters = 0
     if _warm is not None:
-        x0, lam0 = _warm
-    else:
-        x0, lam0 = p.mesh.rest.copy(), 0.0
-    first = min(1.0, 4.0 / max(gamma * (1.0 - lam0), 1e-300))
-    x, iters, steps, sn = _continuation(p, x0, lam0, tol, max_newton_iterations, first,
-                                        min_load_step, max_load_steps)
+        x0, lam0 = _warm, 1.0
+    else:  # isometric elastica predictor at the mesh's effective stiffness, full load
+        ratio = cylinder_stiffness_ratio(p.mesh.rest, p.bending, p.rigidity)
+        x0, lam0 = elastica_guess(p.mesh.rest, length, gamma / ratio), 1.0
+    x, it, ok, sn = _newton(p, x0, lam0, tol, 4 * max_newton_iterations)  # predictor: 4x budget
+    iters += it
+    if ok and lam0 == 1.0:
+        steps = 1
+    else:  # fall back: load continuation from the flat plate
+        first = min(1.0, 4.0 / max(gamma, 1e-300))
+        x, it, steps, sn = _continuation(p, p.mesh.rest.copy(), 0.0, tol,
+                                         max_newton_iterations, first, min_load_step,
+                                         max_load_steps)
+        iters += it
     return _solution(p, x, iters, steps, sn, gamma, bending, mesh, mesh_x, t0)
 
 
@@ -406,8 +400,8 @@ def simulate_cantilever_plate_sweep(
             ):
                 gam = gravito_bending(length, thickness, density, young_modulus,
                                       poisson_ratio, g)
-                x0 = pm.rest + (sol_p.vertices - rest_p) * (length / len_p)
-                warm = (x0, min(1.0, gam_p / gam))
+                if gam_p / gam > 0.9:  # close enough for Newton at full load
+                    warm = pm.rest + (sol_p.vertices - rest_p) * (length / len_p)
         sol = simulate_cantilever_plate(length, w, thickness, density, young_modulus,
                                         poisson_ratio, _warm=warm, **kw)
         rest = plate_mesh(length, w, sol.mesh_x, sol.mesh, kw.get("seed", 0)).rest

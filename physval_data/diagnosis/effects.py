@@ -1,0 +1,412 @@
+"""Catalogue of named physical effects a cantilever model may have left out, and the data model.
+
+Each :class:`Effect` is a one-parameter extension of the reference elastica
+(:func:`physval_data.reference.elastica.solve_cantilever`) with a physical prior range. The
+parameter is fitted in an *internal* coordinate (chosen so that the model is smooth and the
+"no effect" value lies inside the range) and reported in physical units:
+
+=====================  ===================  ====================================================
+effect                 reported [units]     internal coordinate, model change
+=====================  ===================  ====================================================
+``natural_curvature``  κ̄ [1/m]              κ̄; rest curvature k̄ = κ̄ L (positive curls up)
+``clamp_angle``        α [rad]              α; clamp tilted upward by α
+``clamp_compliance``   k [N m/rad/m]        ψ = 1/k; c = (B/w) ψ / L, w the width (diameter of
+                                            circular rods)
+``rigidity_scale``     s [-]                ln s; Γ → Γ / s (B_true = s B_nominal)
+``length_offset``      ΔL [m]               ΔL; δ = ΔL / L, W still read from the clamp edge
+=====================  ===================  ====================================================
+
+All effects are shared by every sample of a campaign (one clamp, one sheet, one stated modulus
+scale). New effects (other protocols: ``imperfection``, ``intrinsic_torsion``,
+``friction_coefficient``) are added as further entries of a protocol's catalogue.
+
+The data model, :class:`CantileverData`, is what the fit sees: per point the observed H/L and
+W/L with reading sds, the length sd, the nominal Γ, and per sample the prior sd of a free log-Γ
+factor (the material nuisance) and the bending rigidity per unit width.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+
+__all__ = [
+    "CANTILEVER_EFFECTS",
+    "CantileverData",
+    "Effect",
+    "data_from_measured",
+    "data_from_simulated",
+    "model_inputs",
+]
+
+
+@dataclass(frozen=True)
+class CantileverData:
+    """What a cantilever diagnosis fits: observations, noise model and sample properties.
+
+    Attributes
+    ----------
+    samples : tuple of str
+        Sample identifiers, in the order of the per-sample arrays.
+    sample_index : numpy.ndarray
+        Index into ``samples`` of each point, shape (N,). [-]
+    length : numpy.ndarray
+        Measured free length per point. [m]
+    gamma : numpy.ndarray
+        Nominal Γ per point (stated material values, measured length). [-]
+    rest_curvature : numpy.ndarray
+        Stated natural curvature times length per point (baseline of the reference). [-]
+    y : numpy.ndarray
+        Observed H/L and W/L, shape (N, 2). [-]
+    y_sd : numpy.ndarray
+        Reading standard deviation of H/L and W/L (without the length part), shape (N, 2). [-]
+    rel_length_sd : numpy.ndarray
+        σ_L / L per point (enters both observables and Γ, correlated). [-]
+    eta_sd : numpy.ndarray
+        Prior sd of the log-Γ factor of each sample from its material sds (0: no nuisance). [-]
+    rigidity_per_width : numpy.ndarray
+        Nominal bending rigidity over width (over diameter for circular rods) per sample; NaN
+        when unknown. [N m]
+    width_label : tuple of str
+        ``"width"`` or ``"diameter"`` per sample (what the clamp stiffness is per unit of).
+    kind : str
+        ``"measured"`` or ``"simulated"``.
+    notes : list of str
+        Remarks on how the data were read (fallbacks taken).
+    """
+
+    samples: tuple[str, ...]
+    sample_index: np.ndarray
+    length: np.ndarray
+    gamma: np.ndarray
+    rest_curvature: np.ndarray
+    y: np.ndarray
+    y_sd: np.ndarray
+    rel_length_sd: np.ndarray
+    eta_sd: np.ndarray
+    rigidity_per_width: np.ndarray
+    width_label: tuple[str, ...]
+    kind: str = "measured"
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def n_points(self) -> int:
+        """Number of measurement points."""
+        return int(self.length.size)
+
+
+@dataclass(frozen=True)
+class Effect:
+    """One named physical effect: a one-parameter extension of the reference model.
+
+    Attributes
+    ----------
+    name : str
+        Catalogue name (the JSON ``effect``).
+    units : str
+        Units of the reported parameter.
+    description : str
+        What the parameter means, with its sign convention.
+    prior : tuple of float
+        Physical prior range of the *reported* parameter (a stiffness prior is on k). [units]
+    scale : float
+        Typical size of the internal coordinate (conditioning of the fit).
+    bounds : callable
+        ``bounds(data) -> (lo, hi)`` of the internal coordinate: the prior range intersected
+        with the range where the reference solver was verified, for this campaign.
+    to_physical : callable
+        ``(internal value, internal sd) -> (value, sd)`` in the reported units (delta method).
+    from_physical : callable
+        Reported value -> internal coordinate.
+    start : float
+        Internal value the fit starts from (the "no effect" value, or just inside the bound).
+    note : str
+        What the fit cannot tell apart, printed with the diagnosis.
+    """
+
+    name: str
+    units: str
+    description: str
+    prior: tuple[float, float]
+    scale: float
+    bounds: Callable[[CantileverData], tuple[float, float]]
+    to_physical: Callable[[float, float], tuple[float, float]]
+    from_physical: Callable[[float], float]
+    start: float = 0.0
+    note: str = ""
+
+
+def _identity(value: float, sd: float) -> tuple[float, float]:
+    return float(value), float(sd)
+
+
+def _curvature_bounds(data: CantileverData) -> tuple[float, float]:
+    # Solver verified for |κ̄ L| ≤ 1; prior |κ̄| ≤ 10 1/m (radius of curl ≥ 10 cm).
+    limit = min(10.0, 1.0 / float(np.max(data.length)))
+    return -limit, limit
+
+
+def _angle_bounds(data: CantileverData) -> tuple[float, float]:
+    return -0.2, 0.2
+
+
+def _compliance_bounds(data: CantileverData) -> tuple[float, float]:
+    # ψ = 1/k ≥ 0; the largest ψ keeps c = (B/w) ψ / L ≤ 0.1 (verified range) and k ≥ 0.01.
+    ratio = data.rigidity_per_width[data.sample_index] / data.length
+    ratio = ratio[np.isfinite(ratio)]
+    if ratio.size == 0:
+        return 0.0, 0.0
+    return 0.0, min(100.0, 0.1 / float(np.max(ratio)))
+
+
+def _stiffness(psi: float, sd: float) -> tuple[float, float]:
+    if psi <= 0:
+        return float("inf"), float("inf")
+    return 1.0 / psi, sd / psi**2
+
+
+def _scale(log_s: float, sd: float) -> tuple[float, float]:
+    s = float(np.exp(log_s))
+    return s, s * sd
+
+
+def _length_bounds(data: CantileverData) -> tuple[float, float]:
+    # Prior: a clamp lip between −10 mm and +20 mm, and never more than 30 % of the shortest L.
+    shortest = float(np.min(data.length))
+    return max(-0.010, -0.3 * shortest), min(0.020, 0.3 * shortest)
+
+
+CANTILEVER_EFFECTS: dict[str, Effect] = {
+    effect.name: effect
+    for effect in (
+        Effect(
+            "natural_curvature", "1/m",
+            "uniform rest curvature shared by the samples; positive curls the free end upward",
+            (-10.0, 10.0), 0.3, _curvature_bounds, _identity, float,
+            note="rest curvature shifts H/L by about −κ̄L/2 at small Γ: on a design with a "
+                 "narrow range of lengths it cannot be told from a clamp angle",
+        ),
+        Effect(
+            "clamp_angle", "rad", "tilt of the clamp; positive tilts the sample upward",
+            (-0.2, 0.2), 0.01, _angle_bounds, _identity, float,
+            note="a clamp tilt shifts H/L by about −α at small Γ whatever L: on a design with a "
+                 "narrow range of lengths it cannot be told from a natural curvature",
+        ),
+        Effect(
+            "clamp_compliance", "N m/rad/m",
+            "rotational stiffness of the clamp per unit width (per diameter for circular rods): "
+            "the clamp rotates by moment / (stiffness × width)",
+            (0.01, float("inf")), 1e-2, _compliance_bounds, _stiffness,
+            lambda k: 1.0 / k, start=1e-9,
+            note="only stiff samples (large B/w over L) feel the clamp compliance; at a single "
+                 "length it is indistinguishable from a lower rigidity",
+        ),
+        Effect(
+            "rigidity_scale", "1",
+            "true bending rigidity over the nominal one, common to the campaign",
+            (0.3, 3.0), 0.05, lambda data: (float(np.log(0.3)), float(np.log(3.0))), _scale,
+            lambda s: float(np.log(s)),
+            note="the sag measures B over the weight only: a scale of E, of h³ (d⁴), of 1/ρ, of "
+                 "the plate factor 1/(1 − ν²) or of g cannot be told apart; with one sample it "
+                 "is degenerate with that sample's material nuisance",
+        ),
+        Effect(
+            "length_offset", "m",
+            "effective free length minus the measured one (a clamp lip); W is still read from "
+            "the clamp edge", (-0.010, 0.020), 1e-3, _length_bounds, _identity, float,
+            note="a lip lengthens every sample by the same ΔL: on one length it mimics a "
+                 "rigidity change",
+        ),
+    )
+}
+"""The cantilever catalogue, by name."""
+
+
+def model_inputs(data: CantileverData, eta: np.ndarray, effect: Effect | None,
+                 value: float) -> dict[str, np.ndarray]:
+    """Arguments of :func:`solve_cantilever` per point for given nuisances and effect.
+
+    Parameters
+    ----------
+    data : CantileverData
+        The campaign.
+    eta : numpy.ndarray
+        Log-Γ factor per sample (material nuisance): Γ_true = Γ_nominal e^η. [-]
+    effect : Effect or None
+        The effect switched on, or None for the reference.
+    value : float
+        The effect's internal coordinate (see the module docstring).
+
+    Returns
+    -------
+    dict
+        ``gamma``, ``rest_curvature``, ``clamp_angle``, ``compliance``, ``length_offset``
+        arrays of shape (N,). [-]
+    """
+    e = np.asarray(eta, dtype=float)[data.sample_index]
+    gamma = data.gamma * np.exp(e)
+    kbar = data.rest_curvature.copy()
+    alpha = np.zeros_like(gamma)
+    compliance = np.zeros_like(gamma)
+    delta = np.zeros_like(gamma)
+    name = effect.name if effect is not None else "none"
+    if name == "natural_curvature":
+        kbar = kbar + value * data.length
+    elif name == "clamp_angle":
+        alpha = alpha + value
+    elif name == "clamp_compliance":
+        rigidity = np.nan_to_num(data.rigidity_per_width[data.sample_index]) * np.exp(-e)
+        compliance = np.maximum(value, 0.0) * rigidity / data.length
+    elif name == "rigidity_scale":
+        gamma = gamma * np.exp(-value)
+    elif name == "length_offset":
+        delta = delta + value / data.length
+    return {"gamma": gamma, "rest_curvature": kbar, "clamp_angle": alpha,
+            "compliance": compliance, "length_offset": delta}
+
+
+def _log_gamma_sd(ds: xr.Dataset, sample: str, circle: bool) -> tuple[float, float]:
+    """Relative sd of Γ from the material sds of one sample, and its B/w. [-], [N m]."""
+
+    def get(name: str) -> tuple[float, float]:
+        if name not in ds or "sample" not in ds[name].dims:
+            return float("nan"), 0.0
+        value = float(ds[name].sel(sample=sample))
+        sd_name = name + "_sd"
+        sd = float(ds[sd_name].sel(sample=sample)) if sd_name in ds else 0.0
+        return value, (0.0 if not np.isfinite(sd) else sd)
+
+    rho, rho_sd = get("density")
+    modulus, modulus_sd = get("young_modulus")
+    terms = [(rho_sd / rho) ** 2, (modulus_sd / modulus) ** 2]
+    if circle:
+        d, d_sd = get("diameter")
+        terms.append((2 * d_sd / d) ** 2)
+        rigidity = modulus * np.pi * d**3 / 64
+    else:
+        h, h_sd = get("thickness")
+        nu, nu_sd = get("poisson_ratio")
+        nu = 0.0 if not np.isfinite(nu) else nu
+        terms += [(2 * h_sd / h) ** 2, (2 * nu * nu_sd / (1 - nu**2)) ** 2]
+        rigidity = modulus * h**3 / (12 * (1 - nu**2))
+    return float(np.sqrt(np.nansum(terms))), float(rigidity)
+
+
+def data_from_measured(measured: xr.Dataset) -> CantileverData:
+    """Read a reduced cantilever dataset into the fit's data model.
+
+    The reading sds of H and W and the sd of the length are taken from ``H_sd``, ``W_sd`` and
+    ``length_sd``; the material sds of each sample give the prior sd of its log-Γ factor
+    (``(σ_ρ/ρ)² + (σ_E/E)² + (2σ_h/h)² + (2νσ_ν/(1−ν²))²`` for strips, ``(2σ_d/d)²`` instead
+    of the last two for rods). Where these are missing the reduced ``H_over_L_sd``,
+    ``W_over_L_sd`` and the part of ``gamma_sd`` beyond the length are used instead.
+
+    Parameters
+    ----------
+    measured : xarray.Dataset
+        Output of :func:`physval_data.protocols.reduce_campaign` for a cantilever campaign.
+
+    Returns
+    -------
+    CantileverData
+    """
+    notes: list[str] = []
+    ids = measured["sample_id"].to_numpy().astype(str)
+    if "sample" in measured.coords:
+        samples = tuple(str(s) for s in measured["sample"].to_numpy())
+    else:
+        samples = tuple(dict.fromkeys(ids))
+    index = np.array([samples.index(i) for i in ids])
+    length = measured["length"].to_numpy().astype(float)
+    gamma = measured["gamma"].to_numpy().astype(float)
+    y = np.column_stack([measured["H_over_L"].to_numpy(), measured["W_over_L"].to_numpy()])
+    if all(name in measured for name in ("H_sd", "W_sd", "length_sd")):
+        y_sd = np.column_stack([measured["H_sd"].to_numpy() / length,
+                                measured["W_sd"].to_numpy() / length])
+        rel_length_sd = measured["length_sd"].to_numpy() / length
+    else:
+        y_sd = np.column_stack([measured["H_over_L_sd"].to_numpy(),
+                                measured["W_over_L_sd"].to_numpy()])
+        rel_length_sd = np.zeros_like(length)
+        notes.append("no H_sd/W_sd/length_sd: the reduced H/L and W/L sds are used as "
+                      "independent reading noise")
+    sections = (measured["cross_section"].to_numpy().astype(str)
+                if "cross_section" in measured else np.array(["rectangle"] * len(samples)))
+    eta_sd = np.zeros(len(samples))
+    rigidity = np.full(len(samples), np.nan)
+    labels = []
+    for k, sample in enumerate(samples):
+        circle = sections[k] == "circle"
+        labels.append("diameter" if circle else "width")
+        sd, b = _log_gamma_sd(measured, sample, circle)
+        if not np.isfinite(sd) or sd == 0:
+            mine = index == k
+            total = measured["gamma_sd"].to_numpy()[mine] / gamma[mine]
+            sd = float(np.sqrt(max(0.0, np.median(total**2 - (3 * rel_length_sd[mine]) ** 2))))
+            notes.append(f"{sample}: material sds taken from gamma_sd")
+        eta_sd[k] = sd
+        rigidity[k] = b
+    rest = (measured["natural_curvature_L"].to_numpy().astype(float)
+            if "natural_curvature_L" in measured else np.zeros_like(length))
+    return CantileverData(
+        samples=samples, sample_index=index, length=length, gamma=gamma,
+        rest_curvature=np.nan_to_num(rest), y=y, y_sd=y_sd,
+        rel_length_sd=np.nan_to_num(rel_length_sd), eta_sd=eta_sd,
+        rigidity_per_width=rigidity, width_label=tuple(labels), kind="measured", notes=notes,
+    )
+
+
+def data_from_simulated(simulated: xr.Dataset, measured: xr.Dataset | None = None,
+                        numerical_sd: float = 1e-4) -> CantileverData:
+    """Read a simulated cantilever dataset as data to diagnose against the reference.
+
+    A simulator is given the nominal Γ exactly: there is no material nuisance and no length
+    noise; every simulated H/L and W/L carries the same stated numerical sd.
+
+    Parameters
+    ----------
+    simulated : xarray.Dataset
+        ``sample_id``, ``length``, ``gamma``, ``H_over_L``, ``W_over_L`` per point (the output
+        of :func:`physval_data.protocols.cantilever.simulated_dataset`); points whose values
+        are not finite (not converged) are left out.
+    measured : xarray.Dataset, optional
+        The measured dataset the simulation ran on, for the sample geometry (needed only by
+        ``clamp_compliance``, which is left out of the catalogue without it).
+    numerical_sd : float
+        Stated numerical standard deviation of the simulated H/L and W/L. [-]
+
+    Returns
+    -------
+    CantileverData
+    """
+    ok = np.isfinite(simulated["H_over_L"].to_numpy()) & np.isfinite(
+        simulated["W_over_L"].to_numpy())
+    ids = simulated["sample_id"].to_numpy().astype(str)[ok]
+    samples = tuple(dict.fromkeys(ids))
+    index = np.array([samples.index(i) for i in ids])
+    length = simulated["length"].to_numpy().astype(float)[ok]
+    rigidity = np.full(len(samples), np.nan)
+    labels = ["width"] * len(samples)
+    if measured is not None:
+        reference = data_from_measured(measured)
+        for k, sample in enumerate(samples):
+            if sample in reference.samples:
+                j = reference.samples.index(sample)
+                rigidity[k] = reference.rigidity_per_width[j]
+                labels[k] = reference.width_label[j]
+    y = np.column_stack([simulated["H_over_L"].to_numpy()[ok],
+                         simulated["W_over_L"].to_numpy()[ok]])
+    notes = [f"simulated data: numerical sd {numerical_sd:g} on H/L and W/L, no material "
+             "nuisance (the simulator was given the nominal values)"]
+    if (~ok).any():
+        notes.append(f"{int((~ok).sum())} non-converged simulated points left out")
+    return CantileverData(
+        samples=samples, sample_index=index, length=length,
+        gamma=simulated["gamma"].to_numpy().astype(float)[ok],
+        rest_curvature=np.zeros_like(length), y=y, y_sd=np.full_like(y, numerical_sd),
+        rel_length_sd=np.zeros_like(length), eta_sd=np.zeros(len(samples)),
+        rigidity_per_width=rigidity, width_label=tuple(labels), kind="simulated", notes=notes,
+    )

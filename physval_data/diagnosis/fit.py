@@ -1,0 +1,277 @@
+"""Least-squares fits of the reference and of each candidate effect, with material nuisances.
+
+Noise model (per point, fixed for every candidate): the observed ``y = (H/L, W/L)`` has the
+reading sds ``σ_H/L``, ``σ_W/L`` and a length error ``ε`` of sd ``σ_L`` that moves both
+observables and Γ together, ``Δy = g ε/L`` with ``g = f + 3 ∂f/∂ln Γ`` (evaluated once on the
+reference at the nominal Γ). The 2×2 covariance ``diag(σ_H², σ_W²)/L² + (σ_L/L)² g gᵀ`` of
+each point is whitened by its Cholesky factor.
+
+Parameters: one free log-Γ factor η per sample with the Gaussian prior N(0, σ_η²) from its
+material sds (added to the residuals as ``η/σ_η``), plus the effect's parameter. The fit is
+:func:`scipy.optimize.least_squares` (trust-region reflective, bounds from the catalogue) with
+a Jacobian from two stacked extra solves per evaluation (all η at once — each point depends on
+its own sample's η only — and the effect parameter).
+
+Selection: ``BIC = χ² + k ln n`` with ``n = 2N`` readings and ``k`` the effect's parameters
+(the nuisances are common to every candidate); ``ΔBIC = BIC(none) − BIC(effect)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from physval_data.diagnosis.effects import CantileverData, Effect, model_inputs
+from physval_data.errors import ConvergenceError
+from physval_data.reference.elastica import solve_cantilever
+
+__all__ = ["FitResult", "Whitener", "fit_candidate", "predict", "whitener"]
+
+_STEP = 1e-6
+"""Relative (η) and scale-relative (effect) finite-difference step of the Jacobian."""
+
+_FAILED_RESIDUAL = 1e3
+"""Whitened residual returned for every reading when the reference cannot be solved."""
+
+
+@dataclass(frozen=True)
+class Whitener:
+    """Per-point Cholesky factors of the 2×2 reading covariance.
+
+    Attributes
+    ----------
+    l11, l21, l22 : numpy.ndarray
+        Lower Cholesky factor entries per point, shape (N,). [-]
+    """
+
+    l11: np.ndarray
+    l21: np.ndarray
+    l22: np.ndarray
+
+    def __call__(self, residual: np.ndarray) -> np.ndarray:
+        """Whitened residuals, shape (N, 2), of raw residuals of shape (N, 2) (or (N, 2, m))."""
+        z1 = residual[:, 0] / self.l11.reshape(-1, *[1] * (residual.ndim - 2))
+        shape = (-1, *[1] * (residual.ndim - 2))
+        z2 = (residual[:, 1] - self.l21.reshape(shape) * z1) / self.l22.reshape(shape)
+        return np.stack([z1, z2], axis=1)
+
+
+def predict(data: CantileverData, eta: np.ndarray, effect: Effect | None,
+            value: float) -> np.ndarray:
+    """Model H/L and W/L per point, shape (N, 2).
+
+    Raises
+    ------
+    ConvergenceError
+        If the elastica cannot be solved at these parameters.
+    """
+    solution = solve_cantilever(**model_inputs(data, eta, effect, value))
+    return np.column_stack([solution.H_over_L, solution.W_over_L])
+
+
+def whitener(data: CantileverData) -> Whitener:
+    """The noise model of :mod:`physval_data.diagnosis.fit` for a campaign."""
+    zero = np.zeros(len(data.samples))
+    base = predict(data, zero, None, 0.0)
+    up = predict(data, zero + 1e-4, None, 0.0)
+    g = base + 3.0 * (up - base) / 1e-4
+    v = data.rel_length_sd[:, None] * g
+    a2 = data.y_sd[:, 0] ** 2 + v[:, 0] ** 2
+    l11 = np.sqrt(a2)
+    l21 = v[:, 0] * v[:, 1] / l11
+    l22 = np.sqrt(np.maximum(data.y_sd[:, 1] ** 2 + v[:, 1] ** 2 - l21**2, 1e-300))
+    return Whitener(l11, l21, l22)
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """One fitted candidate.
+
+    Attributes
+    ----------
+    effect : str
+        Effect name, or ``"none"`` for the reference with nuisances only.
+    value, sd : float
+        Fitted internal coordinate of the effect and its sd (NaN for ``none``).
+    eta, eta_sd : numpy.ndarray
+        Fitted log-Γ factor per sample and its sd. [-]
+    chi2 : float
+        Whitened data residuals squared plus the nuisance prior terms. [-]
+    chi2_data : float
+        Data part of ``chi2``. [-]
+    n_data : int
+        Number of readings (2 per point). [-]
+    n_params : int
+        Effect parameters (0 or 1). [-]
+    z : numpy.ndarray
+        Whitened residuals per point, shape (N, 2) (data − model, in sd). [-]
+    model : numpy.ndarray
+        Fitted H/L and W/L per point, shape (N, 2). [-]
+    success : bool
+        Whether the optimiser reported convergence and the model could be solved.
+    evaluations : int
+        Model evaluations used. [-]
+    """
+
+    effect: str
+    value: float
+    sd: float
+    eta: np.ndarray
+    eta_sd: np.ndarray
+    chi2: float
+    chi2_data: float
+    n_data: int
+    n_params: int
+    z: np.ndarray
+    model: np.ndarray
+    success: bool
+    evaluations: int
+
+    @property
+    def bic(self) -> float:
+        """Bayesian information criterion χ² + k ln n (the nuisances are left out of k)."""
+        return self.chi2 + self.n_params * np.log(self.n_data)
+
+    @property
+    def chi2_per_dof(self) -> float:
+        """χ² / (n − k) (the prior terms balance the nuisance parameters)."""
+        return self.chi2 / max(1, self.n_data - self.n_params)
+
+
+def fit_candidate(data: CantileverData, white: Whitener, effect: Effect | None,
+                  eta_start: np.ndarray | None = None,
+                  value_start: float | None = None) -> FitResult:
+    """Fit the reference plus one effect (or none) by nonlinear least squares.
+
+    Parameters
+    ----------
+    data : CantileverData
+        The campaign.
+    white : Whitener
+        Its noise model (:func:`whitener`).
+    effect : Effect or None
+        The candidate effect; None fits the nuisances only.
+    eta_start : numpy.ndarray, optional
+        Starting log-Γ factors (default 0). [-]
+    value_start : float, optional
+        Starting internal coordinate of the effect (default ``effect.start``).
+
+    Returns
+    -------
+    FitResult
+
+    Raises
+    ------
+    ConvergenceError
+        If the reference cannot be solved at the starting point.
+    """
+    n_samples = len(data.samples)
+    free = np.flatnonzero(data.eta_sd > 0)
+    prior_sd = data.eta_sd[free]
+    eta0 = np.zeros(n_samples) if eta_start is None else np.asarray(eta_start, float).copy()
+    has_effect = effect is not None
+    lo, hi = effect.bounds(data) if has_effect else (0.0, 0.0)
+    if has_effect and hi <= lo:
+        effect, has_effect = None, False  # not applicable to this campaign (no geometry)
+    if has_effect:
+        start = effect.start if value_start is None else value_start
+        start = float(np.clip(start, lo + 1e-12 * (hi - lo), hi - 1e-12 * (hi - lo)))
+        step = _STEP * effect.scale
+    n_eta = free.size
+    counter = {"n": 0}
+
+    def unpack(x: np.ndarray) -> tuple[np.ndarray, float]:
+        eta = eta0.copy()
+        eta[free] = x[:n_eta]
+        return eta, (float(x[n_eta]) if has_effect else 0.0)
+
+    def evaluate(x: np.ndarray, with_jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        eta, value = unpack(x)
+        sets = [model_inputs(data, eta, effect, value)]
+        if with_jacobian:
+            sets.append(model_inputs(data, eta + _STEP, effect, value))
+            if has_effect:
+                # Step towards the inside of the bounds.
+                h = step if value + step <= hi else -step
+                sets.append(model_inputs(data, eta, effect, value + h))
+        stacked = {key: np.concatenate([s[key] for s in sets]) for key in sets[0]}
+        counter["n"] += len(sets)
+        solution = solve_cantilever(**stacked)
+        out = np.column_stack([solution.H_over_L, solution.W_over_L]).reshape(len(sets), -1, 2)
+        if not with_jacobian:
+            return out[0], None
+        n = data.n_points
+        columns = np.zeros((n, 2, n_eta + int(has_effect)))
+        d_eta = white((out[1] - out[0])[:, :, None])[:, :, 0] / _STEP * -1.0
+        for j, k in enumerate(free):
+            mine = data.sample_index == k
+            columns[mine, :, j] = d_eta[mine]
+        if has_effect:
+            columns[:, :, -1] = -white((out[2] - out[0])[:, :, None])[:, :, 0] / h
+        return out[0], columns
+
+    def residuals(x: np.ndarray) -> np.ndarray:
+        eta, _ = unpack(x)
+        try:
+            model, _ = evaluate(x, False)
+        except ConvergenceError:
+            return np.full(2 * data.n_points + n_eta, _FAILED_RESIDUAL)
+        z = white(data.y - model).ravel()
+        return np.concatenate([z, eta[free] / prior_sd])
+
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        try:
+            _, columns = evaluate(x, True)
+        except ConvergenceError:
+            return np.zeros((2 * data.n_points + n_eta, n_eta + int(has_effect)))
+        jac = columns.reshape(2 * data.n_points, -1)
+        prior = np.zeros((n_eta, jac.shape[1]))
+        prior[np.arange(n_eta), np.arange(n_eta)] = 1.0 / prior_sd
+        return np.vstack([jac, prior])
+
+    x0 = list(eta0[free])
+    lower = [-np.inf] * n_eta
+    upper = [np.inf] * n_eta
+    scales = list(np.maximum(prior_sd, 1e-3))
+    if has_effect:
+        x0.append(start)
+        lower.append(lo)
+        upper.append(hi)
+        scales.append(effect.scale)
+    name = effect.name if has_effect else "none"
+    if not x0:  # nothing to fit: a simulated dataset against the plain reference
+        model, _ = evaluate(np.zeros(0), False)
+        z = white(data.y - model)
+        chi2 = float(np.sum(z**2))
+        return FitResult(name, float("nan"), float("nan"), eta0, np.zeros(n_samples), chi2,
+                         chi2, 2 * data.n_points, 0, z, model, True, counter["n"])
+    residuals(np.array(x0))  # raises nothing; a failed start shows as a huge χ²
+    result = least_squares(residuals, np.array(x0), jac=jacobian, bounds=(lower, upper),
+                           x_scale=np.array(scales), method="trf", ftol=1e-8, xtol=1e-8,
+                           gtol=1e-8, max_nfev=60)
+    eta, value = unpack(result.x)
+    try:
+        model, _ = evaluate(result.x, False)
+        solved = True
+    except ConvergenceError:
+        model, solved = np.full_like(data.y, np.nan), False
+    z = white(data.y - model)
+    chi2_data = float(np.sum(z**2))
+    chi2 = chi2_data + float(np.sum((eta[free] / prior_sd) ** 2))
+    jac = result.jac
+    try:
+        cov = np.linalg.pinv(jac.T @ jac)
+    except np.linalg.LinAlgError:
+        cov = np.full((jac.shape[1], jac.shape[1]), np.nan)
+    sds = np.sqrt(np.clip(np.diag(cov), 0, None))
+    eta_sd = np.zeros(n_samples)
+    eta_sd[free] = sds[:n_eta]
+    value_sd = float(sds[-1]) if has_effect else float("nan")
+    return FitResult(
+        effect=name, value=value if has_effect else float("nan"), sd=value_sd, eta=eta,
+        eta_sd=eta_sd, chi2=chi2, chi2_data=chi2_data, n_data=2 * data.n_points,
+        n_params=int(has_effect), z=z, model=model,
+        success=bool(result.status > 0 and solved), evaluations=counter["n"],
+    )

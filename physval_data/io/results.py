@@ -1,0 +1,87 @@
+"""Reading an outside code's results file (CSV with units in brackets, as campaigns).
+
+A results file answers the sweep written by ``physval protocol cantilever --export-inputs``:
+one row per case with ``campaign`` and ``point`` (copied from the inputs) and either the
+dimensional ``H`` and ``W`` (any length unit) or the dimensionless ``H_over_L`` and
+``W_over_L``; an optional ``converged`` column (1/0) flags cases the code could not solve.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from physval_data.errors import CampaignError, Problem
+from physval_data.io.tables import check_values, parse_table, read_csv_text
+from physval_data.schema import ColumnSpec
+
+RESULT_COLUMNS = {
+    "cantilever": (
+        ColumnSpec("campaign", "dimensionless", "store campaign id", positive=True, has_sd=False),
+        ColumnSpec("point", "dimensionless", "point index of the sweep", has_sd=False),
+        ColumnSpec("H", "length", "simulated drop H", required=False, has_sd=False),
+        ColumnSpec("W", "length", "simulated reach W", required=False, has_sd=False),
+        ColumnSpec("H_over_L", "dimensionless", "H/L", required=False, has_sd=False),
+        ColumnSpec("W_over_L", "dimensionless", "W/L", required=False, has_sd=False),
+        ColumnSpec("converged", "dimensionless", "1 if solved", required=False, has_sd=False),
+    ),
+}
+
+
+def read_results(path: str | Path, protocol: str) -> pd.DataFrame:
+    """Read and validate an outside code's results file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The results CSV.
+    protocol : str
+        The protocol the results answer.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``campaign``, ``point`` (ints) and the observables in SI (H, W [m]) or dimensionless,
+        plus ``converged`` (bool).
+
+    Raises
+    ------
+    CampaignError
+        Listing every problem (file, row, column, reason), as for campaigns.
+    """
+    label = str(path)
+    if protocol not in RESULT_COLUMNS:
+        raise CampaignError([Problem(label, None, None,
+                                     f"outside results are not supported for {protocol} yet")])
+    problems: list[Problem] = []
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise CampaignError([Problem(label, None, None, f"cannot read: {exc.strerror}")]) from exc
+    frame = read_csv_text(raw, label, problems)
+    if frame is None:
+        raise CampaignError(problems)
+    specs = {c.name: c for c in RESULT_COLUMNS[protocol]}
+    parsed = parse_table(frame, specs, label, problems)
+    check_values(parsed, specs, label, problems)
+    data = parsed.data
+    dimensional = {"H", "W"} <= set(data.columns)
+    dimensionless = {"H_over_L", "W_over_L"} <= set(data.columns)
+    if not (dimensional or dimensionless):
+        problems.append(Problem(label, 1, None, "needs columns 'H [unit]' and 'W [unit]', or"
+                                " 'H_over_L' and 'W_over_L'"))
+    if problems:
+        raise CampaignError(problems)
+    data["campaign"] = data["campaign"].astype(int)
+    data["point"] = data["point"].astype(int)
+    if "converged" in data.columns:
+        data["converged"] = data["converged"].fillna(1.0) > 0.5
+    else:
+        data["converged"] = True
+    duplicated = data.duplicated(["campaign", "point"])
+    if duplicated.any():
+        rows = ", ".join(str(i + 2) for i in data.index[duplicated][:10])
+        raise CampaignError([Problem(label, None, "point",
+                                     f"duplicated (campaign, point) on rows {rows}")])
+    return data

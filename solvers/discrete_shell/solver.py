@@ -1,0 +1,75 @@
+"""Registration of the ``discrete-shell`` solver with physval."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from physval_data.protocols import cantilever as _cantilever
+from physval_data.registry import Solver, SolverInfo, Variant
+from solvers._sweep import run_by_sample
+
+from .bending import BENDING_MODELS
+from .mesh import MESH_KINDS
+from .solve import DEFAULT_WIDTH_RATIO, simulate_cantilever_plate_sweep
+
+
+class DiscreteShellSolver(Solver):
+    """``discrete-shell``: triangle-mesh plate, StVK membrane, hinge or quadratic bending,
+    static Newton with a sparse Hessian (:func:`simulate_cantilever_plate`).
+
+    Bending variants: ``grinspun`` k_B (3 L²/A)(θ − θ̄)², k_B = D/2 (the supplementary's
+    eq. (1)); ``grinspun-heights`` the same with its "equivalent" coefficient L/((h1+h2)/2)
+    = L²/A, which is in fact 3 times smaller; ``arcsim`` Arcsim's (k_E/2)(L²/(4A))(θ − θ̄)² fed
+    with k_E = D; ``arcsim-fixed`` Grinspun's energy in the Arcsim pipeline (current edge length
+    in the coefficient); ``linear`` the quadratic isometric bending of Bergou et al. 2006.
+    ``width=seed`` simulates a plate of width 0.4125 L as the seed's meshes (Γ does not depend
+    on w); ``width=sample`` uses each sample's own width.
+    """
+
+    name = "discrete-shell"
+    protocols = ("cantilever",)
+    variants = {
+        "bending": Variant("grinspun", values=tuple(b for b in BENDING_MODELS
+                                                     if b != "grinspun"),
+                           choices=BENDING_MODELS, description="bending energy"),
+        "mesh": Variant("regular", values=("irregular",), choices=MESH_KINDS,
+                        description="triangulation"),
+        "mesh_x": Variant(20, values=(10, 40), description="mesh points along L"),
+        "width": Variant("seed", choices=("seed", "sample"),
+                         description="plate width: seed (0.4125 L) or the sample's"),
+    }
+    info = SolverInfo(parameters="dimensional", time="static", adaptive=False,
+                      reference="Grinspun et al. 2003; Arcsim (Narain et al. 2012) hinge forms")
+    resolution = "mesh_x"
+    order = 1.0
+
+    def applicable(self, protocol: str, inputs):
+        """Strips only: a circular rod is not a plate."""
+        return inputs["cross_section"] == "rectangle"
+
+    def run(self, protocol: str, inputs, **variant):
+        variant = self.resolve_variant(variant)
+        applicable = self.applicable(protocol, inputs)
+        if not applicable.all():
+            full = inputs
+            inputs = inputs[applicable]
+
+        def solve_sample(rows):
+            first = rows.iloc[0]
+            lengths = rows["length"].to_numpy()
+            width = (DEFAULT_WIDTH_RATIO * lengths if variant["width"] == "seed"
+                     else float(first["width"]))
+            solutions = simulate_cantilever_plate_sweep(
+                lengths, width, float(first["thickness"]), float(first["density"]),
+                float(first["young_modulus"]), float(first["poisson_ratio"]),
+                mesh_x=int(variant["mesh_x"]), bending=variant["bending"],
+                mesh=variant["mesh"], gravity=float(first["gravity"]))
+            return [(s.H, s.W) for s in solutions]
+
+        H, W, ok, messages = run_by_sample(inputs, solve_sample)
+        if not applicable.all():
+            H, W, ok = (_cantilever.expand(applicable, x, fill) for x, fill in
+                        ((H, np.nan), (W, np.nan), (ok, False)))
+            inputs = full
+        return _cantilever.simulated_dataset(inputs, H, W, ok, self.name, variant, messages,
+                                             applicable=applicable.to_numpy())
