@@ -100,11 +100,12 @@ def _convergence_digest(solver_name: str, resolutions: list[int]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def run_convergence(store: Store, progress: bool = True) -> list[int]:
+def run_convergence(store: Store, progress: bool = True,
+                    names: list[str] | None = None) -> list[int]:
     """Convergence study of every cantilever solver with a resolution (stored, reused)."""
     ids = []
     solvers = [s for s in registry().for_protocol("cantilever")
-               if getattr(s, "resolution", None)]
+               if getattr(s, "resolution", None) and (names is None or s.name in names)]
     for solver in tqdm(solvers, desc="convergence", disable=not progress):
         resolutions = CONVERGENCE_RESOLUTIONS.get(solver.name, [10, 20, 40])
         digest = _convergence_digest(solver.name, resolutions)
@@ -168,5 +169,5 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
     for protocol in protocols:
         if store.entries(protocol=protocol, kind="simulated"):
             result.scores.extend(score_protocol(store, protocol))
-    result.convergence = run_convergence(store, progress=progress)
+    result.convergence = run_convergence(store, progress=progress, names=solvers)
     return result

@@ -1,0 +1,168 @@
+"""Locating systematic misfit: runs test and best-segment scan of standardized residuals.
+
+The residuals are the whitened ``z`` of the reference fitted with its material nuisances (data
+minus model, in sd), per sample and pooled over all samples, for H/L and W/L, each series
+ordered by Γ. A range is *systematic* when the best contiguous segment of at least
+``min(3, m)`` points has ``|Σ z| / √(length)`` beyond the Bonferroni threshold for every
+segment of every series scanned (familywise level ``level``, 1 % by default): a single large
+reading cannot pass unless it is very extreme, a coherent drift of moderate residuals does.
+The Wald–Wolfowitz runs test on the signs is reported beside it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import ndtri
+from scipy.stats import norm
+
+from physval_data.diagnosis.effects import CantileverData
+
+__all__ = ["Located", "best_segment", "locate", "runs_test"]
+
+VARIABLES = ("H_over_L", "W_over_L")
+"""Names of the two observables, in the column order of the residuals."""
+
+ALL_SAMPLES = "all"
+"""Sample label of the series pooling every sample."""
+
+
+@dataclass(frozen=True)
+class Located:
+    """A range of Γ over which one observable departs systematically.
+
+    Attributes
+    ----------
+    sample : str
+        Sample identifier, or ``"all"`` for the pooled series.
+    variable : str
+        ``"H_over_L"`` or ``"W_over_L"``.
+    start, stop : float
+        Γ at the first and last point of the range. [-]
+    points : int
+        Points in the range. [-]
+    mean_z : float
+        Mean standardized residual (data − model) over the range. [sd]
+    statistic : float
+        ``|Σ z| / √points``. [sd]
+    threshold : float
+        Value the statistic had to exceed. [sd]
+    runs_p : float
+        Two-sided p-value of the runs test on the whole series. [-]
+    """
+
+    sample: str
+    variable: str
+    start: float
+    stop: float
+    points: int
+    mean_z: float
+    statistic: float
+    threshold: float
+    runs_p: float
+
+    def to_dict(self) -> dict:
+        """The JSON contract entry: ``sample``, ``variable``, ``from``, ``to`` (Γ)."""
+        return {"sample": self.sample, "variable": self.variable,
+                "from": float(self.start), "to": float(self.stop)}
+
+
+def runs_test(z: np.ndarray) -> float:
+    """Two-sided p-value of the Wald–Wolfowitz runs test on the signs of ``z``.
+
+    Parameters
+    ----------
+    z : numpy.ndarray
+        A series in order. [-]
+
+    Returns
+    -------
+    float
+        p-value (1 when the series is too short or has a single sign: no evidence). [-]
+    """
+    signs = np.sign(z[z != 0])
+    n_pos = int(np.sum(signs > 0))
+    n_neg = int(np.sum(signs < 0))
+    n = n_pos + n_neg
+    if n_pos == 0 or n_neg == 0 or n < 3:
+        return 1.0
+    runs = 1 + int(np.sum(signs[1:] != signs[:-1]))
+    mean = 1 + 2 * n_pos * n_neg / n
+    var = 2 * n_pos * n_neg * (2 * n_pos * n_neg - n) / (n**2 * (n - 1))
+    if var <= 0:
+        return 1.0
+    return float(2 * norm.sf(abs(runs - mean) / np.sqrt(var)))
+
+
+def best_segment(z: np.ndarray, min_length: int) -> tuple[int, int, float]:
+    """Contiguous segment maximising ``|Σ z| / √length``.
+
+    Parameters
+    ----------
+    z : numpy.ndarray
+        A series in order. [-]
+    min_length : int
+        Shortest segment considered. [-]
+
+    Returns
+    -------
+    start, stop : int
+        Indices of the first and last point (inclusive).
+    statistic : float
+        The maximum. [-]
+    """
+    m = z.size
+    cumulative = np.concatenate([[0.0], np.cumsum(z)])
+    i, j = np.triu_indices(m + 1, k=min_length)
+    stat = np.abs(cumulative[j] - cumulative[i]) / np.sqrt(j - i)
+    best = int(np.argmax(stat))
+    return int(i[best]), int(j[best] - 1), float(stat[best])
+
+
+def _segments(m: int, min_length: int) -> int:
+    k = m - min_length + 1
+    return max(0, k * (k + 1) // 2)
+
+
+def locate(data: CantileverData, z: np.ndarray, level: float = 0.01) -> list[Located]:
+    """Ranges of Γ, per sample and pooled, where the residuals are systematic.
+
+    Parameters
+    ----------
+    data : CantileverData
+        The campaign.
+    z : numpy.ndarray
+        Standardized residuals (data − model) of the reference fit, shape (N, 2). [sd]
+    level : float
+        Familywise probability of flagging a range in a campaign that fits. [-]
+
+    Returns
+    -------
+    list of Located
+        Strongest first.
+    """
+    groups = [(name, np.flatnonzero(data.sample_index == k))
+              for k, name in enumerate(data.samples)]
+    if len(data.samples) > 1:
+        groups.append((ALL_SAMPLES, np.arange(data.n_points)))
+    series = []
+    for name, members in groups:
+        order = members[np.argsort(data.gamma[members], kind="stable")]
+        for column, variable in enumerate(VARIABLES):
+            series.append((name, variable, order, z[order, column]))
+    total = sum(_segments(len(s[3]), min(3, len(s[3]))) for s in series)
+    if total == 0:
+        return []
+    threshold = float(ndtri(1 - level / (2 * total)))
+    found = []
+    for name, variable, order, values in series:
+        min_length = min(3, values.size)
+        start, stop, statistic = best_segment(values, min_length)
+        if statistic > threshold:
+            found.append(Located(
+                sample=name, variable=variable, start=float(data.gamma[order[start]]),
+                stop=float(data.gamma[order[stop]]), points=stop - start + 1,
+                mean_z=float(np.mean(values[start:stop + 1])), statistic=statistic,
+                threshold=threshold, runs_p=runs_test(values)))
+    return sorted(found, key=lambda loc: -loc.statistic)

@@ -1,0 +1,334 @@
+"""Cantilever missing-physics diagnosis: fit every candidate, select, report (JSON and figure).
+
+Criterion
+---------
+Every effect of :data:`~physval_data.diagnosis.effects.CANTILEVER_EFFECTS` and ``none`` is
+fitted with the per-sample material nuisances (:mod:`physval_data.diagnosis.fit`).
+``ΔBIC = BIC(none) − BIC(effect) = Δχ² − ln n`` (``n`` readings). An effect is declared when
+the best ΔBIC exceeds :data:`DETECTION_THRESHOLD` = 6 ("strong" evidence on the Kass–Raftery
+scale; with ``n`` ≈ 80 readings this needs Δχ² > 10.4, which pure noise passes with
+probability ≈ 0.13 % per candidate, so below 1 % for the five). Candidates whose ΔBIC lies
+within :data:`DEGENERACY_THRESHOLD` = 2 of the best are reported as degenerate with it: the
+``effect`` is then the best of them (ranked first in ``candidates``) and ``parameters`` holds
+the fitted parameter of each degenerate candidate, so that a reader of the JSON sees the
+degeneracy (``len(parameters) > 1``).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from physval_data.diagnosis.effects import (
+    CANTILEVER_EFFECTS,
+    CantileverData,
+    data_from_measured,
+    data_from_simulated,
+)
+from physval_data.diagnosis.fit import FitResult, fit_candidate, whitener
+from physval_data.diagnosis.locate import VARIABLES, Located, locate
+
+__all__ = ["DEGENERACY_THRESHOLD", "DETECTION_THRESHOLD", "Diagnosis", "diagnose",
+           "diagnose_data", "diagnose_simulated"]
+
+DETECTION_THRESHOLD = 6.0
+"""ΔBIC over ``none`` above which an effect is declared. [-]"""
+
+DEGENERACY_THRESHOLD = 2.0
+"""Candidates within this ΔBIC of the best are reported as degenerate with it. [-]"""
+
+CRITERION = (f"BIC = chi2 + k ln n (n readings, nuisances common to all candidates); an effect "
+             f"is declared when BIC(none) - BIC(effect) > {DETECTION_THRESHOLD:g}; candidates "
+             f"within {DEGENERACY_THRESHOLD:g} of the best are reported as degenerate")
+
+
+def _finite(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
+
+
+@dataclass
+class Diagnosis:
+    """Outcome of a diagnosis.
+
+    Attributes
+    ----------
+    protocol : str
+        ``"cantilever"``.
+    mismatch : bool
+        Whether an effect was declared.
+    effect : str
+        The declared effect (best of a degenerate set) or ``"none"``.
+    parameters : dict
+        Effect name -> {``value``, ``sd``, ``units``} in physical units, for the declared
+        effect and any candidate degenerate with it (empty for ``none``).
+    located : list of Located
+        Systematic ranges of the reference fit's residuals.
+    fit_before, fit_after : FitResult
+        The reference with nuisances, and the declared effect's fit (the same for ``none``).
+    fits : dict
+        Every fitted candidate by name (``"none"`` included).
+    candidates : list of tuple
+        (effect, ΔBIC over none), best first, ``none`` (ΔBIC 0) included.
+    degenerate_with : list of str
+        Candidates degenerate with the declared effect.
+    data : CantileverData
+        What was fitted.
+    notes : list of str
+        Caveats (what the effect cannot be told apart from, fallbacks).
+    criterion : str
+        The selection rule, stated.
+    """
+
+    protocol: str
+    mismatch: bool
+    effect: str
+    parameters: dict
+    located: list[Located]
+    fit_before: FitResult
+    fit_after: FitResult
+    fits: dict[str, FitResult]
+    candidates: list[tuple[str, float]]
+    degenerate_with: list[str]
+    data: CantileverData
+    notes: list[str] = field(default_factory=list)
+    criterion: str = CRITERION
+
+    def to_dict(self, extras: bool = False) -> dict:
+        """The JSON contract as a dict (``extras`` adds degeneracy, criterion and notes).
+
+        Parameters
+        ----------
+        extras : bool
+            Add ``degenerate_with``, ``criterion`` and ``notes`` beside the contract keys.
+
+        Returns
+        -------
+        dict
+            ``protocol``, ``mismatch``, ``effect``, ``parameters``, ``located``,
+            ``fit_before``, ``fit_after``, ``candidates`` (and the extras).
+        """
+        out = {
+            "protocol": self.protocol,
+            "mismatch": bool(self.mismatch),
+            "effect": self.effect,
+            "parameters": {name: {"value": _finite(p["value"]), "sd": _finite(p["sd"]),
+                                  "units": p["units"]} for name, p in self.parameters.items()},
+            "located": [loc.to_dict() for loc in self.located],
+            "fit_before": {"chi2_per_dof": _finite(self.fit_before.chi2_per_dof)},
+            "fit_after": {"chi2_per_dof": _finite(self.fit_after.chi2_per_dof)},
+            "candidates": [{"effect": name, "delta_bic": _finite(d)}
+                           for name, d in self.candidates],
+        }
+        if extras:
+            out["degenerate_with"] = list(self.degenerate_with)
+            out["criterion"] = self.criterion
+            out["notes"] = list(self.notes)
+        return out
+
+    def to_json(self, indent: int | None = 2, extras: bool = False) -> str:
+        """:meth:`to_dict` as JSON text."""
+        return json.dumps(self.to_dict(extras), indent=indent)
+
+    def format(self) -> str:
+        """A human-readable summary."""
+        lines = [f"cantilever diagnosis ({self.data.kind} data, {self.data.n_points} points, "
+                 f"{len(self.data.samples)} samples)"]
+        lines.append(f"  reference + material nuisances: chi2/dof = "
+                     f"{self.fit_before.chi2_per_dof:.3g}")
+        if not self.mismatch:
+            lines.append("  no missing physics declared")
+        for name, p in self.parameters.items():
+            lines.append(f"  {name} = {p['value']:.4g} ± {p['sd']:.2g} {p['units']}")
+        if self.degenerate_with:
+            lines.append(f"  DEGENERATE: {self.effect} and {', '.join(self.degenerate_with)} fit "
+                         f"equally well (ΔBIC within {DEGENERACY_THRESHOLD:g}); not told apart")
+        if self.mismatch:
+            lines.append(f"  after: chi2/dof = {self.fit_after.chi2_per_dof:.3g}")
+        lines.append("  candidates (ΔBIC over none): " + ", ".join(
+            f"{name} {d:+.1f}" for name, d in self.candidates))
+        for loc in self.located:
+            lines.append(f"  located: {loc.sample} {loc.variable} Γ {loc.start:.3g}–"
+                         f"{loc.stop:.3g} ({loc.points} points, mean z {loc.mean_z:+.2f})")
+        lines += [f"  note: {n}" for n in self.notes]
+        return "\n".join(lines)
+
+    def plot(self, path: str | Path) -> Path:
+        """Before/after figure: H/L and W/L against Γ with both fits, and residuals.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            Image file to write (format from the suffix).
+
+        Returns
+        -------
+        pathlib.Path
+        """
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        data = self.data
+        fig, axes = plt.subplots(3, 2, figsize=(11, 9), sharex=True,
+                                 gridspec_kw={"height_ratios": [2, 1, 1]})
+        colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+        sd = np.column_stack([self.fit_before.z[:, 0] * 0 + data.y_sd[:, 0],
+                              data.y_sd[:, 1]])
+        for k, sample in enumerate(data.samples):
+            mine = np.flatnonzero(data.sample_index == k)
+            mine = mine[np.argsort(data.gamma[mine])]
+            colour = colours[k % len(colours)]
+            for col in range(2):
+                ax = axes[0, col]
+                ax.errorbar(data.gamma[mine], data.y[mine, col], yerr=sd[mine, col], fmt="o",
+                            ms=3, color=colour, label=sample if col == 0 else None)
+                ax.plot(data.gamma[mine], self.fit_before.model[mine, col], "--", color=colour,
+                        lw=1)
+                if self.mismatch:
+                    ax.plot(data.gamma[mine], self.fit_after.model[mine, col], "-",
+                            color=colour, lw=1)
+                axes[1, col].plot(data.gamma[mine], self.fit_before.z[mine, col], "o-",
+                                  color=colour, ms=3, lw=0.8)
+                axes[2, col].plot(data.gamma[mine], self.fit_after.z[mine, col], "o-",
+                                  color=colour, ms=3, lw=0.8)
+        for col, variable in enumerate(VARIABLES):
+            axes[0, col].set_ylabel(variable.replace("_over_", "/"))
+            axes[0, col].set_xscale("log")
+            axes[1, col].set_ylabel("z before [sd]")
+            axes[2, col].set_ylabel("z after [sd]")
+            axes[2, col].set_xlabel("Γ (nominal)")
+            for row in (1, 2):
+                axes[row, col].axhline(0, color="k", lw=0.5)
+                for level in (-2, 2):
+                    axes[row, col].axhline(level, color="0.6", lw=0.5, ls=":")
+            for loc in self.located:
+                if loc.variable == variable:
+                    axes[1, col].axvspan(loc.start, loc.stop, color="0.85", zorder=0)
+        axes[0, 0].legend(fontsize=8)
+        title = (f"{self.effect}" + (f" (degenerate with {', '.join(self.degenerate_with)})"
+                                     if self.degenerate_with else ""))
+        fig.suptitle(f"Cantilever diagnosis: {title}; chi2/dof "
+                     f"{self.fit_before.chi2_per_dof:.2f} (dashed) → "
+                     f"{self.fit_after.chi2_per_dof:.2f} (solid)")
+        fig.tight_layout()
+        path = Path(path)
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        return path
+
+
+def _parameter(fit: FitResult) -> dict:
+    spec = CANTILEVER_EFFECTS[fit.effect]
+    scale = max(1.0, np.sqrt(fit.chi2_per_dof))  # inflate for misfit, never shrink
+    value, sd = spec.to_physical(fit.value, fit.sd * scale)
+    return {"value": value, "sd": sd, "units": spec.units}
+
+
+def diagnose_data(data: CantileverData, effects: list[str] | None = None) -> Diagnosis:
+    """Diagnose a campaign already read into the fit's data model.
+
+    Parameters
+    ----------
+    data : CantileverData
+        From :func:`~physval_data.diagnosis.effects.data_from_measured` or
+        :func:`~physval_data.diagnosis.effects.data_from_simulated`.
+    effects : list of str, optional
+        Catalogue entries to try (default: all that apply to the data).
+
+    Returns
+    -------
+    Diagnosis
+    """
+    white = whitener(data)
+    none = fit_candidate(data, white, None)
+    fits = {"none": none}
+    names = list(CANTILEVER_EFFECTS) if effects is None else list(effects)
+    notes = list(data.notes)
+    for name in names:
+        effect = CANTILEVER_EFFECTS[name]
+        lo, hi = effect.bounds(data)
+        if hi <= lo:
+            notes.append(f"{name} not tried: the samples' rigidity per width is unknown")
+            continue
+        fit = fit_candidate(data, white, effect, eta_start=none.eta)
+        if fit.chi2 > none.chi2:  # a nested model cannot fit worse: restart at the bound
+            fit = fit_candidate(data, white, effect, value_start=effect.start)
+        fits[name] = fit
+    delta = {name: none.bic - fit.bic for name, fit in fits.items()}
+    candidates = sorted(delta.items(), key=lambda item: -item[1])
+    best, best_delta = candidates[0]
+    mismatch = best != "none" and best_delta > DETECTION_THRESHOLD
+    effect = best if mismatch else "none"
+    degenerate = []
+    parameters = {}
+    if mismatch:
+        degenerate = [name for name, d in candidates[1:]
+                      if name != "none" and best_delta - d < DEGENERACY_THRESHOLD]
+        for name in [effect, *degenerate]:
+            parameters[name] = _parameter(fits[name])
+        notes.append(f"{effect}: {CANTILEVER_EFFECTS[effect].note}")
+    after = fits[effect]
+    return Diagnosis(
+        protocol="cantilever", mismatch=bool(mismatch), effect=effect, parameters=parameters,
+        located=locate(data, none.z), fit_before=none, fit_after=after, fits=fits,
+        candidates=candidates, degenerate_with=degenerate, data=data, notes=notes,
+    )
+
+
+def diagnose(measured: xr.Dataset, model: str = "reference") -> Diagnosis:
+    """Diagnose a reduced cantilever campaign against the reference elastica.
+
+    Parameters
+    ----------
+    measured : xarray.Dataset
+        Output of :func:`physval_data.protocols.reduce_campaign` (protocol ``cantilever``).
+    model : str
+        ``"reference"`` (the elastica at the nominal sample values). A solver is diagnosed
+        the other way round, with :func:`diagnose_simulated` on its simulated dataset.
+
+    Returns
+    -------
+    Diagnosis
+
+    Raises
+    ------
+    ValueError
+        If the dataset is not a cantilever one or the model is not ``"reference"``.
+    """
+    if model != "reference":
+        raise ValueError("diagnose compares with the reference only; to diagnose a solver, "
+                         "call diagnose_simulated on its simulated dataset")
+    protocol = measured.attrs.get("protocol", "cantilever")
+    if protocol != "cantilever":
+        raise ValueError(f"no diagnosis catalogue for protocol {protocol!r} yet (cantilever)")
+    return diagnose_data(data_from_measured(measured))
+
+
+def diagnose_simulated(simulated: xr.Dataset, measured: xr.Dataset | None = None,
+                       numerical_sd: float = 1e-4) -> Diagnosis:
+    """Diagnose a simulator's output against the reference: which physics does it differ by?
+
+    The simulated H/L and W/L are the data, each with the stated numerical sd; there are no
+    material nuisances (the simulator ran at the nominal values). A simulator whose clamp sits
+    inside its first element comes out as ``length_offset`` of about half an element.
+
+    Parameters
+    ----------
+    simulated : xarray.Dataset
+        Simulated cantilever dataset (``sample_id``, ``length``, ``gamma``, ``H_over_L``,
+        ``W_over_L`` per point).
+    measured : xarray.Dataset, optional
+        The measured dataset it ran on (sample geometry for ``clamp_compliance``).
+    numerical_sd : float
+        Numerical standard deviation given to every simulated H/L and W/L. [-]
+
+    Returns
+    -------
+    Diagnosis
+    """
+    return diagnose_data(data_from_simulated(simulated, measured, numerical_sd))
