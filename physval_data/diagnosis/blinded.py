@@ -33,7 +33,8 @@ from physval_data.reference.elastica import solve_cantilever
 from physval_data.synth import CANTILEVER_SAMPLES, SyntheticStrip
 from physval_data.units import STANDARD_GRAVITY
 
-__all__ = ["HIDDEN_EFFECTS", "BlindedCase", "draw_case", "write_blinded_campaign"]
+__all__ = ["HIDDEN_EFFECTS", "BlindedCase", "DesignSample", "design_data", "draw_case",
+           "write_blinded_campaign"]
 
 GENERATOR = "physval.diagnosis.blinded.write_blinded_campaign v1"
 HIDDEN_EFFECTS = ("none", *CANTILEVER_EFFECTS)
@@ -47,7 +48,9 @@ _MAX_Z = 3.0
 
 
 @dataclass(frozen=True)
-class _Sample:
+class DesignSample:
+    """A stated sample and its stated free lengths [m]."""
+
     strip: SyntheticStrip
     lengths: np.ndarray  # stated [m]
 
@@ -97,7 +100,7 @@ def _mechanics(strip: SyntheticStrip, size, density, modulus, nu) -> tuple[float
     return plate * w, density * h * w, plate
 
 
-def _design(rng: np.random.Generator) -> list[_Sample]:
+def _design(rng: np.random.Generator) -> list[DesignSample]:
     count = int(rng.integers(2, 5))
     chosen = rng.choice(len(CANTILEVER_SAMPLES), size=count, replace=False)
     samples = []
@@ -111,7 +114,7 @@ def _design(rng: np.random.Generator) -> list[_Sample]:
                                         strip.poisson_ratio)
         lengths = np.unique(np.round((targets * bending / (weight * STANDARD_GRAVITY)) ** (1 / 3),
                                      3))
-        samples.append(_Sample(strip, lengths[lengths > 0]))
+        samples.append(DesignSample(strip, lengths[lengths > 0]))
     return samples
 
 
@@ -132,9 +135,25 @@ def _response(effect: str, value: float, gamma, length, rigidity_per_width):
     return solution.H_over_L, solution.W_over_L
 
 
-def _nominal_data(samples: list[_Sample], reading_sd: float, length_sd: float,
+def design_data(samples: list[DesignSample], reading_sd: float, length_sd: float,
                   effect: str, value: float | None) -> CantileverData:
-    """The stated design with noise-free readings at nominal materials and the effect."""
+    """The stated design with noise-free readings at nominal materials and the effect.
+
+    Parameters
+    ----------
+    samples : list of DesignSample
+        Stated samples and lengths.
+    reading_sd, length_sd : float
+        Stated sds of the H, W readings and of the lengths. [m]
+    effect : str
+        Hidden effect name (or ``"none"``).
+    value : float or None
+        Its physical value (None: no effect). [units of the effect]
+
+    Returns
+    -------
+    CantileverData
+    """
     gamma, length, index, per_width, eta_sd = [], [], [], [], []
     for k, sample in enumerate(samples):
         s = sample.strip
@@ -167,18 +186,20 @@ def _nominal_data(samples: list[_Sample], reading_sd: float, length_sd: float,
 
 def _signal(samples, reading_sd, length_sd, effect, value) -> tuple[float, float]:
     """Expected Δχ² and the largest |z| of the noise-free readings after the nuisance fit."""
-    data = _nominal_data(samples, reading_sd, length_sd, effect, value)
+    data = design_data(samples, reading_sd, length_sd, effect, value)
     fit = fit_candidate(data, whitener(data), None)
     return fit.chi2, float(np.max(np.abs(fit.z)))
 
 
-def _size_effect(samples, reading_sd, length_sd, effect: str,
-                 rng: np.random.Generator) -> tuple[float, float, float, float]:
+def _size_effect(samples, reading_sd, length_sd, effect: str, rng: np.random.Generator,
+                 signal: float | None = None) -> tuple[float, float, float, float]:
     """Draw the effect's physical value from a target expected Δχ²; returns (value, Δχ², z, target)."""
     spec = CANTILEVER_EFFECTS[effect]
-    data = _nominal_data(samples, reading_sd, length_sd, "none", None)
+    data = design_data(samples, reading_sd, length_sd, "none", None)
     lo, hi = spec.bounds(data)
     target = float(np.exp(rng.uniform(*np.log(_TARGET_RANGE))))
+    if signal is not None:
+        target = float(signal)
     if effect == "clamp_compliance":  # ψ = 1/k ≥ 0 only
         internal = 1e-2 * hi
     else:
@@ -196,7 +217,8 @@ def _size_effect(samples, reading_sd, length_sd, effect: str,
     return value, chi2, zmax, target
 
 
-def draw_case(seed: int, hidden_effect: str = "random") -> BlindedCase:
+def draw_case(seed: int, hidden_effect: str = "random",
+              signal: float | None = None) -> BlindedCase:
     """Draw a blinded cantilever case: campaign texts and truth.
 
     Parameters
@@ -205,6 +227,9 @@ def draw_case(seed: int, hidden_effect: str = "random") -> BlindedCase:
         Seed; the same seed and effect give the same case.
     hidden_effect : str
         One of :data:`HIDDEN_EFFECTS`, or ``"random"`` (uniform over them).
+    signal : float, optional
+        Target expected Δχ² instead of the random draw (still capped by the 3 sd rule and
+        the prior range). [-]
 
     Returns
     -------
@@ -223,7 +248,7 @@ def draw_case(seed: int, hidden_effect: str = "random") -> BlindedCase:
         zmax = 0.0
     else:
         value, chi2, zmax, target = _size_effect(samples, reading_sd, length_sd,
-                                                 hidden_effect, rng)
+                                                 hidden_effect, rng, signal)
     files = _campaign_files(samples, reading_sd, length_sd, hidden_effect, value, seed, rng)
     spec = CANTILEVER_EFFECTS.get(hidden_effect)
     truth = {
@@ -243,7 +268,7 @@ def draw_case(seed: int, hidden_effect: str = "random") -> BlindedCase:
     return BlindedCase(files, truth)
 
 
-def _campaign_files(samples: list[_Sample], reading_sd: float, length_sd: float, effect: str,
+def _campaign_files(samples: list[DesignSample], reading_sd: float, length_sd: float, effect: str,
                     value: float | None, seed: int, rng: np.random.Generator) -> dict[str, str]:
     sample_lines = ["sample_id,material,cross_section,thickness [mm],width [mm],diameter [mm],"
                     "density [kg/m^3],young_modulus [GPa],poisson_ratio,thickness_sd [mm],"
@@ -290,8 +315,8 @@ def _campaign_files(samples: list[_Sample], reading_sd: float, length_sd: float,
             "measurements.csv": "\n".join(rows) + "\n"}
 
 
-def write_blinded_campaign(outdir: str | Path, seed: int,
-                           hidden_effect: str = "random") -> tuple[Path, Path]:
+def write_blinded_campaign(outdir: str | Path, seed: int, hidden_effect: str = "random",
+                           signal: float | None = None) -> tuple[Path, Path]:
     """Write a blinded cantilever campaign and its truth file.
 
     Parameters
@@ -302,6 +327,8 @@ def write_blinded_campaign(outdir: str | Path, seed: int,
         Generator seed.
     hidden_effect : str
         One of :data:`HIDDEN_EFFECTS` or ``"random"``.
+    signal : float, optional
+        Target expected Δχ² (default: log-uniform in [4, 400]). [-]
 
     Returns
     -------
@@ -312,7 +339,7 @@ def write_blinded_campaign(outdir: str | Path, seed: int,
         ``parameter`` {``name``, ``value``, ``units``}, ``expected_delta_chi2`` and the design.
     """
     folder = Path(outdir)
-    case = draw_case(seed, hidden_effect)
+    case = draw_case(seed, hidden_effect, signal)
     folder.mkdir(parents=True, exist_ok=True)
     for name, text in case.files.items():
         (folder / name).write_text(text)

@@ -8,6 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -76,10 +77,12 @@ def cantilever_figure(measured: xr.Dataset, panels: list[tuple[xr.Dataset, xr.Da
         _data_points(ax, measured)
         if item[0] is not None:
             simulated, score = item
-            order = np.argsort(simulated["gamma"].to_numpy())
+            # the score holds only the points the solver applies to, with their own Γ
+            g = score["gamma"].to_numpy()
+            order = np.argsort(g)
+            g = g[order]
             S = score["S"].to_numpy()[order]
             u_val = score["u_val"].to_numpy()[order]
-            g = measured["gamma"].to_numpy()[order]
             ax.fill_between(g, S - u_val, S + u_val, color="0.6", alpha=0.35, lw=0,
                             label="simulation ± u_val")
             ax.plot(g, S, "s", ms=3, mfc="none", color="C3", label="simulation")
@@ -112,6 +115,11 @@ def convergence_figure(studies: list[xr.Dataset], path: Path) -> list[Path]:
                   label=f"{study.attrs['solver']} (order {float(study['observed_order'][-1]):.2f})")
     ax.axhline(studies[0].attrs["tolerance"] if studies else 1e-3, color="0.4", ls="--", lw=0.8,
                label="pass tolerance")
+    ticks = sorted({int(n) for study in studies for n in study["resolution"].to_numpy()})
+    if ticks:
+        ax.xaxis.set_major_locator(matplotlib.ticker.FixedLocator(ticks))
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FixedFormatter([str(t) for t in ticks]))
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xlabel("resolution (elements / vertices)  [-]")
     ax.set_ylabel("max |error| of H/L, W/L  [-]")
     ax.grid(True, which="both", lw=0.3)

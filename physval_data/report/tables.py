@@ -328,13 +328,15 @@ def sort_scores(rows: Iterable[ScoreRow]) -> list[ScoreRow]:
                                        variant_key(r.variant), r.campaign_id))
 
 
-def results_table(rows: Sequence[ScoreRow]) -> Table:
+def results_table(rows: Sequence[ScoreRow], extra_notes: Sequence[str] = ()) -> Table:
     """Solver variants × protocols; each cell the grade and the probability of that grade.
 
     Parameters
     ----------
     rows : sequence of ScoreRow
         Every grade of the report (one per protocol, campaign, solver and variant).
+    extra_notes : sequence of str
+        Further notes (the grade rule, the synthetic-data notice).
 
     Returns
     -------
@@ -368,6 +370,7 @@ def results_table(rows: Sequence[ScoreRow]) -> Table:
     if multi:
         notes.append("Where a protocol has several campaigns, the cell shows the worst grade"
                      " and the campaign it comes from.")
+    notes.extend(extra_notes)
     columns = (Column("Solver", "Solver"), Column("Variant", "Variant"),
                *(Column(p, escape_latex(p)) for p in protocols))
     return Table("results", "Results: grade per solver variant and protocol", columns,
@@ -395,7 +398,7 @@ def protocol_table(rows: Sequence[ScoreRow], protocol: str) -> Table:
                       else MISSING)
         other = variant_text(r.variant, exclude=[key] if key else [])
         if r.default:
-            other = f"{other} (default)"
+            other = "default" if other == MISSING else f"{other} (default)"
         p = r.probabilities
         body.append((r.solver, other, resolution, r.campaign, r.grade,
                      f"{p['pass']:.2f}", f"{p['OK']:.2f}", f"{p['fail']:.2f}",
@@ -407,7 +410,7 @@ def protocol_table(rows: Sequence[ScoreRow], protocol: str) -> Table:
         Column("Grade", "Grade"),
         Column("p(pass)", r"$p_\mathrm{pass}$", "r"), Column("p(OK)", r"$p_\mathrm{OK}$", "r"),
         Column("p(fail)", r"$p_\mathrm{fail}$", "r"),
-        Column("max abs(E)/u_val", r"$\max|E|/u_\mathrm{val}$", "r"),
+        Column("max |E|/u_val", r"$\max|E|/u_\mathrm{val}$", "r"),
         Column("area metric", "Area metric", "r"),
         Column("points", "Points", "r"), Column("unconverged", "Unconverged", "r"),
     )
