@@ -13,8 +13,10 @@ the same test passes with u_val doubled (|E| ≤ 2 u_val in that sense), and **f
 A point where the solver did not converge counts as outside every band.
 
 Probabilities beside the grade come from a parametric bootstrap: the data are redrawn within
-their sds (D* = D + u_D ε, Γ shifts through u_input) 400 times with a fixed seed and the rule
-is applied to each draw. The area metric is the u-pooling area (Ferson & Oberkampf): the
+their sds (D* = D + u_D ε₁ + u_input ε₂) 400 times with a fixed seed and the rule is applied to
+each draw, standardizing by √(u_val² + u_D² + u_input²) because a redrawn datum carries its
+noise twice (once measured, once drawn); without that, a correct model would "pass" only about
+a third of the time. The area metric is the u-pooling area (Ferson & Oberkampf): the
 1-Wasserstein distance between the values Φ(z_i) and the uniform distribution.
 """
 
@@ -33,7 +35,7 @@ from physval_data.protocols import PROTOCOL_MODULES
 from physval_data.store import Store
 
 GRADES = ("pass", "OK", "fail")
-RULE_VERSION = "binomial-95 v1"
+RULE_VERSION = "binomial-95 v2"
 GRADE_RULE = (
     "pass: #{|E|>u_val} <= Binom95(n,0.3173) and #{|E|>2u_val} <= Binom95(n,0.0455);"
     " OK: the same with u_val doubled; fail otherwise; unconverged points are outside every"
@@ -116,9 +118,10 @@ def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.D
     observed = grade_from_z(z)
     rng = np.random.default_rng(seed)
     counts = dict.fromkeys(GRADES, 0)
+    u_redrawn = np.sqrt(u_val**2 + u_D**2 + u_input**2)
     for _ in range(BOOTSTRAP_DRAWS):
         shift = u_D * rng.standard_normal(len(D)) + u_input * rng.standard_normal(len(D))
-        counts[grade_from_z((S - (D + shift)) / u_val)] += 1
+        counts[grade_from_z((S - (D + shift)) / u_redrawn)] += 1
     finite = np.abs(z[np.isfinite(z)])
     ds = xr.Dataset(coords={"point": measured["point"].to_numpy()})
     ds["sample_id"] = ("point", measured["sample_id"].to_numpy())

@@ -7,7 +7,7 @@ import pytest
 from physval_data.convergence import convergence_study
 from physval_data.registry import registry
 
-STUDIES = {"kirchhoff-rod": [10, 20, 40], "discrete-elastic-rod": [12, 24, 48]}
+STUDIES = {"kirchhoff-rod": [10, 20, 40], "discrete-elastic-rod": [16, 32, 64]}
 SOLVERS = [s for s in registry().for_protocol("cantilever") if s.name in STUDIES]
 
 

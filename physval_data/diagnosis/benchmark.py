@@ -52,7 +52,9 @@ class CaseResult:
     true_value, value, sd : float
         Hidden and fitted parameter and the fitted sd (NaN where not applicable). [units]
     seconds : float
-        Time to read, reduce and diagnose the campaign. [s]
+        Wall time to read, reduce and diagnose the campaign. [s]
+    cpu_seconds : float
+        Process CPU time of the same (one core when BLAS runs single-threaded). [s]
     """
 
     seed: int
@@ -65,6 +67,7 @@ class CaseResult:
     value: float
     sd: float
     seconds: float
+    cpu_seconds: float
 
     @property
     def correct(self) -> bool:
@@ -134,6 +137,11 @@ class BenchmarkResult:
         return float(np.mean([c.seconds for c in self.cases]))
 
     @property
+    def cpu_seconds_per_case(self) -> float:
+        """Mean process CPU time per case. [s]"""
+        return float(np.mean([c.cpu_seconds for c in self.cases]))
+
+    @property
     def degenerate_fraction(self) -> float:
         """Fraction of cases reported degenerate."""
         return self._rate(self.cases, lambda c: c.degenerate)
@@ -168,7 +176,9 @@ class BenchmarkResult:
             f"parameter within 2 sd (correct cases):    {self.within_2sd:.3f}",
             f"reported degenerate:                      {self.degenerate_fraction:.3f}",
             f"time per case (read+reduce+diagnose):     {self.seconds_per_case:.2f} s "
-            f"(max {max(c.seconds for c in self.cases):.2f} s)",
+            f"(max {max(c.seconds for c in self.cases):.2f} s); CPU "
+            f"{self.cpu_seconds_per_case:.2f} s "
+            f"(max {max(c.cpu_seconds for c in self.cases):.2f} s)",
             "detection curve (expected Δχ² bin: cases, top-1):",
         ]
         for lo, hi, n, acc in self.detection_curve():
@@ -220,9 +230,9 @@ class BenchmarkResult:
 
 def run_case(folder: Path, truth_path: Path) -> CaseResult:
     """Diagnose one written case, then score it against its truth file."""
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     diagnosis = diagnose(reduce_campaign(read_campaign(folder)))
-    seconds = time.perf_counter() - start
+    seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
     truth = json.loads(truth_path.read_text())
     hidden = truth["effect"]
     fitted = diagnosis.parameters.get(hidden, {}) if diagnosis.effect == hidden else {}
@@ -234,7 +244,7 @@ def run_case(folder: Path, truth_path: Path) -> CaseResult:
         expected_delta_chi2=float(truth["expected_delta_chi2"]),
         true_value=float("nan") if true_value is None else float(true_value),
         value=float(fitted.get("value", np.nan)), sd=float(fitted.get("sd", np.nan)),
-        seconds=seconds)
+        seconds=seconds, cpu_seconds=cpu)
 
 
 def run_benchmark(cases: int = 120, seed: int = 0, workdir: str | Path | None = None,

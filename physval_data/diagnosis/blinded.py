@@ -193,7 +193,7 @@ def _signal(samples, reading_sd, length_sd, effect, value) -> tuple[float, float
 
 def _size_effect(samples, reading_sd, length_sd, effect: str, rng: np.random.Generator,
                  signal: float | None = None) -> tuple[float, float, float, float]:
-    """Draw the effect's physical value from a target expected Δχ²; returns (value, Δχ², z, target)."""
+    """Size the effect from a target expected Δχ²: (value, expected Δχ², max |z|, target)."""
     spec = CANTILEVER_EFFECTS[effect]
     data = design_data(samples, reading_sd, length_sd, "none", None)
     lo, hi = spec.bounds(data)

@@ -35,6 +35,8 @@ import xarray as xr
 
 __all__ = [
     "CANTILEVER_EFFECTS",
+    "RELATIVE_LENGTH_OFFSET",
+    "SIMULATOR_EFFECTS",
     "CantileverData",
     "Effect",
     "data_from_measured",
@@ -121,8 +123,8 @@ class Effect:
         ``(internal value, internal sd) -> (value, sd)`` in the reported units (delta method).
     from_physical : callable
         Reported value -> internal coordinate.
-    start : float
-        Internal value the fit starts from (the "no effect" value, or just inside the bound).
+    start : float or callable
+        Internal value the fit starts from (the "no effect" value), or ``start(data)``.
     note : str
         What the fit cannot tell apart, printed with the diagnosis.
     """
@@ -135,8 +137,12 @@ class Effect:
     bounds: Callable[[CantileverData], tuple[float, float]]
     to_physical: Callable[[float, float], tuple[float, float]]
     from_physical: Callable[[float], float]
-    start: float = 0.0
+    start: float | Callable[[CantileverData], float] = 0.0
     note: str = ""
+
+    def start_value(self, data: CantileverData) -> float:
+        """Starting internal value for this campaign."""
+        return float(self.start(data) if callable(self.start) else self.start)
 
 
 def _identity(value: float, sd: float) -> tuple[float, float]:
@@ -144,22 +150,23 @@ def _identity(value: float, sd: float) -> tuple[float, float]:
 
 
 def _curvature_bounds(data: CantileverData) -> tuple[float, float]:
-    # Solver verified for |κ̄ L| ≤ 1; prior |κ̄| ≤ 10 1/m (radius of curl ≥ 10 cm).
-    limit = min(10.0, 1.0 / float(np.max(data.length)))
+    # Prior |κ̄| ≤ 10 1/m (radius of curl ≥ 10 cm), and |κ̄ L| ≤ 2 over the campaign (beyond,
+    # strongly curled rods may snap between equilibria).
+    limit = min(10.0, 2.0 / float(np.max(data.length)))
     return -limit, limit
 
 
 def _angle_bounds(data: CantileverData) -> tuple[float, float]:
-    return -0.2, 0.2
+    return -0.3, 0.3
 
 
 def _compliance_bounds(data: CantileverData) -> tuple[float, float]:
-    # ψ = 1/k ≥ 0; the largest ψ keeps c = (B/w) ψ / L ≤ 0.1 (verified range) and k ≥ 0.01.
+    # ψ = 1/k ≥ 0; the largest ψ keeps c = (B/w) ψ / L ≤ 0.3 and k ≥ 0.01.
     ratio = data.rigidity_per_width[data.sample_index] / data.length
     ratio = ratio[np.isfinite(ratio)]
     if ratio.size == 0:
         return 0.0, 0.0
-    return 0.0, min(100.0, 0.1 / float(np.max(ratio)))
+    return 0.0, min(100.0, 0.3 / float(np.max(ratio)))
 
 
 def _stiffness(psi: float, sd: float) -> tuple[float, float]:
@@ -191,7 +198,7 @@ CANTILEVER_EFFECTS: dict[str, Effect] = {
         ),
         Effect(
             "clamp_angle", "rad", "tilt of the clamp; positive tilts the sample upward",
-            (-0.2, 0.2), 0.01, _angle_bounds, _identity, float,
+            (-0.3, 0.3), 0.01, _angle_bounds, _identity, float,
             note="a clamp tilt shifts H/L by about −α at small Γ whatever L: on a design with a "
                  "narrow range of lengths it cannot be told from a natural curvature",
         ),
@@ -200,7 +207,8 @@ CANTILEVER_EFFECTS: dict[str, Effect] = {
             "rotational stiffness of the clamp per unit width (per diameter for circular rods): "
             "the clamp rotates by moment / (stiffness × width)",
             (0.01, float("inf")), 1e-2, _compliance_bounds, _stiffness,
-            lambda k: 1.0 / k, start=1e-9,
+            # Start inside (c ≈ 0.006 at most): the trust region creeps along a bound at 0.
+            lambda k: 1.0 / k, start=lambda data: 0.02 * _compliance_bounds(data)[1],
             note="only stiff samples (large B/w over L) feel the clamp compliance; at a single "
                  "length it is indistinguishable from a lower rigidity",
         ),
@@ -223,6 +231,20 @@ CANTILEVER_EFFECTS: dict[str, Effect] = {
     )
 }
 """The cantilever catalogue, by name."""
+
+RELATIVE_LENGTH_OFFSET = Effect(
+    "length_offset_relative", "1",
+    "effective free length over the measured one minus 1, the same for every length (a "
+    "simulator whose clamp sits inside its first element of a fixed element count: half an "
+    "element); reported as length_offset in metres at the median length",
+    (-0.3, 0.3), 1e-2, lambda data: (-0.3, 0.3), _identity, float,
+    note="a lip proportional to L, δ = ΔL/L the same for every length",
+)
+"""Variant of ``length_offset`` for simulated data (the offset scales with the mesh)."""
+
+SIMULATOR_EFFECTS: dict[str, Effect] = {**CANTILEVER_EFFECTS,
+                                        RELATIVE_LENGTH_OFFSET.name: RELATIVE_LENGTH_OFFSET}
+"""Catalogue used by :func:`~physval_data.diagnosis.report.diagnose_simulated`."""
 
 
 def model_inputs(data: CantileverData, eta: np.ndarray, effect: Effect | None,
@@ -264,6 +286,8 @@ def model_inputs(data: CantileverData, eta: np.ndarray, effect: Effect | None,
         gamma = gamma * np.exp(-value)
     elif name == "length_offset":
         delta = delta + value / data.length
+    elif name == "length_offset_relative":
+        delta = delta + value
     return {"gamma": gamma, "rest_curvature": kbar, "clamp_angle": alpha,
             "compliance": compliance, "length_offset": delta}
 
@@ -351,10 +375,20 @@ def data_from_measured(measured: xr.Dataset) -> CantileverData:
         rigidity[k] = b
     rest = (measured["natural_curvature_L"].to_numpy().astype(float)
             if "natural_curvature_L" in measured else np.zeros_like(length))
+    rel_length_sd = np.nan_to_num(rel_length_sd)
+    keep = (np.isfinite(y).all(axis=1) & np.isfinite(gamma) & (gamma >= 0)
+            & np.isfinite(length) & (length > 0))
+    if (~keep).any():
+        notes.append(f"{int((~keep).sum())} points without finite H, W, L or Γ left out")
+    if not keep.any():
+        raise ValueError("no point of the campaign has finite H, W, length and Γ")
+    if not (np.isfinite(y_sd[keep]).all() and (y_sd[keep] > 0).all()):
+        raise ValueError("the H and W readings need positive standard deviations to be "
+                         "diagnosed (state them in [uncertainty] or as _sd columns)")
     return CantileverData(
-        samples=samples, sample_index=index, length=length, gamma=gamma,
-        rest_curvature=np.nan_to_num(rest), y=y, y_sd=y_sd,
-        rel_length_sd=np.nan_to_num(rel_length_sd), eta_sd=eta_sd,
+        samples=samples, sample_index=index[keep], length=length[keep], gamma=gamma[keep],
+        rest_curvature=np.nan_to_num(rest)[keep], y=y[keep], y_sd=y_sd[keep],
+        rel_length_sd=rel_length_sd[keep], eta_sd=eta_sd,
         rigidity_per_width=rigidity, width_label=tuple(labels), kind="measured", notes=notes,
     )
 

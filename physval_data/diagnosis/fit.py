@@ -156,7 +156,7 @@ def fit_candidate(data: CantileverData, white: Whitener, effect: Effect | None,
     eta_start : numpy.ndarray, optional
         Starting log-Γ factors (default 0). [-]
     value_start : float, optional
-        Starting internal coordinate of the effect (default ``effect.start``).
+        Starting internal coordinate of the effect (default ``effect.start_value(data)``).
 
     Returns
     -------
@@ -176,7 +176,7 @@ def fit_candidate(data: CantileverData, white: Whitener, effect: Effect | None,
     if has_effect and hi <= lo:
         effect, has_effect = None, False  # not applicable to this campaign (no geometry)
     if has_effect:
-        start = effect.start if value_start is None else value_start
+        start = effect.start_value(data) if value_start is None else value_start
         start = float(np.clip(start, lo + 1e-12 * (hi - lo), hi - 1e-12 * (hi - lo)))
         step = _STEP * effect.scale
     n_eta = free.size
@@ -187,9 +187,12 @@ def fit_candidate(data: CantileverData, white: Whitener, effect: Effect | None,
         eta[free] = x[:n_eta]
         return eta, (float(x[n_eta]) if has_effect else 0.0)
 
+    cache: dict[str, np.ndarray] = {}
+
     def evaluate(x: np.ndarray, with_jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
         eta, value = unpack(x)
-        sets = [model_inputs(data, eta, effect, value)]
+        reuse = with_jacobian and "x" in cache and np.array_equal(cache["x"], x)
+        sets = [] if reuse else [model_inputs(data, eta, effect, value)]
         if with_jacobian:
             sets.append(model_inputs(data, eta + _STEP, effect, value))
             if has_effect:
@@ -200,7 +203,10 @@ def fit_candidate(data: CantileverData, white: Whitener, effect: Effect | None,
         counter["n"] += len(sets)
         solution = solve_cantilever(**stacked)
         out = np.column_stack([solution.H_over_L, solution.W_over_L]).reshape(len(sets), -1, 2)
+        if reuse:  # least_squares asks for the Jacobian where it has just evaluated
+            out = np.concatenate([cache["model"][None], out])
         if not with_jacobian:
+            cache["x"], cache["model"] = x.copy(), out[0]
             return out[0], None
         n = data.n_points
         columns = np.zeros((n, 2, n_eta + int(has_effect)))
@@ -247,10 +253,9 @@ def fit_candidate(data: CantileverData, white: Whitener, effect: Effect | None,
         chi2 = float(np.sum(z**2))
         return FitResult(name, float("nan"), float("nan"), eta0, np.zeros(n_samples), chi2,
                          chi2, 2 * data.n_points, 0, z, model, True, counter["n"])
-    residuals(np.array(x0))  # raises nothing; a failed start shows as a huge χ²
     result = least_squares(residuals, np.array(x0), jac=jacobian, bounds=(lower, upper),
-                           x_scale=np.array(scales), method="trf", ftol=1e-8, xtol=1e-8,
-                           gtol=1e-8, max_nfev=60)
+                           x_scale=np.array(scales), method="trf", ftol=1e-7, xtol=1e-7,
+                           gtol=1e-7, max_nfev=60)
     eta, value = unpack(result.x)
     try:
         model, _ = evaluate(result.x, False)

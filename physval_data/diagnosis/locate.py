@@ -7,6 +7,11 @@ ordered by Γ. A range is *systematic* when the best contiguous segment of at le
 segment of every series scanned (familywise level ``level``, 1 % by default): a single large
 reading cannot pass unless it is very extreme, a coherent drift of moderate residuals does.
 The Wald–Wolfowitz runs test on the signs is reported beside it.
+
+A campaign-wide rigidity error leaves no systematic residual: the per-sample nuisances absorb
+it and are pulled away from their priors instead. A sample whose fitted log-Γ factor lies
+beyond the Bonferroni threshold of its prior (same level, over the samples) is located with
+variable ``"rigidity_nuisance"`` over its whole Γ range.
 """
 
 from __future__ import annotations
@@ -24,6 +29,9 @@ __all__ = ["Located", "best_segment", "locate", "runs_test"]
 VARIABLES = ("H_over_L", "W_over_L")
 """Names of the two observables, in the column order of the residuals."""
 
+NUISANCE = "rigidity_nuisance"
+"""Variable name of a located sample whose material nuisance is pulled beyond its prior."""
+
 ALL_SAMPLES = "all"
 """Sample label of the series pooling every sample."""
 
@@ -37,13 +45,15 @@ class Located:
     sample : str
         Sample identifier, or ``"all"`` for the pooled series.
     variable : str
-        ``"H_over_L"`` or ``"W_over_L"``.
+        ``"H_over_L"``, ``"W_over_L"``, or ``"rigidity_nuisance"`` (the sample's fitted log-Γ
+        factor is beyond its prior).
     start, stop : float
         Γ at the first and last point of the range. [-]
     points : int
         Points in the range. [-]
     mean_z : float
-        Mean standardized residual (data − model) over the range. [sd]
+        Mean standardized residual (data − model) over the range; for a nuisance, the fitted
+        log-Γ factor over its prior sd. [sd]
     statistic : float
         ``|Σ z| / √points``. [sd]
     threshold : float
@@ -125,7 +135,8 @@ def _segments(m: int, min_length: int) -> int:
     return max(0, k * (k + 1) // 2)
 
 
-def locate(data: CantileverData, z: np.ndarray, level: float = 0.01) -> list[Located]:
+def locate(data: CantileverData, z: np.ndarray, level: float = 0.01,
+           eta: np.ndarray | None = None) -> list[Located]:
     """Ranges of Γ, per sample and pooled, where the residuals are systematic.
 
     Parameters
@@ -136,6 +147,8 @@ def locate(data: CantileverData, z: np.ndarray, level: float = 0.01) -> list[Loc
         Standardized residuals (data − model) of the reference fit, shape (N, 2). [sd]
     level : float
         Familywise probability of flagging a range in a campaign that fits. [-]
+    eta : numpy.ndarray, optional
+        Fitted log-Γ factors per sample of the same fit (to locate pulled nuisances). [-]
 
     Returns
     -------
@@ -165,4 +178,15 @@ def locate(data: CantileverData, z: np.ndarray, level: float = 0.01) -> list[Loc
                 stop=float(data.gamma[order[stop]]), points=stop - start + 1,
                 mean_z=float(np.mean(values[start:stop + 1])), statistic=statistic,
                 threshold=threshold, runs_p=runs_test(values)))
+    free = np.flatnonzero(data.eta_sd > 0)
+    if eta is not None and free.size:
+        limit = float(ndtri(1 - level / (2 * free.size)))
+        for k in free:
+            pull = float(eta[k] / data.eta_sd[k])
+            if abs(pull) > limit:
+                gamma = data.gamma[data.sample_index == k]
+                found.append(Located(
+                    sample=data.samples[k], variable=NUISANCE, start=float(gamma.min()),
+                    stop=float(gamma.max()), points=int(gamma.size), mean_z=pull,
+                    statistic=abs(pull), threshold=limit, runs_p=1.0))
     return sorted(found, key=lambda loc: -loc.statistic)

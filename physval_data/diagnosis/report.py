@@ -25,7 +25,10 @@ import xarray as xr
 
 from physval_data.diagnosis.effects import (
     CANTILEVER_EFFECTS,
+    RELATIVE_LENGTH_OFFSET,
+    SIMULATOR_EFFECTS,
     CantileverData,
+    Effect,
     data_from_measured,
     data_from_simulated,
 )
@@ -177,8 +180,7 @@ class Diagnosis:
         fig, axes = plt.subplots(3, 2, figsize=(11, 9), sharex=True,
                                  gridspec_kw={"height_ratios": [2, 1, 1]})
         colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-        sd = np.column_stack([self.fit_before.z[:, 0] * 0 + data.y_sd[:, 0],
-                              data.y_sd[:, 1]])
+        sd = data.y_sd  # reading sds (the length part is in the whitened residuals)
         for k, sample in enumerate(data.samples):
             mine = np.flatnonzero(data.sample_index == k)
             mine = mine[np.argsort(data.gamma[mine])]
@@ -222,14 +224,17 @@ class Diagnosis:
         return path
 
 
-def _parameter(fit: FitResult) -> dict:
-    spec = CANTILEVER_EFFECTS[fit.effect]
+def _parameter(fit: FitResult, spec: Effect, data: CantileverData) -> dict:
     scale = max(1.0, np.sqrt(fit.chi2_per_dof))  # inflate for misfit, never shrink
     value, sd = spec.to_physical(fit.value, fit.sd * scale)
+    if spec.name == RELATIVE_LENGTH_OFFSET.name:  # δ L at the median length, in metres
+        median = float(np.median(data.length))
+        return {"value": value * median, "sd": sd * median, "units": "m"}
     return {"value": value, "sd": sd, "units": spec.units}
 
 
-def diagnose_data(data: CantileverData, effects: list[str] | None = None) -> Diagnosis:
+def diagnose_data(data: CantileverData, effects: list[str] | None = None,
+                  catalogue: dict[str, Effect] | None = None) -> Diagnosis:
     """Diagnose a campaign already read into the fit's data model.
 
     Parameters
@@ -239,6 +244,10 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None) -> Dia
         :func:`~physval_data.diagnosis.effects.data_from_simulated`.
     effects : list of str, optional
         Catalogue entries to try (default: all that apply to the data).
+    catalogue : dict, optional
+        Effects by name (default :data:`CANTILEVER_EFFECTS`). A
+        ``length_offset_relative`` entry is fitted beside ``length_offset`` and the better
+        of the two is reported as ``length_offset``.
 
     Returns
     -------
@@ -247,18 +256,30 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None) -> Dia
     white = whitener(data)
     none = fit_candidate(data, white, None)
     fits = {"none": none}
-    names = list(CANTILEVER_EFFECTS) if effects is None else list(effects)
+    catalogue = CANTILEVER_EFFECTS if catalogue is None else catalogue
+    names = list(catalogue) if effects is None else list(effects)
     notes = list(data.notes)
+    specs: dict[str, Effect] = {}
     for name in names:
-        effect = CANTILEVER_EFFECTS[name]
+        effect = catalogue[name]
         lo, hi = effect.bounds(data)
         if hi <= lo:
             notes.append(f"{name} not tried: the samples' rigidity per width is unknown")
             continue
         fit = fit_candidate(data, white, effect, eta_start=none.eta)
-        if fit.chi2 > none.chi2:  # a nested model cannot fit worse: restart at the bound
-            fit = fit_candidate(data, white, effect, value_start=effect.start)
+        if fit.chi2 > none.chi2:  # nested: cannot fit worse; restart at η = 0
+            fit = fit_candidate(data, white, effect)
         fits[name] = fit
+        specs[name] = effect
+    relative = RELATIVE_LENGTH_OFFSET.name
+    if relative in fits:  # report the better length-offset model as length_offset
+        if "length_offset" not in fits or fits[relative].chi2 < fits["length_offset"].chi2:
+            fits["length_offset"] = fits[relative]
+            specs["length_offset"] = specs[relative]
+            notes.append("length_offset: the relative model (ΔL = δ L, the same δ for every "
+                         f"length) fits better; δ = {fits[relative].value:.4g}, reported at "
+                         f"the median length {np.median(data.length):.4g} m")
+        del fits[relative], specs[relative]
     delta = {name: none.bic - fit.bic for name, fit in fits.items()}
     candidates = sorted(delta.items(), key=lambda item: -item[1])
     best, best_delta = candidates[0]
@@ -270,12 +291,12 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None) -> Dia
         degenerate = [name for name, d in candidates[1:]
                       if name != "none" and best_delta - d < DEGENERACY_THRESHOLD]
         for name in [effect, *degenerate]:
-            parameters[name] = _parameter(fits[name])
-        notes.append(f"{effect}: {CANTILEVER_EFFECTS[effect].note}")
+            parameters[name] = _parameter(fits[name], specs[name], data)
+        notes.append(f"{effect}: {specs[effect].note}")
     after = fits[effect]
     return Diagnosis(
         protocol="cantilever", mismatch=bool(mismatch), effect=effect, parameters=parameters,
-        located=locate(data, none.z), fit_before=none, fit_after=after, fits=fits,
+        located=locate(data, none.z, eta=none.eta), fit_before=none, fit_after=after, fits=fits,
         candidates=candidates, degenerate_with=degenerate, data=data, notes=notes,
     )
 
@@ -315,7 +336,9 @@ def diagnose_simulated(simulated: xr.Dataset, measured: xr.Dataset | None = None
 
     The simulated H/L and W/L are the data, each with the stated numerical sd; there are no
     material nuisances (the simulator ran at the nominal values). A simulator whose clamp sits
-    inside its first element comes out as ``length_offset`` of about half an element.
+    inside its first element comes out as ``length_offset`` of about half an element: the
+    offset is fitted both as one ΔL for every length and as ΔL = δ L (a fixed element count),
+    and the better is reported (in metres at the median length, with δ in the notes).
 
     Parameters
     ----------
@@ -331,4 +354,5 @@ def diagnose_simulated(simulated: xr.Dataset, measured: xr.Dataset | None = None
     -------
     Diagnosis
     """
-    return diagnose_data(data_from_simulated(simulated, measured, numerical_sd))
+    return diagnose_data(data_from_simulated(simulated, measured, numerical_sd),
+                         catalogue=SIMULATOR_EFFECTS)

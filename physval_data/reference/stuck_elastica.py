@@ -1,0 +1,432 @@
+"""Reference for the Stick-Slip test: a self-weighted elastica whose tip rests on a rough floor.
+
+Geometry and conventions
+------------------------
+The strip (free length L, bending rigidity B, mass per length w) is clamped at a point that
+moves down only; the clamp direction points *down toward the floor* at ``clamp_angle`` θ_c
+below the horizontal (+x). With σ ∈ [0, 1] the arclength over L and θ(σ) the tangent angle below
+the horizontal, gravity along −z, and f = (f_x, f_z) the force of the floor on the tip over
+B / L², equilibrium is (derivatives in σ)::
+
+    θ'' = f_x sin θ + f_z cos θ − Γ (1 − σ) cos θ,     θ(0) = θ_c,  θ'(1) = 0,
+
+Γ = w g L³ / B, with the tip position relative to the clamp ``X = ∫ cos θ``, ``Z = −∫ sin θ``.
+(This is the stationarity of ∫ ½ θ'² − Γ ∫ (1 − σ) sin θ − f · r(1); ``f = 0`` is the
+cantilever of :mod:`physval_data.reference.elastica`.) The forces the load cells read are those
+of the rod on the floor: ``Q = −f_x`` (tangential, positive away from the clamp) and
+``P = f_z`` (normal, positive pressing down).
+
+Loading: Δy = 0 is the first contact, i.e. the free cantilever hanging from the clamp with its
+tip just touching the floor (zero force). The clamp then descends by Δy: the tip, relative to
+the clamp, is at ``Z = Z₀ + Δy / L``. While it sticks, ``X = X₀`` (pinned on the floor at the
+contact point). It sticks while ``|Q| ≤ μ P``; beyond, it slides quasi-statically with
+``Q = s μ P`` (s the sign of the slip, ``f_x = −s μ f_z``), keeping only ``Z`` imposed. A slide
+that would reverse direction re-sticks at the position reached (resolved to the continuation
+sub-step); the unloaded state Δy = 0 is the first contact again.
+
+Weightless closed-form limit
+----------------------------
+For Γ = 0 the rod at first contact is straight along the clamp direction. A pinned
+inextensible rod whose clamp moves by Δy toward it cannot shorten its chord at first order, so
+it must buckle: as Δy → 0+ the force tends to the clamped–pinned Euler load
+``N → k² B / L²`` (k = 4.4934, the first root of tan k = k, k² = 20.19) directed along the rod
+axis, the transverse (shear) part vanishing with Δy. The rod pushes the floor along
+(cos θ_c, −sin θ_c), hence at onset::
+
+    Q / P → cot θ_c,        P → k² sin θ_c B / L²,      Q → k² cos θ_c B / L².
+
+Both are checked by the tests (:func:`weightless_onset`). With self-weight the rod at first
+contact is already curved and the force rises continuously from zero; Q/P at Δy → 0+ is then
+not cot θ_c.
+
+Method
+------
+Chebyshev collocation of degree ``degree`` (Gauss–Lobatto nodes, Clenshaw–Curtis quadrature of
+the tip position, nodes of :func:`physval_data.reference.elastica._chebyshev`), the unknowns θ at
+the nodes and the force unknowns of the state (stuck: f_x, f_z; sliding: P), solved by damped
+Newton. The loading path is followed by continuation in Δy with sub-steps of at most
+``max_substep`` L (halved on failure); the onset of sliding is located by bisection on the stuck
+branch to 1e-10 L. The first stuck step starts from the cantilever plus both signs of the
+clamped–pinned buckling mode and keeps the lower-energy equilibrium. Convergence in the degree
+is exponential (the solution is analytic): Q/P at degree 24 agrees with degree 64 to ~1e-12
+for Γ ≲ 10. Only the tip touches the floor: the clearance of the rest of the strip is reported
+(``min_clearance``) but contact along the strip is not modelled.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from physval_data.errors import ConvergenceError
+from physval_data.reference.elastica import _chebyshev
+
+__all__ = [
+    "BUCKLING_ROOT",
+    "StickSlipPath",
+    "onset_from_curve",
+    "stick_slip_path",
+    "stuck_curve",
+    "weightless_onset",
+]
+
+BUCKLING_ROOT = 4.493409457909064
+"""First positive root of tan k = k: the clamped–pinned Euler load is k² B / L²."""
+
+_NEWTON_TOL = 1e-11
+_MAX_ITER = 40
+_EPS = float(np.finfo(float).eps)
+_MAX_STEP = 0.4  # [rad] largest nodal change of θ per Newton step
+
+
+def weightless_onset(clamp_angle: float) -> tuple[float, float, float]:
+    """Closed-form Q/P, P and Q at the onset of loading of a weightless stuck rod.
+
+    Parameters
+    ----------
+    clamp_angle : float
+        Clamp direction below the horizontal, θ_c in (0, π/2]. [rad]
+
+    Returns
+    -------
+    tuple of float
+        ``(cot θ_c, k² sin θ_c, k² cos θ_c)``: Q/P [-] and P, Q over B / L² [-].
+    """
+    k2 = BUCKLING_ROOT**2
+    return (float(np.cos(clamp_angle) / np.sin(clamp_angle)), k2 * float(np.sin(clamp_angle)),
+            k2 * float(np.cos(clamp_angle)))
+
+
+@dataclass
+class _Rod:
+    """Collocation of the elastica on [0, 1] for fixed Γ and θ_c."""
+
+    gamma: float
+    clamp_angle: float
+    degree: int
+
+    def __post_init__(self) -> None:
+        x, d1, d2, w = _chebyshev(self.degree)
+        self.s = 0.5 * (x + 1.0)
+        self.d1 = 2.0 * np.asarray(d1)
+        self.d2 = 4.0 * np.asarray(d2)
+        self.w = 0.5 * np.asarray(w)
+        self.d2_norm = float(np.max(np.sum(np.abs(self.d2), axis=1)))
+
+    def tip(self, theta: np.ndarray) -> np.ndarray:
+        """Tip position relative to the clamp, (X, Z) over L."""
+        return np.array([self.w @ np.cos(theta), -(self.w @ np.sin(theta))])
+
+    def clearance(self, theta: np.ndarray, clamp_height: float) -> float:
+        """Lowest height above the floor of the strip's nodes but the tip, over L."""
+        z = clamp_height - np.cumsum(np.concatenate(([0.0], np.diff(self.s)
+                                                     * 0.5 * (np.sin(theta[1:])
+                                                              + np.sin(theta[:-1])))))
+        return float(np.min(z[:-1]))
+
+    def energy(self, theta: np.ndarray) -> float:
+        """Elastic plus gravity energy over B / L (no work of the tip force)."""
+        dtheta = self.d1 @ theta
+        return float(self.w @ (0.5 * dtheta**2 - self.gamma * (1.0 - self.s) * np.sin(theta)))
+
+    def solve(self, theta: np.ndarray, u: np.ndarray, force_map: np.ndarray,
+              constrained: tuple[int, ...], target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Newton on the collocation system of one contact state.
+
+        ``f = force_map @ u`` is the floor force over B / L²; ``constrained`` lists the tip
+        coordinates (0 = X, 1 = Z) imposed to ``target`` (same length).
+        """
+        n = self.degree + 1
+        m = len(u)
+        theta = theta.copy()
+        u = np.array(u, dtype=float)
+        for _ in range(_MAX_ITER):
+            f = force_map @ u
+            sin, cos = np.sin(theta), np.cos(theta)
+            res = self.d2 @ theta - f[0] * sin - f[1] * cos + self.gamma * (1.0 - self.s) * cos
+            jac = np.zeros((n + len(constrained), n + m))
+            jac[:n, :n] = self.d2 + np.diag(-f[0] * cos + f[1] * sin
+                                            - self.gamma * (1.0 - self.s) * sin)
+            jac[:n, n:] = -(sin[:, None] * force_map[0][None, :]
+                            + cos[:, None] * force_map[1][None, :])
+            res[0] = theta[0] - self.clamp_angle
+            jac[0, :] = 0.0
+            jac[0, 0] = 1.0
+            res[-1] = self.d1[-1] @ theta
+            jac[n - 1, :] = 0.0
+            jac[n - 1, :n] = self.d1[-1]
+            tip = self.tip(theta)
+            rows = [tip[c] - t for c, t in zip(constrained, target, strict=True)]
+            dtip = (-self.w * sin, -self.w * cos)
+            for k, c in enumerate(constrained):
+                jac[n + k, :n] = dtip[c]
+            full = np.concatenate((res, rows))
+            scale = 1.0 + float(np.max(np.abs(f))) + abs(self.gamma)
+            floor = 64.0 * _EPS * self.d2_norm * (1.0 + float(np.max(np.abs(theta))))
+            if float(np.max(np.abs(full))) < _NEWTON_TOL * scale + floor:
+                return theta, u
+            try:
+                step = np.linalg.solve(jac, -full)
+            except np.linalg.LinAlgError as exc:
+                raise ConvergenceError(f"stuck elastica: singular Newton system ({exc})") from exc
+            biggest = float(np.max(np.abs(step[:n])))
+            if not np.isfinite(biggest):
+                raise ConvergenceError("stuck elastica: non-finite Newton step")
+            if biggest > _MAX_STEP:
+                step *= _MAX_STEP / biggest
+            theta += step[:n]
+            u += step[n:]
+        raise ConvergenceError(
+            f"stuck elastica: Newton did not converge in {_MAX_ITER} iterations "
+            f"(Gamma = {self.gamma:.4g}, degree {self.degree})")
+
+    def free(self) -> np.ndarray:
+        """The cantilever hanging from the clamp (no floor force), nodal θ."""
+        theta = np.full(self.degree + 1, self.clamp_angle)
+        lam = 0.0
+        full = self.gamma
+        for lam in (0.25, 0.5, 0.75, 1.0):  # load continuation in Γ (robust for large Γ)
+            rod = _Rod(full * lam, self.clamp_angle, self.degree)
+            theta, _ = rod.solve(theta, np.zeros(0), np.zeros((2, 0)), (), np.zeros(0))
+        return theta
+
+
+STUCK_MAP = np.eye(2)
+
+
+def _slide_map(sign: float, mu: float) -> np.ndarray:
+    return np.array([[-sign * mu], [1.0]])
+
+
+@dataclass(frozen=True)
+class StickSlipPath:
+    """Quasi-static loading path of the stuck / sliding elastica (one entry per target Δy).
+
+    Forces are over B / L², lengths over L.
+
+    Attributes
+    ----------
+    dy : numpy.ndarray
+        Clamp displacement below first contact, Δy / L, as requested. [-]
+    Q, P : numpy.ndarray
+        Tangential (away from the clamp) and normal force of the rod on the floor. [-]
+    Q_over_P : numpy.ndarray
+        Their ratio (NaN at Δy = 0, where both vanish). [-]
+    state : numpy.ndarray of str
+        ``stuck``, ``sliding`` or ``free`` (Δy = 0, first contact).
+    slip : numpy.ndarray
+        Tip displacement along the floor from its first-contact position, over L. [-]
+    onsets : tuple of float
+        Δy / L at which sliding started (in path order). [-]
+    clamp_height : float
+        Clamp height above the floor at first contact, over L (−Z₀). [-]
+    min_clearance : float
+        Lowest height of the strip (tip excluded) above the floor over the path, over L. [-]
+    """
+
+    dy: np.ndarray
+    Q: np.ndarray
+    P: np.ndarray
+    Q_over_P: np.ndarray
+    state: np.ndarray
+    slip: np.ndarray
+    onsets: tuple[float, ...]
+    clamp_height: float
+    min_clearance: float
+
+
+def _buckled_starts(rod: _Rod, theta_free: np.ndarray, dy: float) -> list[np.ndarray]:
+    """Starting shapes for the first stuck solve: cantilever ± clamped–pinned mode."""
+    k = BUCKLING_ROOT
+    mode = 1.0 - np.cos(k * rod.s) - np.tan(k) * np.sin(k * rod.s)
+    shortening = dy * np.sin(rod.clamp_angle)
+    amplitude = np.sqrt(2.0 * max(shortening, 1e-12) / float(rod.w @ mode**2))
+    return [theta_free + sign * amplitude * mode for sign in (1.0, -1.0)]
+
+
+def _first_stuck(rod: _Rod, theta_free: np.ndarray, anchor: np.ndarray, dy: float):
+    """Stuck equilibrium at a small Δy from first contact (lower-energy branch)."""
+    target = np.array([anchor[0], anchor[1] + dy])
+    angle = rod.clamp_angle
+    u0 = BUCKLING_ROOT**2 * np.array([-np.cos(angle), np.sin(angle)])
+    best = None
+    for start in [theta_free] + _buckled_starts(rod, theta_free, dy):
+        for u_start in (np.zeros(2), u0):
+            try:
+                theta, u = rod.solve(start, u_start, STUCK_MAP, (0, 1), target)
+            except ConvergenceError:
+                continue
+            if u[1] < 0:
+                continue
+            e = rod.energy(theta)
+            if best is None or e < best[0] - 1e-12:
+                best = (e, theta, u)
+    if best is None:
+        raise ConvergenceError(f"stuck elastica: no first stuck equilibrium at dy/L = {dy:.3g}")
+    return best[1], best[2]
+
+
+def stick_slip_path(gamma: float, clamp_angle: float, mu: float, dy, *, degree: int = 32,
+                    max_substep: float = 0.005) -> StickSlipPath:
+    """Follow the quasi-static stick-slip loading path through the requested Δy / L.
+
+    Parameters
+    ----------
+    gamma : float
+        Gravito-bending number w g L³ / B (0 = weightless). [-]
+    clamp_angle : float
+        Clamp direction below the horizontal, θ_c in (0, π/2]. [rad]
+    mu : float
+        Friction coefficient of the tip on the floor (``inf``: never slides). [-]
+    dy : array_like
+        Clamp displacements below first contact in loading order, Δy / L ≥ 0. [-]
+    degree : int
+        Chebyshev degree of the collocation (resolution).
+    max_substep : float
+        Largest continuation step in Δy / L. [-]
+
+    Returns
+    -------
+    StickSlipPath
+
+    Raises
+    ------
+    ConvergenceError
+        When a continuation step cannot be converged even when halved 20 times, or the tip
+        would need to pull on the floor (P < 0 with Δy > 0: lift-off is not modelled).
+    """
+    dy = np.asarray(dy, dtype=float)
+    if np.any(dy < -1e-12):
+        raise ValueError("dy must be non-negative (clamp below its first-contact height)")
+    rod = _Rod(float(gamma), float(clamp_angle), int(degree))
+    theta_free = rod.free()
+    x0, z0 = rod.tip(theta_free)
+    n = len(dy)
+    out = {k: np.full(n, np.nan) for k in ("Q", "P", "slip")}
+    state_out = np.empty(n, dtype=object)
+    onsets: list[float] = []
+    clearance = np.inf
+    # Current state of the path.
+    state, sign = "free", 0.0
+    anchor_x = x0
+    theta, u = theta_free, np.zeros(2)
+    current = 0.0
+
+    def forces(st: str, sg: float, uu: np.ndarray) -> tuple[float, float]:
+        if st == "stuck":
+            return -uu[0], uu[1]
+        if st == "sliding":
+            return sg * mu * uu[0], uu[0]
+        return 0.0, 0.0
+
+    def solve_state(st, sg, th, uu, d):
+        if st == "stuck":
+            return rod.solve(th, uu, STUCK_MAP, (0, 1), np.array([anchor_x, z0 + d]))
+        return rod.solve(th, uu, _slide_map(sg, mu), (1,), np.array([z0 + d]))
+
+    for index, goal in enumerate(dy):
+        while abs(goal - current) > 1e-14:
+            step = float(np.clip(goal - current, -max_substep, max_substep))
+            for _ in range(21):
+                nxt = current + step
+                try:
+                    if nxt <= 1e-13:
+                        new = ("free", 0.0, theta_free, np.zeros(2))
+                    elif state == "free":
+                        th, uu = _first_stuck(rod, theta_free, np.array([x0, z0]), nxt)
+                        new = ("stuck", 0.0, th, uu)
+                    else:
+                        th, uu = solve_state(state, sign, theta, u, nxt)
+                        new = (state, sign, th, uu)
+                    break
+                except ConvergenceError:
+                    step *= 0.5
+            else:
+                raise ConvergenceError(
+                    f"stuck elastica: continuation stalled at dy/L = {current:.6g} "
+                    f"(Gamma = {gamma:.4g}, clamp angle {np.degrees(clamp_angle):.2f} deg)")
+            st, sg, th, uu = new
+            q, p = forces(st, sg, uu)
+            if st != "free" and p < -1e-9:
+                raise ConvergenceError(
+                    f"stuck elastica: the tip would pull on the floor at dy/L = {nxt:.4g} "
+                    "(lift-off is not modelled)")
+            if st == "stuck" and abs(q) > mu * p:
+                # Bisect the onset on the stuck branch, then slide from there.
+                lo, hi, th_lo, uu_lo = current, nxt, theta, u
+                if state == "free":
+                    lo, th_lo, uu_lo = 0.0, th, uu
+                    lo_ok = False
+                else:
+                    lo_ok = True
+                th_hi, uu_hi = th, uu
+                while hi - lo > 1e-10:
+                    mid = 0.5 * (lo + hi)
+                    try:
+                        th_m, uu_m = rod.solve(th_hi if not lo_ok else th_lo,
+                                               uu_hi if not lo_ok else uu_lo, STUCK_MAP,
+                                               (0, 1), np.array([anchor_x, z0 + mid]))
+                    except ConvergenceError:
+                        break
+                    if abs(-uu_m[0]) > mu * uu_m[1]:
+                        hi, th_hi, uu_hi = mid, th_m, uu_m
+                    else:
+                        lo, th_lo, uu_lo, lo_ok = mid, th_m, uu_m, True
+                onsets.append(0.5 * (lo + hi))
+                sg = float(np.sign(q))
+                th_s, uu_s = (th_lo, uu_lo) if lo_ok else (th_hi, uu_hi)
+                th, uu = solve_state("sliding", sg, th_s, np.array([uu_s[1]]), nxt)
+                st = "sliding"
+            elif st == "sliding":
+                moved = rod.tip(th)[0] - rod.tip(theta)[0]
+                if sg * moved < -1e-12:  # the slip would reverse: re-stick where it stopped
+                    anchor_x = float(rod.tip(theta)[0])
+                    th, uu = rod.solve(theta, np.array([-sg * mu * u[0], u[0]]), STUCK_MAP,
+                                       (0, 1), np.array([anchor_x, z0 + nxt]))
+                    st = "stuck"
+                    q, p = forces(st, 0.0, uu)
+                    if abs(q) > mu * p:
+                        sg = float(np.sign(q))
+                        th, uu = solve_state("sliding", sg, th, np.array([uu[1]]), nxt)
+                        st = "sliding"
+                        onsets.append(nxt)
+            if st == "free":
+                anchor_x = x0
+            state, sign, theta, u, current = st, sg, th, uu, nxt
+            if st != "free":
+                clearance = min(clearance, rod.clearance(theta, -(z0 + current)))
+        q, p = forces(state, sign, u)
+        out["Q"][index], out["P"][index] = q, p
+        out["slip"][index] = rod.tip(theta)[0] - x0 if state != "free" else 0.0
+        state_out[index] = state
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(out["P"] > 0, out["Q"] / out["P"], np.nan)
+    return StickSlipPath(dy=dy, Q=out["Q"], P=out["P"], Q_over_P=ratio,
+                         state=state_out.astype(str), slip=out["slip"],
+                         onsets=tuple(onsets), clamp_height=float(-z0),
+                         min_clearance=float(clearance))
+
+
+def stuck_curve(gamma: float, clamp_angle: float, dy, *, degree: int = 32,
+                max_substep: float = 0.005) -> StickSlipPath:
+    """Q/P of the tip held stuck (μ = ∞) at the increasing Δy / L given."""
+    return stick_slip_path(gamma, clamp_angle, np.inf, dy, degree=degree,
+                           max_substep=max_substep)
+
+
+def onset_from_curve(dy: np.ndarray, q_over_p: np.ndarray, mu: float) -> float:
+    """Δy / L where a stuck Q/P curve (increasing Δy) first reaches ±μ; inf if it never does.
+
+    Linear interpolation between the tabulated points (the grid of a fine :func:`stuck_curve`).
+    """
+    dy = np.asarray(dy, dtype=float)
+    excess = np.abs(np.asarray(q_over_p, dtype=float)) - mu
+    hits = np.flatnonzero(np.nan_to_num(excess, nan=-1.0) >= 0.0)
+    if len(hits) == 0:
+        return float("inf")
+    k = int(hits[0])
+    if k == 0 or not np.isfinite(excess[k - 1]):
+        return float(dy[k])
+    t = -excess[k - 1] / (excess[k] - excess[k - 1])
+    return float(dy[k - 1] + t * (dy[k] - dy[k - 1]))
