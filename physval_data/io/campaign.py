@@ -17,7 +17,13 @@ import numpy as np
 import pandas as pd
 
 from physval_data.errors import CampaignError, Problem
-from physval_data.io.tables import SD_SUFFIX, check_values, parse_table, read_csv_text
+from physval_data.io.tables import (
+    SD_SUFFIX,
+    ParsedTable,
+    check_values,
+    parse_table,
+    read_csv_text,
+)
 from physval_data.schema import (
     PROTOCOL_SETTINGS,
     PROTOCOLS,
@@ -257,22 +263,33 @@ def _attach_sds(
         data[sd_name] = data[sd_name].fillna(0.0)
 
 
-def _read_samples(
-    data: bytes | None, label: str, uncertainty: dict[str, float], problems: list[Problem],
+def _parse_file(
+    data: bytes | None, label: str, specs: dict, name: str, problems: list[Problem],
     warnings: list[str], extra: dict[str, list[str]],
-) -> pd.DataFrame | None:
-    """Parse samples.csv into SI with per-cross-section required columns."""
+) -> ParsedTable | None:
+    """Split and convert one CSV file, recording its warnings and extra columns."""
     if data is None:
         return None
     frame = read_csv_text(data, label, problems)
     if frame is None:
         return None
-    specs = sample_columns()
     parsed = parse_table(frame, specs, label, problems)
-    table = parsed.data
     warnings.extend(parsed.warnings)
     if parsed.extra:
-        extra[SAMPLES_FILE] = parsed.extra
+        extra[name] = parsed.extra
+    return parsed
+
+
+def _read_samples(
+    data: bytes | None, label: str, uncertainty: dict[str, float], problems: list[Problem],
+    warnings: list[str], extra: dict[str, list[str]],
+) -> pd.DataFrame | None:
+    """Parse samples.csv into SI with per-cross-section required columns."""
+    specs = sample_columns()
+    parsed = _parse_file(data, label, specs, SAMPLES_FILE, problems, warnings, extra)
+    if parsed is None:
+        return None
+    table = parsed.data
     required: dict[str, pd.Series] = {}
     if "cross_section" in table.columns:
         for section, columns in SECTION_COLUMNS.items():
@@ -295,17 +312,11 @@ def _read_measurements(
     extra: dict[str, list[str]],
 ) -> pd.DataFrame | None:
     """Parse measurements.csv for a protocol; sample ids must be known."""
-    if data is None:
-        return None
-    frame = read_csv_text(data, label, problems)
-    if frame is None:
-        return None
     specs = measurement_columns(protocol)
-    parsed = parse_table(frame, specs, label, problems)
+    parsed = _parse_file(data, label, specs, MEASUREMENTS_FILE, problems, warnings, extra)
+    if parsed is None:
+        return None
     table = parsed.data
-    warnings.extend(parsed.warnings)
-    if parsed.extra:
-        extra[MEASUREMENTS_FILE] = parsed.extra
     check_values(parsed, specs, label, problems)
     if samples is not None and "sample_id" in table.columns and "sample_id" in samples.columns:
         known = set(samples["sample_id"])
