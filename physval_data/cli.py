@@ -108,6 +108,17 @@ def cmd_synth(args: argparse.Namespace) -> int:
     """Write a synthetic campaign (marked synthetic) from the built-in reference models."""
     from physval_data.synth import write_synthetic_campaign
 
+    if args.hidden_effect:
+        if args.protocol != "cantilever":
+            raise PhysvalError("--hidden-effect is available for the cantilever only")
+        from physval_data.diagnosis import HIDDEN_EFFECTS, write_blinded_campaign
+
+        if args.hidden_effect not in (*HIDDEN_EFFECTS, "random"):
+            raise PhysvalError(f"--hidden-effect {args.hidden_effect!r}: one of random,"
+                               f" {', '.join(HIDDEN_EFFECTS)}")
+        folder, truth = write_blinded_campaign(Path(args.outdir), args.seed, args.hidden_effect)
+        print(f"wrote blinded synthetic cantilever campaign to {folder}; truth in {truth}")
+        return 0
     written = write_synthetic_campaign(args.protocol, Path(args.outdir), seed=args.seed)
     print(f"wrote synthetic {args.protocol} campaign to {written}")
     return 0
@@ -117,6 +128,18 @@ def cmd_reference(args: argparse.Namespace) -> int:
     """Print reference curves (the cantilever master curve)."""
     from physval_data.reference.elastica import master_curve
 
+    if args.protocol == "lateral_buckling":
+        from physval_data.reference.buckling import reference_rows
+
+        ratios = [float(v) for v in args.w_over_l.split(",") if v.strip()]
+        rows = reference_rows(ratios, args.poisson_ratio)
+        if args.json:
+            _print_json(rows)
+        else:
+            for r in rows:
+                print(f"{r['model']:<12} w/L = {r['w_over_L']:<8g} Gamma*_c = "
+                      f"{r['gamma_star_c']:.6g}")
+        return 0
     if args.protocol != "cantilever":
         raise PhysvalError(f"no reference command for {args.protocol} yet")
     gammas = [float(g) for g in args.gamma.split(",") if g.strip()]
@@ -217,6 +240,55 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 2 if result.problems else 0
 
 
+def cmd_diagnose(args: argparse.Namespace) -> int:
+    """Locate a mismatch, name the physics left out, refit (cantilever)."""
+    from physval_data.diagnosis import diagnose, diagnose_simulated
+
+    if args.solver:
+        raise PhysvalError("--solver: diagnosing against a solver variant is not available yet;"
+                           " the model is the protocol's reference (diagnose a solver's own"
+                           " output by giving its simulated dataset id)")
+    target = Path(args.campaign)
+    if target.is_dir():
+        from physval_data.io.campaign import read_campaign
+        from physval_data.protocols import reduce_campaign
+
+        campaign = read_campaign(target)
+        for warning in campaign.warnings:
+            print(f"warning: {warning}", file=sys.stderr)
+        result = diagnose(reduce_campaign(campaign))
+    elif args.campaign.isdigit():
+        store = _store(args)
+        entry = store.entry(int(args.campaign))
+        if entry.protocol != "cantilever":
+            raise PhysvalError(f"diagnosis is available for the cantilever only, not"
+                               f" {entry.protocol}")
+        if entry.kind == "simulated":
+            result = diagnose_simulated(store.get(entry.id), store.get(entry.parents[0]))
+        elif entry.kind == "measured":
+            result = diagnose(store.get(entry.id))
+        else:
+            raise PhysvalError(f"dataset {entry.id} is a {entry.kind} dataset: give a campaign"
+                               " folder, or a measured or simulated dataset id")
+    else:
+        raise PhysvalError(f"{args.campaign}: not a campaign folder nor a store dataset id")
+    if args.plot:
+        result.plot(Path(args.plot))
+    print(result.to_json() if args.json else result.format())
+    return 0
+
+
+def cmd_benchmark_diagnosis(args: argparse.Namespace) -> int:
+    """Blinded benchmark of the diagnosis: confusion matrix, accuracy, false alarms, time."""
+    from physval_data.diagnosis import run_benchmark
+
+    result = run_benchmark(cases=args.cases, seed=args.seed)
+    print(result.format())
+    if args.plot:
+        result.plot(Path(args.plot))
+    return 0
+
+
 def cmd_figures(args: argparse.Namespace) -> int:
     """Plot every stored cantilever grade: one figure per campaign, one panel per variant."""
     from physval_data.report.figures import cantilever_figure
@@ -300,11 +372,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("protocol", choices=PROTOCOLS)
     p.add_argument("outdir")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--hidden-effect", help="cantilever: conceal one effect (or 'random', or"
+                   " 'none'); the truth goes to OUTDIR.truth.json")
     p.set_defaults(func=cmd_synth)
 
     p = sub.add_parser("reference", help="print reference curves")
     p.add_argument("protocol", choices=PROTOCOLS)
-    p.add_argument("--gamma", default="0.1,1,10,100,1000,10000")
+    p.add_argument("--gamma", default="0.1,1,10,100,1000,10000", help="cantilever: Γ values")
+    p.add_argument("--w-over-l", default="0.05,0.2,0.4", help="lateral_buckling: w/L values")
+    p.add_argument("--poisson-ratio", type=float, default=0.35, help="lateral_buckling: ν")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_reference)
 
@@ -343,6 +419,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", help="address of an existing dask.distributed scheduler")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("diagnose", help="name the physics a model leaves out (cantilever)")
+    p.add_argument("campaign", help="a campaign folder, or a measured/simulated dataset id")
+    p.add_argument("--solver", help="compare with a solver variant (not available yet)")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--plot", help="before/after figure (PNG path)")
+    p.set_defaults(func=cmd_diagnose)
+
+    p = sub.add_parser("benchmark-diagnosis", help="blinded benchmark of the diagnosis")
+    p.add_argument("--cases", type=int, default=120)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--plot", help="detection-curve figure (PNG path)")
+    p.set_defaults(func=cmd_benchmark_diagnosis)
 
     p = sub.add_parser("figures", help="plot stored grades (PNG and PDF)")
     p.add_argument("protocol", choices=PROTOCOLS)

@@ -12,11 +12,14 @@ outside 1 and 2 u_val than Gaussian noise would put there 19 times in 20. It is 
 the same test passes with u_val doubled (|E| ≤ 2 u_val in that sense), and **fail** otherwise.
 A point where the solver did not converge counts as outside every band.
 
-Probabilities beside the grade come from a parametric bootstrap: the data are redrawn within
-their sds (D* = D + u_D ε₁ + u_input ε₂) 400 times with a fixed seed and the rule is applied to
-each draw, standardizing by √(u_val² + u_D² + u_input²) because a redrawn datum carries its
-noise twice (once measured, once drawn); without that, a correct model would "pass" only about
-a third of the time. The area metric is the u-pooling area (Ferson & Oberkampf): the
+Probabilities beside the grade come from a bootstrap over the points: the n points (with
+their z) are resampled with replacement 400 times with a fixed seed and the rule is applied to
+each resample; p(grade) is how often each grade comes out, i.e. how robust the grade is to
+which points happened to be measured. A parametric redraw of the data within their sds was
+tried first and rejected: a redrawn datum carries its noise twice (once measured, once drawn),
+so either a correct model "passes" only about a third of the time, or, standardizing by the
+doubled noise, the probabilities contradict the observed grade.
+The area metric is the u-pooling area (Ferson & Oberkampf): the
 1-Wasserstein distance between the values Φ(z_i) and the uniform distribution.
 """
 
@@ -35,7 +38,7 @@ from physval_data.protocols import PROTOCOL_MODULES
 from physval_data.store import Store
 
 GRADES = ("pass", "OK", "fail")
-RULE_VERSION = "binomial-95 v2"
+RULE_VERSION = "binomial-95 v3"
 GRADE_RULE = (
     "pass: #{|E|>u_val} <= Binom95(n,0.3173) and #{|E|>2u_val} <= Binom95(n,0.0455);"
     " OK: the same with u_val doubled; fail otherwise; unconverged points are outside every"
@@ -73,6 +76,21 @@ def area_metric(z: np.ndarray) -> float:
     return float(stats.wasserstein_distance(u, np.linspace(0.0, 1.0, 2001)))
 
 
+def protocol_grade(protocol: str):
+    """A protocol's own grade function (``grade`` or ``grade_<protocol>`` in its module), for
+    protocols whose answer is not a curve (thresholds, stick/slip), else None."""
+    module = PROTOCOL_MODULES[protocol]
+    return getattr(module, "grade", None) or getattr(module, f"grade_{protocol}", None)
+
+
+def rule_version(protocol: str) -> str:
+    """The version of the rule that grades a protocol (part of a stored grade's digest)."""
+    module = PROTOCOL_MODULES[protocol]
+    custom = [getattr(module, n) for n in ("THRESHOLD_RULE_VERSION", "RULE_VERSION")
+              if hasattr(module, n)]
+    return str(custom[0]) if custom else RULE_VERSION
+
+
 def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.Dataset:
     """Grade a simulated dataset against a measured one.
 
@@ -94,6 +112,9 @@ def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.D
     """
     protocol = str(measured.attrs["protocol"])
     module = PROTOCOL_MODULES[protocol]
+    custom = protocol_grade(protocol)
+    if custom is not None:
+        return custom(measured, simulated, seed=seed)
     name = module.SCORED_OBSERVABLE
     if simulated.sizes["point"] != measured.sizes["point"]:
         raise PhysvalError("simulated and measured datasets are not on the same points")
@@ -118,10 +139,8 @@ def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.D
     observed = grade_from_z(z)
     rng = np.random.default_rng(seed)
     counts = dict.fromkeys(GRADES, 0)
-    u_redrawn = np.sqrt(u_val**2 + u_D**2 + u_input**2)
     for _ in range(BOOTSTRAP_DRAWS):
-        shift = u_D * rng.standard_normal(len(D)) + u_input * rng.standard_normal(len(D))
-        counts[grade_from_z((S - (D + shift)) / u_redrawn)] += 1
+        counts[grade_from_z(z[rng.integers(0, len(z), len(z))])] += 1
     finite = np.abs(z[np.isfinite(z)])
     ds = xr.Dataset(coords={"point": measured["point"].to_numpy()})
     ds["sample_id"] = ("point", measured["sample_id"].to_numpy())
@@ -140,6 +159,7 @@ def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.D
         "n_points": len(D), "n_unconverged": int(np.sum(~np.isfinite(z))),
         "area_metric": area_metric(z), "grade_rule": GRADE_RULE, "rule_version": RULE_VERSION,
         "bootstrap_draws": BOOTSTRAP_DRAWS, "bootstrap_seed": seed,
+        "bootstrap": "resampling of points with replacement",
         "solver": str(simulated.attrs.get("solver", "")),
         "variant": str(simulated.attrs.get("variant", "")),
     })
@@ -169,7 +189,8 @@ def score_protocol(store: Store, protocol: str, campaign: int | None = None,
     for entry in simulated:
         measured_id = entry.parents[0]
         digest = hashlib.sha256(json.dumps(
-            [store.entry(measured_id).sha256, entry.sha256, RULE_VERSION]).encode()).hexdigest()
+            [store.entry(measured_id).sha256, entry.sha256, rule_version(protocol)]
+        ).encode()).hexdigest()
         found = store.find("score", protocol, entry.solver, entry.variant, digest,
                            [measured_id, entry.id])
         if found is not None:

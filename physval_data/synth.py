@@ -129,7 +129,34 @@ def cantilever_campaign(seed: int, points_per_sample: int = 10,
             "measurements.csv": "\n".join(rows) + "\n"}
 
 
-GENERATORS = {"cantilever": cantilever_campaign}
+def _stick_slip(seed: int) -> dict[str, str]:
+    from physval_data.synth_stick_slip import stick_slip_campaign
+
+    return stick_slip_campaign(seed)
+
+
+def _rod_models():
+    """The reference models of the 3D rod solver (found through the registry: the core never
+    imports the ``solvers`` package)."""
+    from physval_data.registry import registry
+
+    return registry().get("kirchhoff-rod-3d").reference_models()
+
+
+def _bend_twist(seed: int) -> dict[str, str]:
+    from physval_data.synth_rods3d import bend_twist_campaign
+
+    return bend_twist_campaign(seed, _rod_models()["bend_twist"])
+
+
+def _lateral_buckling(seed: int) -> dict[str, str]:
+    from physval_data.synth_rods3d import lateral_buckling_campaign
+
+    return lateral_buckling_campaign(seed, _rod_models()["lateral_buckling"])
+
+
+GENERATORS = {"cantilever": cantilever_campaign, "stick_slip": _stick_slip,
+              "bend_twist": _bend_twist, "lateral_buckling": _lateral_buckling}
 
 
 def write_synthetic_campaign(protocol: str, outdir: Path, *, seed: int = 0) -> Path:

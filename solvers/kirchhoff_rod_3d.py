@@ -69,6 +69,8 @@ from solvers.kirchhoff_rod import (
 __all__ = [
     "Rod3DEnergy",
     "Rod3DSolution",
+    "build_problem",
+    "centreline_3d",
     "expm_so3",
     "lowest_eigenvalues",
     "lateral_clamp_frame",
@@ -210,8 +212,7 @@ class Rod3DEnergy:
         m = self.strains(frames) - self.rest_strains()
         strain = 0.5 * float(np.sum(self.h[:, None] * self.stiffness * m * m))
         load = float(np.sum(np.abs(self.load_weights())))
-        scale = float(np.max(self.stiffness)) * float(np.sum(1.0 / self.h)) * _EPS
-        return 64.0 * _EPS * (strain + load + 1.0) + 8.0 * scale
+        return 64.0 * _EPS * (strain + load + 1.0)
 
     def gradient_hessian(
         self, frames: NDArray[np.float64]
@@ -222,8 +223,9 @@ class Rod3DEnergy:
         """
         n = self.n
         ra, rb = frames[:-1], frames[1:]
-        q1 = np.einsum("nji,vjk,nkl->nvil", ra, _D1, rb)
-        q2 = np.einsum("nji,vwjk,nkl->nvwil", ra, _D2, rb)
+        rat = np.swapaxes(ra, 1, 2)[:, None]
+        q1 = rat @ _D1[None] @ rb[:, None]
+        q2 = (rat @ _D2.reshape(36, 3, 3)[None] @ rb[:, None]).reshape(n, 6, 6, 3, 3)
         inv_h = 1.0 / self.h
         jac = _skew_axial(q1) * inv_h[:, None, None]  # (n, 6, 3): d omega_k / d var
         curv = _skew_axial(q2) * inv_h[:, None, None, None]  # (n, 6, 6, 3)
@@ -272,8 +274,8 @@ class Rod3DEnergy:
 
     def torque_scale(self) -> float:
         """Torque scale of the load over B_ref / L (as in the planar rod). [-]"""
-        scale = abs(self.gamma) + abs(self.end_load) + float(
-            np.max(np.abs(self.natural) * self.stiffness)) if self.natural.size else 0.0
+        natural = float(np.max(np.abs(self.natural) * self.stiffness))
+        scale = abs(self.gamma) + abs(self.end_load) + natural
         return scale if scale > 0.0 else 1.0
 
     def gradient_tolerance(self, tol: float) -> float:
@@ -448,7 +450,8 @@ def lowest_eigenvalues(problem: Rod3DEnergy, frames: NDArray[np.float64], count:
         keep[axis::3] = False
         hess = hess[np.ix_(keep, keep)]
     count = min(count, hess.shape[0])
-    return scipy.linalg.eigh(hess, eigvals_only=True, subset_by_index=[0, count - 1])
+    return scipy.linalg.eig_banded(_banded(hess), lower=False, eigvals_only=True, select="i",
+                                   select_range=(0, count - 1))
 
 
 def hanging_clamp_frame() -> NDArray[np.float64]:

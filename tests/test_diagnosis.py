@@ -31,10 +31,9 @@ def _diagnose_case(tmp_path, seed, effect, signal=None):
 
 @pytest.mark.parametrize("effect", list(CANTILEVER_EFFECTS))
 def test_each_effect_is_recovered_with_its_parameter(tmp_path, effect):
-    seed = next(s for s in range(11, 40)
-                if draw_case(s, effect, 200.0).truth["expected_delta_chi2"] > 40)
+    seed = 12 if effect == "clamp_angle" else 11  # designs where the effect can be large
     diagnosis, truth = _diagnose_case(tmp_path, seed, effect, signal=200.0)
-    assert truth["expected_delta_chi2"] > 30  # clearly detectable even after the 3 sd cap
+    assert truth["expected_delta_chi2"] > 40  # clearly detectable even after the 3 sd cap
     assert diagnosis.mismatch
     assert diagnosis.effect == effect
     fitted = diagnosis.parameters[effect]
@@ -193,3 +192,18 @@ def test_simulated_lip_of_half_an_element_of_a_fixed_mesh():
     expected = 0.5 / elements * np.median(data.length)
     assert diagnosis.parameters["length_offset"]["value"] == pytest.approx(expected, rel=1e-3)
     assert diagnosis.fit_after.chi2_per_dof < 1
+
+
+def test_single_sample_rigidity_scale_is_degenerate_with_its_nuisance():
+    strip = CANTILEVER_SAMPLES[2]
+    data = design_data([DesignSample(strip, np.geomspace(0.06, 0.3, 8).round(3))], 1e-3,
+                       0.5e-3, "rigidity_scale", 0.75)
+    diagnosis = diagnose_data(data)
+    assert diagnosis.effect == "rigidity_scale"
+    assert f"material_nuisance({strip.sample_id})" in diagnosis.degenerate_with
+    # With several samples shifted together, the common scale is not degenerate.
+    samples = [DesignSample(CANTILEVER_SAMPLES[k], np.geomspace(0.06, 0.3, 8).round(3))
+               for k in (0, 1, 2)]
+    diagnosis = diagnose_data(design_data(samples, 1e-3, 0.5e-3, "rigidity_scale", 0.75))
+    assert diagnosis.effect == "rigidity_scale"
+    assert diagnosis.degenerate_with == []

@@ -39,7 +39,7 @@ def store(tmp_path_factory: pytest.TempPathFactory) -> Store:
     only part of the points (5 not applicable) with partly stated configuration attrs."""
     store = Store(tmp_path_factory.mktemp("report") / "store")
     run_pipeline(store, REPO / "experiments", solvers=["kirchhoff-rod"], progress=False)
-    measured = store.entries(kind="measured")[0]
+    measured = store.entries(kind="measured", protocol="cantilever")[0]
     source = next(e for e in store.entries(kind="simulated", solver="kirchhoff-rod")
                   if e.variant == {"n_elements": 5})
     ds = store.get(source.id)
@@ -67,6 +67,13 @@ def _md_rows(path: Path) -> list[list[str]]:
     return [[c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]] for line in lines[2:]]
 
 
+def _cantilever_label(out: Path) -> str:
+    """Label of the (single) cantilever campaign, from the campaigns table."""
+    labels = [r[0] for r in _md_rows(out / "campaigns.md") if r[1] == "cantilever"]
+    assert len(labels) == 1
+    return labels[0]
+
+
 def _latest_scores(store: Store) -> dict[tuple, dict]:
     out = {}
     for e in store.entries(kind="score"):
@@ -82,8 +89,9 @@ def test_report_writes_every_table_and_figure(report: tuple[Path, list[Path]]) -
     for stem in ("results", "cantilever", "configurations", "convergence", "campaigns",
                  "convergence-kirchhoff-rod"):
         assert {f"{stem}.md", f"{stem}.tex"} <= names
-    assert {"index.html", "report.md", "report.tex", "figures/cantilever-C1.png",
-            "figures/cantilever-C1.pdf", "figures/convergence.png"} <= names
+    label = _cantilever_label(out)
+    assert {"index.html", "report.md", "report.tex", f"figures/cantilever-{label}.png",
+            f"figures/cantilever-{label}.pdf", "figures/convergence.png"} <= names
 
 
 def test_same_store_gives_byte_identical_files(store: Store, report: tuple[Path, list[Path]],
@@ -121,7 +129,7 @@ def test_cantilever_table_lists_every_variant_resolution_and_campaign(
     assert set(by_resolution) == {f"n_elements={n}" for n in (5, 10, 20, 50, 100, 200)}
     for resolution, row in by_resolution.items():
         attrs = scores[("kirchhoff-rod", resolution)]
-        assert row[3] == "C1" and row[4] == attrs["grade"]
+        assert row[3] == _cantilever_label(out) and row[4] == attrs["grade"]
         assert row[8] == format(float(attrs["max_abs_E_over_uval"]), ".3g")
         assert row[9] == format(float(attrs["area_metric"]), ".3f")
     outside = next(r for r in rows if r[0] == OUTSIDE)

@@ -35,6 +35,7 @@ import xarray as xr
 
 __all__ = [
     "CANTILEVER_EFFECTS",
+    "CATALOGUES",
     "RELATIVE_LENGTH_OFFSET",
     "SIMULATOR_EFFECTS",
     "CantileverData",
@@ -127,6 +128,10 @@ class Effect:
         Internal value the fit starts from (the "no effect" value), or ``start(data)``.
     note : str
         What the fit cannot tell apart, printed with the diagnosis.
+    apply : callable
+        ``apply(data, inputs, value, eta_per_point)`` switches the effect on in the solver
+        inputs of :func:`model_inputs` (a dict of per-point arrays, modified in place). A new
+        entry of a catalogue is a new :class:`Effect` with its own ``apply``.
     """
 
     name: str
@@ -139,6 +144,7 @@ class Effect:
     from_physical: Callable[[float], float]
     start: float | Callable[[CantileverData], float] = 0.0
     note: str = ""
+    apply: Callable[[CantileverData, dict, float, np.ndarray], None] | None = None
 
     def start_value(self, data: CantileverData) -> float:
         """Starting internal value for this campaign."""
@@ -186,19 +192,45 @@ def _length_bounds(data: CantileverData) -> tuple[float, float]:
     return max(-0.010, -0.3 * shortest), min(0.020, 0.3 * shortest)
 
 
+def _apply_curvature(data: CantileverData, inputs: dict, value: float, e: np.ndarray) -> None:
+    inputs["rest_curvature"] = inputs["rest_curvature"] + value * data.length
+
+
+def _apply_angle(data: CantileverData, inputs: dict, value: float, e: np.ndarray) -> None:
+    inputs["clamp_angle"] = inputs["clamp_angle"] + value
+
+
+def _apply_compliance(data: CantileverData, inputs: dict, value: float, e: np.ndarray) -> None:
+    rigidity = np.nan_to_num(data.rigidity_per_width[data.sample_index]) * np.exp(-e)
+    inputs["compliance"] = inputs["compliance"] + max(value, 0.0) * rigidity / data.length
+
+
+def _apply_scale(data: CantileverData, inputs: dict, value: float, e: np.ndarray) -> None:
+    inputs["gamma"] = inputs["gamma"] * np.exp(-value)
+
+
+def _apply_length(data: CantileverData, inputs: dict, value: float, e: np.ndarray) -> None:
+    inputs["length_offset"] = inputs["length_offset"] + value / data.length
+
+
+def _apply_relative_length(data: CantileverData, inputs: dict, value: float,
+                           e: np.ndarray) -> None:
+    inputs["length_offset"] = inputs["length_offset"] + value
+
+
 CANTILEVER_EFFECTS: dict[str, Effect] = {
     effect.name: effect
     for effect in (
         Effect(
             "natural_curvature", "1/m",
             "uniform rest curvature shared by the samples; positive curls the free end upward",
-            (-10.0, 10.0), 0.3, _curvature_bounds, _identity, float,
+            (-10.0, 10.0), 0.3, _curvature_bounds, _identity, float, apply=_apply_curvature,
             note="rest curvature shifts H/L by about −κ̄L/2 at small Γ: on a design with a "
                  "narrow range of lengths it cannot be told from a clamp angle",
         ),
         Effect(
             "clamp_angle", "rad", "tilt of the clamp; positive tilts the sample upward",
-            (-0.3, 0.3), 0.01, _angle_bounds, _identity, float,
+            (-0.3, 0.3), 0.01, _angle_bounds, _identity, float, apply=_apply_angle,
             note="a clamp tilt shifts H/L by about −α at small Γ whatever L: on a design with a "
                  "narrow range of lengths it cannot be told from a natural curvature",
         ),
@@ -209,6 +241,7 @@ CANTILEVER_EFFECTS: dict[str, Effect] = {
             (0.01, float("inf")), 1e-2, _compliance_bounds, _stiffness,
             # Start inside (c ≈ 0.006 at most): the trust region creeps along a bound at 0.
             lambda k: 1.0 / k, start=lambda data: 0.02 * _compliance_bounds(data)[1],
+            apply=_apply_compliance,
             note="only stiff samples (large B/w over L) feel the clamp compliance; at a single "
                  "length it is indistinguishable from a lower rigidity",
         ),
@@ -216,7 +249,7 @@ CANTILEVER_EFFECTS: dict[str, Effect] = {
             "rigidity_scale", "1",
             "true bending rigidity over the nominal one, common to the campaign",
             (0.3, 3.0), 0.05, lambda data: (float(np.log(0.3)), float(np.log(3.0))), _scale,
-            lambda s: float(np.log(s)),
+            lambda s: float(np.log(s)), apply=_apply_scale,
             note="the sag measures B over the weight only: a scale of E, of h³ (d⁴), of 1/ρ, of "
                  "the plate factor 1/(1 − ν²) or of g cannot be told apart; with one sample it "
                  "is degenerate with that sample's material nuisance",
@@ -225,6 +258,7 @@ CANTILEVER_EFFECTS: dict[str, Effect] = {
             "length_offset", "m",
             "effective free length minus the measured one (a clamp lip); W is still read from "
             "the clamp edge", (-0.010, 0.020), 1e-3, _length_bounds, _identity, float,
+            apply=_apply_length,
             note="a lip lengthens every sample by the same ΔL: on one length it mimics a "
                  "rigidity change",
         ),
@@ -239,12 +273,18 @@ RELATIVE_LENGTH_OFFSET = Effect(
     "element); reported as length_offset in metres at the median length",
     (-0.3, 0.3), 1e-2, lambda data: (-0.3, 0.3), _identity, float,
     note="a lip proportional to L, δ = ΔL/L the same for every length",
+    apply=_apply_relative_length,
 )
 """Variant of ``length_offset`` for simulated data (the offset scales with the mesh)."""
 
 SIMULATOR_EFFECTS: dict[str, Effect] = {**CANTILEVER_EFFECTS,
                                         RELATIVE_LENGTH_OFFSET.name: RELATIVE_LENGTH_OFFSET}
 """Catalogue used by :func:`~physval_data.diagnosis.report.diagnose_simulated`."""
+
+CATALOGUES: dict[str, dict[str, Effect]] = {"cantilever": CANTILEVER_EFFECTS}
+"""Effect catalogue per protocol (lateral buckling's ``imperfection``, bend-twist's
+``intrinsic_torsion`` and stick-slip's ``friction_coefficient`` go here when their references
+can be extended)."""
 
 
 def model_inputs(data: CantileverData, eta: np.ndarray, effect: Effect | None,
@@ -269,27 +309,13 @@ def model_inputs(data: CantileverData, eta: np.ndarray, effect: Effect | None,
         arrays of shape (N,). [-]
     """
     e = np.asarray(eta, dtype=float)[data.sample_index]
-    gamma = data.gamma * np.exp(e)
-    kbar = data.rest_curvature.copy()
-    alpha = np.zeros_like(gamma)
-    compliance = np.zeros_like(gamma)
-    delta = np.zeros_like(gamma)
-    name = effect.name if effect is not None else "none"
-    if name == "natural_curvature":
-        kbar = kbar + value * data.length
-    elif name == "clamp_angle":
-        alpha = alpha + value
-    elif name == "clamp_compliance":
-        rigidity = np.nan_to_num(data.rigidity_per_width[data.sample_index]) * np.exp(-e)
-        compliance = np.maximum(value, 0.0) * rigidity / data.length
-    elif name == "rigidity_scale":
-        gamma = gamma * np.exp(-value)
-    elif name == "length_offset":
-        delta = delta + value / data.length
-    elif name == "length_offset_relative":
-        delta = delta + value
-    return {"gamma": gamma, "rest_curvature": kbar, "clamp_angle": alpha,
-            "compliance": compliance, "length_offset": delta}
+    zero = np.zeros(data.n_points)
+    inputs = {"gamma": data.gamma * np.exp(e), "rest_curvature": data.rest_curvature.copy(),
+              "clamp_angle": zero.copy(), "compliance": zero.copy(),
+              "length_offset": zero.copy()}
+    if effect is not None:
+        effect.apply(data, inputs, value, e)
+    return inputs
 
 
 def _log_gamma_sd(ds: xr.Dataset, sample: str, circle: bool) -> tuple[float, float]:

@@ -194,7 +194,8 @@ def fit_candidate(data: CantileverData, white: Whitener, effect: Effect | None,
         reuse = with_jacobian and "x" in cache and np.array_equal(cache["x"], x)
         sets = [] if reuse else [model_inputs(data, eta, effect, value)]
         if with_jacobian:
-            sets.append(model_inputs(data, eta + _STEP, effect, value))
+            if n_eta:
+                sets.append(model_inputs(data, eta + _STEP, effect, value))
             if has_effect:
                 # Step towards the inside of the bounds.
                 h = step if value + step <= hi else -step
@@ -210,12 +211,13 @@ def fit_candidate(data: CantileverData, white: Whitener, effect: Effect | None,
             return out[0], None
         n = data.n_points
         columns = np.zeros((n, 2, n_eta + int(has_effect)))
-        d_eta = white((out[1] - out[0])[:, :, None])[:, :, 0] / _STEP * -1.0
-        for j, k in enumerate(free):
-            mine = data.sample_index == k
-            columns[mine, :, j] = d_eta[mine]
+        if n_eta:
+            d_eta = -white((out[1] - out[0])[:, :, None])[:, :, 0] / _STEP
+            for j, k in enumerate(free):
+                mine = data.sample_index == k
+                columns[mine, :, j] = d_eta[mine]
         if has_effect:
-            columns[:, :, -1] = -white((out[2] - out[0])[:, :, None])[:, :, 0] / h
+            columns[:, :, -1] = -white((out[-1] - out[0])[:, :, None])[:, :, 0] / h
         return out[0], columns
 
     def residuals(x: np.ndarray) -> np.ndarray:
@@ -240,7 +242,7 @@ def fit_candidate(data: CantileverData, white: Whitener, effect: Effect | None,
     x0 = list(eta0[free])
     lower = [-np.inf] * n_eta
     upper = [np.inf] * n_eta
-    scales = list(np.maximum(prior_sd, 1e-3))
+    scales = list(np.clip(prior_sd, 1e-3, 1.0))
     if has_effect:
         x0.append(start)
         lower.append(lo)

@@ -157,6 +157,7 @@ def locate(data: CantileverData, z: np.ndarray, level: float = 0.01,
     """
     groups = [(name, np.flatnonzero(data.sample_index == k))
               for k, name in enumerate(data.samples)]
+    groups = [(name, members) for name, members in groups if members.size]
     if len(data.samples) > 1:
         groups.append((ALL_SAMPLES, np.arange(data.n_points)))
     series = []
@@ -183,8 +184,8 @@ def locate(data: CantileverData, z: np.ndarray, level: float = 0.01,
         limit = float(ndtri(1 - level / (2 * free.size)))
         for k in free:
             pull = float(eta[k] / data.eta_sd[k])
-            if abs(pull) > limit:
-                gamma = data.gamma[data.sample_index == k]
+            gamma = data.gamma[data.sample_index == k]
+            if abs(pull) > limit and gamma.size:
                 found.append(Located(
                     sample=data.samples[k], variable=NUISANCE, start=float(gamma.min()),
                     stop=float(gamma.max()), points=int(gamma.size), mean_z=pull,

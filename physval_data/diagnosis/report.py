@@ -11,11 +11,18 @@ probability ≈ 0.13 % per candidate, so below 1 % for the five). Candidates who
 within :data:`DEGENERACY_THRESHOLD` = 2 of the best are reported as degenerate with it: the
 ``effect`` is then the best of them (ranked first in ``candidates``) and ``parameters`` holds
 the fitted parameter of each degenerate candidate, so that a reader of the JSON sees the
-degeneracy (``len(parameters) > 1``).
+degeneracy (``len(parameters) > 1``). When ``rigidity_scale`` wins, the alternative "one
+sample's stated material values are off" (that sample's nuisance freed, one parameter) is
+fitted too; if it is within the same 2 it is reported as ``material_nuisance(<sample>)`` in
+``degenerate_with`` (always so with a single sample).
+
+``to_json()`` writes exactly the issue's contract keys; ``to_json(extras=True)`` adds
+``degenerate_with``, ``criterion`` and ``notes``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -77,7 +84,8 @@ class Diagnosis:
     candidates : list of tuple
         (effect, ΔBIC over none), best first, ``none`` (ΔBIC 0) included.
     degenerate_with : list of str
-        Candidates degenerate with the declared effect.
+        Candidates degenerate with the declared effect (``material_nuisance(<sample>)`` when
+        a common rigidity scale cannot be told from one sample's material values being off).
     data : CantileverData
         What was fitted.
     notes : list of str
@@ -233,6 +241,27 @@ def _parameter(fit: FitResult, spec: Effect, data: CantileverData) -> dict:
     return {"value": value, "sd": sd, "units": spec.units}
 
 
+def _material_outlier(data: CantileverData, white, none: FitResult,
+                      scale_delta: float) -> str | None:
+    """The sample whose freed material nuisance fits as well as a common rigidity scale.
+
+    For each sample, the reference is refitted with that sample's log-Γ factor free (no
+    prior, one parameter): the alternative "this sample's stated values are wrong". It is
+    degenerate with ``rigidity_scale`` when its ΔBIC over none is within
+    :data:`DEGENERACY_THRESHOLD` of the scale's.
+    """
+    best, best_delta = None, -np.inf
+    for k in np.flatnonzero(data.eta_sd > 0):
+        eta_sd = data.eta_sd.copy()
+        eta_sd[k] = 1e3  # effectively free
+        freed = dataclasses.replace(data, eta_sd=eta_sd)
+        fit = fit_candidate(freed, white, None, eta_start=none.eta)
+        delta = none.chi2 - fit.chi2 - np.log(none.n_data)
+        if delta > best_delta:
+            best, best_delta = data.samples[k], delta
+    return best if best is not None and scale_delta - best_delta < DEGENERACY_THRESHOLD else None
+
+
 def diagnose_data(data: CantileverData, effects: list[str] | None = None,
                   catalogue: dict[str, Effect] | None = None) -> Diagnosis:
     """Diagnose a campaign already read into the fit's data model.
@@ -293,6 +322,18 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None,
         for name in [effect, *degenerate]:
             parameters[name] = _parameter(fits[name], specs[name], data)
         notes.append(f"{effect}: {specs[effect].note}")
+        if effect == "rigidity_scale":
+            outlier = _material_outlier(data, white, none, best_delta)
+            if outlier is not None:
+                degenerate.append(f"material_nuisance({outlier})")
+                notes.append(f"rigidity_scale: one sample ({outlier}) with its stated material "
+                             "values off beyond their sds fits as well as a common scale: "
+                             "degenerate with that sample's material nuisance")
+        rods = [sample for sample, label in zip(data.samples, data.width_label, strict=True)
+                if label == "diameter"]
+        if "clamp_compliance" in parameters and rods:
+            notes.append("clamp_compliance: for the circular rods (" + ", ".join(rods) + ") the "
+                         "stiffness is per unit diameter (the diameter is used as the width)")
     after = fits[effect]
     return Diagnosis(
         protocol="cantilever", mismatch=bool(mismatch), effect=effect, parameters=parameters,
@@ -319,7 +360,10 @@ def diagnose(measured: xr.Dataset, model: str = "reference") -> Diagnosis:
     Raises
     ------
     ValueError
-        If the dataset is not a cantilever one or the model is not ``"reference"``.
+        If the dataset is not a cantilever one, the model is not ``"reference"``, or the
+        readings have no positive sds.
+    ConvergenceError
+        If the reference elastica cannot be solved at the nominal values.
     """
     if model != "reference":
         raise ValueError("diagnose compares with the reference only; to diagnose a solver, "

@@ -7,10 +7,13 @@ tilted variant records it against the clamp tilt α from the vertical (seed, sec
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import xarray as xr
 
 from physval_data.io.campaign import Campaign
 from physval_data.protocols.base import add_reduced, gravito_bending, new_dataset, per_point
+from physval_data.protocols.bend_twist import sample_table, threshold_grade
+from physval_data.protocols.bend_twist import simulated_dataset as bend_twist_dataset
 from physval_data.uncertainty import propagate
 
 NAME = "lateral_buckling"
@@ -49,3 +52,141 @@ def reduce(campaign: Campaign) -> xr.Dataset:
     ds.attrs["observables"] = ",".join(OBSERVABLES)
     ds.attrs["control"] = "gamma_star"
     return ds
+
+
+# --- simulation inputs, simulated datasets, grades -----------------------------------------------
+
+DETECT_LEVEL = 0.1
+"""A tilt-0 reading counts as 3D when |lateral displacement| / L exceeds this level and three
+reading sds: an operational definition (the same level as the bend-twist out-of-plane level of
+``solvers.rod3d_stability``). The perfect pitchfork is steep (|d|/L ~ 0.3 already 6 % past the
+threshold) while a small imperfection gives a few per cent below it, so this level separates
+the two branches of an imperfect bifurcation better than a noise-based one would."""
+
+
+def sweep_inputs(measured: xr.Dataset) -> pd.DataFrame:
+    """The physical cases a simulator runs to match a measured lateral-buckling dataset.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per measured point, SI: ``point``, ``sample_id``, ``length`` (+ ``_sd``),
+        ``tilt`` [rad], sample values with ``_sd`` (thickness, width, density, young_modulus,
+        poisson_ratio, natural_torsion), ``gravity``, and the derived ``bending_rigidity``
+        B = D w (weak, plate bending) [N m^2], ``strong_rigidity`` E h w^3 / 12 [N m^2],
+        ``torsional_rigidity`` C = 2 (1 - nu) D w [N m^2], ``warping_rigidity`` D w^3 / 12
+        [N m^4], ``mass_per_length`` [kg/m], ``gamma_star`` and ``w_over_L``.
+    """
+    rows = sample_table(measured, ("thickness", "width", "density", "young_modulus",
+                                   "poisson_ratio", "natural_torsion"))
+    rows["natural_torsion"] = rows["natural_torsion"].fillna(0.0)
+    rows["tilt"] = measured["tilt"].to_numpy().astype(float)
+    E, nu, h, w = (rows[k] for k in ("young_modulus", "poisson_ratio", "thickness", "width"))
+    plate = E * h**3 / (12 * (1 - nu**2))
+    rows["bending_rigidity"] = plate * w
+    rows["strong_rigidity"] = E * h * w**3 / 12
+    rows["torsional_rigidity"] = 2 * (1 - nu) * plate * w
+    rows["warping_rigidity"] = plate * w**3 / 12
+    rows["mass_per_length"] = rows["density"] * h * w
+    rows["gamma_star"] = (rows["mass_per_length"] * rows["gravity"] * rows["length"] ** 3
+                          / rows["bending_rigidity"])
+    rows["w_over_L"] = w / rows["length"]
+    return rows
+
+
+def simulated_dataset(
+    inputs: pd.DataFrame, lateral: np.ndarray, lateral_unum: np.ndarray, gamma_star_c: np.ndarray,
+    transition_length: np.ndarray, transition_sd: np.ndarray, transition_unum: np.ndarray,
+    converged: np.ndarray, solver: str, variant: dict, messages: list[str] | None = None,
+    applicable: np.ndarray | None = None,
+) -> xr.Dataset:
+    """A simulated lateral-buckling dataset on the measured ``point`` grid.
+
+    Parameters
+    ----------
+    inputs : pandas.DataFrame
+        The sweep of :func:`sweep_inputs`.
+    lateral : array
+        Simulated lateral displacement of the free end per case. [m]
+    lateral_unum : array
+        Its numerical uncertainty. [m]
+    gamma_star_c : array
+        The solver's threshold Gamma*_c at each case's w/L. [-]
+    transition_length, transition_sd, transition_unum : array
+        Predicted transition length of each point's sample (tilt 0), its material band and
+        numerical uncertainty. [m]
+    converged, solver, variant, messages, applicable
+        As in :func:`physval_data.protocols.bend_twist.simulated_dataset`.
+    """
+    length = inputs["length"].to_numpy(dtype=float)
+    converged = np.asarray(converged, dtype=bool)
+    gs = inputs["gamma_star"].to_numpy(dtype=float)
+    ds = bend_twist_dataset(inputs, (gs > np.asarray(gamma_star_c)).astype(int),
+                            transition_length, transition_sd, transition_unum, converged,
+                            solver, variant, messages, applicable, protocol=NAME)
+    lateral = np.where(converged, lateral, np.nan)
+    ds["lateral_displacement"] = ("point", lateral, {"units": "m"})
+    ds["lateral_displacement_over_L"] = ("point", lateral / length, {"units": "1"})
+    ds["lateral_displacement_over_L_unum"] = ("point", np.asarray(lateral_unum) / length,
+                                              {"units": "1"})
+    ds["gamma_star"] = ("point", gs, {"units": "1"})
+    ds["gamma_star_c"] = ("point", np.where(converged, gamma_star_c, np.nan),
+                          {"units": "1", "long_name": "threshold Gamma*_c at the case's w/L"})
+    ds["tilt"] = ("point", inputs["tilt"].to_numpy(dtype=float), {"units": "rad"})
+    return ds
+
+
+def observed_shape(measured: xr.Dataset) -> np.ndarray:
+    """Observed shape of each tilt-0 reading: 1 (3D), 0 (planar); -1 for tilted readings."""
+    d = np.abs(measured["lateral_displacement_over_L"].to_numpy().astype(float))
+    sd = measured["lateral_displacement_over_L_sd"].to_numpy().astype(float)
+    level = np.maximum(DETECT_LEVEL, 3.0 * sd)
+    flat = np.isclose(measured["tilt"].to_numpy().astype(float), 0.0, atol=1e-9)
+    return np.where(flat, (d > level).astype(int), -1)
+
+
+SCORED_OBSERVABLE = "transition_length"
+"""Graded by :func:`grade` on the transition (tilt 0) and, for tilted readings, on
+``lateral_displacement_over_L``."""
+
+
+def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.Dataset:
+    """Grade a simulated lateral-buckling dataset.
+
+    The grade is the threshold grade of
+    :func:`physval_data.protocols.bend_twist.threshold_grade` on the tilt-0 readings. Tilted
+    readings (the seed's section 5) are compared point by point, E = S - D on |lateral| / L with
+    u_val = sqrt(u_D^2 + u_num^2) (no input uncertainty: see the limitations), graded by the
+    binomial rule of :mod:`physval_data.scoring` into the attribute ``tilt_grade``; when the
+    campaign has no tilt-0 bracket, that is the grade.
+    """
+    from physval_data.scoring import grade_from_z
+
+    shape = observed_shape(measured)
+    tilted = shape < 0
+    out = None
+    if np.any(shape >= 0):
+        out = threshold_grade(measured, simulated, shape, seed=seed)
+    if tilted.any():
+        D = np.abs(measured["lateral_displacement_over_L"].to_numpy()[tilted])
+        S = np.abs(simulated["lateral_displacement_over_L"].to_numpy()[tilted])
+        u_d = measured["lateral_displacement_over_L_sd"].to_numpy()[tilted]
+        u_n = np.nan_to_num(simulated["lateral_displacement_over_L_unum"].to_numpy()[tilted])
+        z = (S - D) / np.sqrt(u_d**2 + u_n**2)
+        tilt_grade = grade_from_z(z)
+        if out is None:
+            out = xr.Dataset()
+            out.attrs.update({"protocol": NAME, "kind": "score", "grade": tilt_grade,
+                              "p_pass": float(tilt_grade == "pass"),
+                              "p_OK": float(tilt_grade == "OK"),
+                              "p_fail": float(tilt_grade == "fail"),
+                              "max_abs_E_over_uval": float(np.max(np.abs(z))),
+                              "area_metric": float("nan"), "n_points": int(tilted.sum()),
+                              "grade_rule": "binomial-95 on tilted readings",
+                              "solver": str(simulated.attrs.get("solver", "")),
+                              "variant": str(simulated.attrs.get("variant", ""))})
+        out["tilt_point"] = ("tilt_point", np.flatnonzero(tilted))
+        out["tilt_E"] = ("tilt_point", S - D, {"long_name": "S - D of |lateral| / L"})
+        out["tilt_z"] = ("tilt_point", z)
+        out.attrs["tilt_grade"] = tilt_grade
+    return out

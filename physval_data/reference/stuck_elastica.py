@@ -22,7 +22,12 @@ the clamp, is at ``Z = Z₀ + Δy / L``. While it sticks, ``X = X₀`` (pinned o
 contact point). It sticks while ``|Q| ≤ μ P``; beyond, it slides quasi-statically with
 ``Q = s μ P`` (s the sign of the slip, ``f_x = −s μ f_z``), keeping only ``Z`` imposed. A slide
 that would reverse direction re-sticks at the position reached (resolved to the continuation
-sub-step); the unloaded state Δy = 0 is the first contact again.
+sub-step); the unloaded state Δy = 0 is the first contact again. When the quasi-static slide
+that keeps |Q| = μ P would move the tip *against* the friction force (the stuck branch is
+softening in the tangential direction, which is what happens for the buckled strip in most
+geometries), no quasi-static sliding state exists: the tip slips dynamically at the onset. The
+reference then reports the onset and the state ``slipped`` for the rest of the path (the
+measurement is stopped there too, as in the seed).
 
 Weightless closed-form limit
 ----------------------------
@@ -48,9 +53,17 @@ Newton. The loading path is followed by continuation in Δy with sub-steps of at
 ``max_substep`` L (halved on failure); the onset of sliding is located by bisection on the stuck
 branch to 1e-10 L. The first stuck step starts from the cantilever plus both signs of the
 clamped–pinned buckling mode and keeps the lower-energy equilibrium. Convergence in the degree
-is exponential (the solution is analytic): Q/P at degree 24 agrees with degree 64 to ~1e-12
-for Γ ≲ 10. Only the tip touches the floor: the clearance of the rest of the strip is reported
-(``min_clearance``) but contact along the strip is not modelled.
+is exponential (the solution is analytic). Measured for Γ = 3.5, θ_c = 85°, Δy/L up to 0.33,
+max |Q/P − Q/P(degree 40)|: 1.5e-3 (degree 8), 7.9e-5 (12), 6.4e-6 (16), 1.6e-7 (20), 5.7e-9 (24),
+1.8e-9 (32, the Newton-tolerance floor); halving the continuation sub-step changes Q/P by 4e-9.
+Degrees above ~48 lose accuracy to the n⁴ conditioning of the collocated second derivative.
+
+Only the tip touches the floor: the clearance of the rest of the strip is reported
+(``min_clearance``) but contact along the strip is not modelled. Two stable stuck branches
+can coexist at the same Δy (the strip curling under toward the clamp, or flattening onto the
+floor); the one followed is the one continuous with the hanging cantilever, which is the
+quasi-static one. With self-weight (Γ = 3.5, θ_c = 85°) it curls under: Q/P falls from ≈ 0.05
+at first contact through 0 to ≈ −0.28 at Δy = 0.33 L (the tip is pulled toward the clamp).
 """
 
 from __future__ import annotations
@@ -214,7 +227,10 @@ class StickSlipPath:
     Q_over_P : numpy.ndarray
         Their ratio (NaN at Δy = 0, where both vanish). [-]
     state : numpy.ndarray of str
-        ``stuck``, ``sliding`` or ``free`` (Δy = 0, first contact).
+        ``stuck``, ``sliding`` (quasi-static, |Q| = μ P), ``free`` (Δy = 0, first contact) or
+        ``slipped``: from an onset where no quasi-static slide exists (the slide that keeps
+        |Q| = μ P would move the tip against the friction force, i.e. the stuck branch is
+        softening and the tip slips dynamically) to the end of the path; Q, P are NaN there.
     slip : numpy.ndarray
         Tip displacement along the floor from its first-contact position, over L. [-]
     onsets : tuple of float
@@ -297,6 +313,7 @@ def stick_slip_path(gamma: float, clamp_angle: float, mu: float, dy, *, degree: 
         would need to pull on the floor (P < 0 with Δy > 0: lift-off is not modelled).
     """
     dy = np.asarray(dy, dtype=float)
+    st = "free"
     if np.any(dy < -1e-12):
         raise ValueError("dy must be non-negative (clamp below its first-contact height)")
     rod = _Rod(float(gamma), float(clamp_angle), int(degree))
@@ -378,6 +395,8 @@ def stick_slip_path(gamma: float, clamp_angle: float, mu: float, dy, *, degree: 
                 th_s, uu_s = (th_lo, uu_lo) if lo_ok else (th_hi, uu_hi)
                 th, uu = solve_state("sliding", sg, th_s, np.array([uu_s[1]]), nxt)
                 st = "sliding"
+                if sg * (rod.tip(th)[0] - anchor_x) < -1e-12:
+                    st = "slipped"  # no quasi-static slide: the tip slips dynamically
             elif st == "sliding":
                 moved = rod.tip(th)[0] - rod.tip(theta)[0]
                 if sg * moved < -1e-12:  # the slip would reverse: re-stick where it stopped
@@ -391,11 +410,18 @@ def stick_slip_path(gamma: float, clamp_angle: float, mu: float, dy, *, degree: 
                         th, uu = solve_state("sliding", sg, th, np.array([uu[1]]), nxt)
                         st = "sliding"
                         onsets.append(nxt)
+                        if sg * (rod.tip(th)[0] - anchor_x) < -1e-12:
+                            st = "slipped"
+            if st == "slipped":
+                break
             if st == "free":
                 anchor_x = x0
             state, sign, theta, u, current = st, sg, th, uu, nxt
             if st != "free":
                 clearance = min(clearance, rod.clearance(theta, -(z0 + current)))
+        if st == "slipped":
+            state_out[index:] = "slipped"
+            break
         q, p = forces(state, sign, u)
         out["Q"][index], out["P"][index] = q, p
         out["slip"][index] = rod.tip(theta)[0] - x0 if state != "free" else 0.0

@@ -416,7 +416,8 @@ def protocol_table(rows: Sequence[ScoreRow], protocol: str) -> Table:
     )
     notes = ("Grade: pass / OK / fail by the grade rule; p: bootstrap probabilities of each"
              " grade; area metric: u-pooling (0 = perfect).",)
-    return Table(protocol, f"{protocol.capitalize()}: every solver, variant, resolution and"
+    name = protocol.replace("_", " ").replace("-", " ").capitalize()
+    return Table(protocol, f"{name}: every solver, variant, resolution and"
                  " campaign", columns, tuple(body), notes)
 
 
