@@ -53,7 +53,7 @@ from physval_data.errors import ConvergenceError
 from physval_data.protocols import stick_slip as _protocol
 from physval_data.reference.stuck_elastica import BUCKLING_ROOT
 from physval_data.registry import Solver, SolverInfo, Variant
-from solvers.kirchhoff_rod import N_GAUSS, PlanarRodEnergy, mesh_nodes, solve_planar_cantilever
+from solvers.kirchhoff_rod import PlanarRodEnergy, mesh_nodes, solve_planar_cantilever
 
 __all__ = ["CoulombFrictionSolver", "RodOnFloor", "StickSlipRun", "ViscousFrictionSolver",
            "simulate_stick_slip"]
@@ -78,29 +78,6 @@ def _sinc_derivatives(d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
     t1 = -d / 3.0 * (1.0 - d2 / 10.0 * (1.0 - d2 / 28.0 * (1.0 - d2 / 54.0)))
     t2 = -1.0 / 3.0 + d2 / 10.0 - d2 * d2 / 168.0 + d2**3 / 6480.0
     return np.where(small, t0, s0), np.where(small, t1, s1), np.where(small, t2, s2)
-
-
-_GAUSS_T, _GAUSS_W = np.polynomial.legendre.leggauss(N_GAUSS)
-_GAUSS_T, _GAUSS_W = 0.5 * (_GAUSS_T + 1.0), 0.5 * _GAUSS_W
-
-
-@dataclass(frozen=True)
-class _CachedRodEnergy(PlanarRodEnergy):
-    """:class:`PlanarRodEnergy` with its Gauss–Legendre rule and load weights computed once
-    (the parent recomputes them on every call, which dominated the cost of a time step)."""
-
-    def _quadrature(self, theta):
-        cache = self.__dict__.get("_cache")
-        if cache is None:
-            h = self.h[:, None]
-            s_start = self.s_nodes[:-1, None]
-            c = self.gamma * h * _GAUSS_W[None, :] * (1.0 - s_start - h * _GAUSS_T[None, :])
-            cache = (_GAUSS_T, c)
-            object.__setattr__(self, "_cache", cache)
-        t, c = cache
-        full = self._full(theta)
-        phi = full[:-1, None] * (1.0 - t[None, :]) + full[1:, None] * t[None, :]
-        return t, c, phi
 
 
 @dataclass
@@ -349,7 +326,7 @@ def simulate_stick_slip(gamma: float, clamp_angle: float, mu: float, dy, *, law:
     n = int(n_elements)
     hanging = solve_planar_cantilever(1.0, 1.0, gamma / 9.80665, n, clamp_angle=-clamp_angle,
                                       mesh_grading=1.0, tol=1e-12)
-    energy = _CachedRodEnergy(np.diff(mesh_nodes(n, 1.0)), float(gamma), float(clamp_angle),
+    energy = PlanarRodEnergy(np.diff(mesh_nodes(n, 1.0)), float(gamma), float(clamp_angle),
                               np.zeros(n))
     rod = RodOnFloor(energy)
     theta = hanging.theta[1:].copy()

@@ -63,6 +63,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg
@@ -140,14 +141,20 @@ class PlanarRodEnergy:
         self, theta: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Quadrature abscissae t (m,), load weights c (n, m) and angles phi (n, m)."""
-        t, w = _gauss_legendre_unit(self.n_gauss)
+        t, c = self._load_weights
         full = self._full(theta)
-        h = self.h[:, None]
-        s_start = self.s_nodes[:-1, None]
-        # c_iq = Gamma h_i w_q (1 - s_{i-1} - t_q h_i): weight beyond the point times lever arm.
-        c = self.gamma * h * w[None, :] * (1.0 - s_start - h * t[None, :])
         phi = full[:-1, None] * (1.0 - t[None, :]) + full[1:, None] * t[None, :]
         return t, c, phi
+
+    @cached_property
+    def _load_weights(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Gauss abscissae and load weights, computed once per energy (they depend only on
+        the mesh and Γ): c_iq = Γ h_i w_q (1 − s_{i−1} − t_q h_i), the weight beyond the point
+        times its lever arm."""
+        t, w = _gauss_legendre_unit(self.n_gauss)
+        h = self.h[:, None]
+        s_start = self.s_nodes[:-1, None]
+        return t, self.gamma * h * w[None, :] * (1.0 - s_start - h * t[None, :])
 
     def moments(self, theta: ArrayLike) -> NDArray[np.float64]:
         """Dimensionless bending moments ``k_i - kbar_i`` per element, shape (n,). [-]"""
