@@ -230,7 +230,8 @@ def cmd_report(args: argparse.Namespace) -> int:
 
     store = _store(args)
     result = run_pipeline(store, Path(args.experiments), jobs=args.jobs,
-                          scheduler=args.scheduler, progress=not args.quiet)
+                          scheduler=args.scheduler, progress=not args.quiet,
+                          include=tuple(args.include or ()))
     for problem in result.problems:
         print(f"error: {problem}", file=sys.stderr)
     written = build_report(store, Path(args.out))
@@ -264,7 +265,8 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
             raise PhysvalError(f"diagnosis is available for the cantilever only, not"
                                f" {entry.protocol}")
         if entry.kind == "simulated":
-            result = diagnose_simulated(store.get(entry.id), store.get(entry.parents[0]))
+            result = diagnose_simulated(store.get(entry.id), store.get(entry.parents[0]),
+                                        numerical_sd=None)
         elif entry.kind == "measured":
             result = diagnose(store.get(entry.id))
         else:
@@ -418,6 +420,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=1, help="dask.distributed worker processes")
     p.add_argument("--scheduler", help="address of an existing dask.distributed scheduler")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--include", action="append", metavar="SOLVER",
+                   help="also run a solver that the default report leaves out (pyelastica)")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("diagnose", help="name the physics a model leaves out (cantilever)")

@@ -105,7 +105,8 @@ def run_convergence(store: Store, progress: bool = True,
     """Convergence study of every cantilever solver with a resolution (stored, reused)."""
     ids = []
     solvers = [s for s in registry().for_protocol("cantilever")
-               if getattr(s, "resolution", None) and (names is None or s.name in names)]
+               if getattr(s, "resolution", None) and s.name in CONVERGENCE_RESOLUTIONS
+               and (names is None or s.name in names)]
     for solver in tqdm(solvers, desc="convergence", disable=not progress):
         resolutions = CONVERGENCE_RESOLUTIONS.get(solver.name, [10, 20, 40])
         digest = _convergence_digest(solver.name, resolutions)
@@ -122,7 +123,8 @@ def run_convergence(store: Store, progress: bool = True,
 
 def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs: int = 1,
                  scheduler: str | None = None, progress: bool = True,
-                 solvers: list[str] | None = None) -> PipelineResult:
+                 solvers: list[str] | None = None,
+                 include: tuple[str, ...] = ()) -> PipelineResult:
     """Ingest, simulate every variant of every built-in solver, score, study convergence.
 
     Parameters
@@ -139,6 +141,8 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
         Show progress bars.
     solvers : list of str, optional
         Restrict to these solver names.
+    include : tuple of str
+        Solvers to run although they are not in the default report (``in_report = False``).
 
     Returns
     -------
@@ -155,6 +159,8 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
     for protocol in protocols:
         for solver in registry().for_protocol(protocol):
             if solvers is not None and solver.name not in solvers:
+                continue
+            if solvers is None and not solver.in_report and solver.name not in include:
                 continue
             for measured in store.entries(protocol=protocol, kind="measured"):
                 for variant in solver.sweep_variants():

@@ -79,6 +79,10 @@ class Solver:
     variants: ClassVar[dict[str, Variant]] = {}
     info: ClassVar[SolverInfo] = SolverInfo()
     description: ClassVar[str] = ""
+    in_report: ClassVar[bool] = True
+    """Whether ``physval report`` runs this solver without being asked (a solver too slow for
+    the default sweep sets False and says why in ``not_in_report_reason``)."""
+    not_in_report_reason: ClassVar[str] = ""
 
     def resolve_variant(self, given: dict[str, Any] | None = None) -> dict[str, Any]:
         """Complete a (possibly partial) variant with defaults, checking names and values."""

@@ -8,6 +8,8 @@ relax in about a second (a thin PET strip would take millions of steps).
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -35,18 +37,22 @@ def rod_cases(gammas, diameter=5e-3, young_modulus=1e6, density=1100.0, poisson_
     })
 
 
+def _adapter(package: str, name: str):
+    pytest.importorskip(package, reason=MISSING.format(name))
+    try:
+        return importlib.import_module(f"solvers.peers.{name}")
+    except ImportError as exc:  # e.g. MuJoCo 3.x, which has no 1D flex rods
+        pytest.skip(f"solvers.peers.{name} cannot be used here: {exc}")
+
+
 @pytest.fixture(scope="module")
 def pyelastica():
-    pytest.importorskip("elastica", reason=MISSING.format("pyelastica"))
-    from solvers.peers import pyelastica as module
-    return module
+    return _adapter("elastica", "pyelastica")
 
 
 @pytest.fixture(scope="module")
 def mujoco():
-    pytest.importorskip("mujoco", reason=MISSING.format("mujoco"))
-    from solvers.peers import mujoco as module
-    return module
+    return _adapter("mujoco", "mujoco")
 
 
 # --- shared pieces (no third-party package needed) ----------------------------------------------

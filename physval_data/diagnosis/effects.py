@@ -420,7 +420,7 @@ def data_from_measured(measured: xr.Dataset) -> CantileverData:
 
 
 def data_from_simulated(simulated: xr.Dataset, measured: xr.Dataset | None = None,
-                        numerical_sd: float = 1e-4) -> CantileverData:
+                        numerical_sd: float | None = 1e-4) -> CantileverData:
     """Read a simulated cantilever dataset as data to diagnose against the reference.
 
     A simulator is given the nominal Γ exactly: there is no material nuisance and no length
@@ -459,14 +459,26 @@ def data_from_simulated(simulated: xr.Dataset, measured: xr.Dataset | None = Non
                 labels[k] = reference.width_label[j]
     y = np.column_stack([simulated["H_over_L"].to_numpy()[ok],
                          simulated["W_over_L"].to_numpy()[ok]])
-    notes = [f"simulated data: numerical sd {numerical_sd:g} on H/L and W/L, no material "
-             "nuisance (the simulator was given the nominal values)"]
+    if numerical_sd is None:
+        # the solver's own Richardson estimate, floored so that round-off is never "physics"
+        floor = 1e-4
+        y_sd = np.column_stack([
+            np.maximum(np.nan_to_num(simulated[f"{name}_unum"].to_numpy()[ok]), floor)
+            if f"{name}_unum" in simulated else np.full(int(ok.sum()), floor)
+            for name in ("H_over_L", "W_over_L")])
+        notes = ["simulated data: sd of H/L and W/L = the solver's Richardson numerical"
+                 f" uncertainty (floor {floor:g}), no material nuisance (the simulator was"
+                 " given the nominal values)"]
+    else:
+        y_sd = np.full_like(y, numerical_sd)
+        notes = [f"simulated data: numerical sd {numerical_sd:g} on H/L and W/L, no material "
+                 "nuisance (the simulator was given the nominal values)"]
     if (~ok).any():
         notes.append(f"{int((~ok).sum())} non-converged simulated points left out")
     return CantileverData(
         samples=samples, sample_index=index, length=length,
         gamma=simulated["gamma"].to_numpy().astype(float)[ok],
-        rest_curvature=np.zeros_like(length), y=y, y_sd=np.full_like(y, numerical_sd),
+        rest_curvature=np.zeros_like(length), y=y, y_sd=y_sd,
         rel_length_sd=np.zeros_like(length), eta_sd=np.zeros(len(samples)),
         rigidity_per_width=rigidity, width_label=tuple(labels), kind="simulated", notes=notes,
     )

@@ -375,7 +375,7 @@ def diagnose(measured: xr.Dataset, model: str = "reference") -> Diagnosis:
 
 
 def diagnose_simulated(simulated: xr.Dataset, measured: xr.Dataset | None = None,
-                       numerical_sd: float = 1e-4) -> Diagnosis:
+                       numerical_sd: float | None = 1e-4) -> Diagnosis:
     """Diagnose a simulator's output against the reference: which physics does it differ by?
 
     The simulated H/L and W/L are the data, each with the stated numerical sd; there are no
@@ -391,12 +391,42 @@ def diagnose_simulated(simulated: xr.Dataset, measured: xr.Dataset | None = None
         ``W_over_L`` per point).
     measured : xarray.Dataset, optional
         The measured dataset it ran on (sample geometry for ``clamp_compliance``).
-    numerical_sd : float
-        Numerical standard deviation given to every simulated H/L and W/L. [-]
+    numerical_sd : float or None
+        Numerical standard deviation given to every simulated H/L and W/L; None uses the
+        dataset's own Richardson estimates ``H_over_L_unum``/``W_over_L_unum`` (floored at
+        1e-4). [-]
 
     Returns
     -------
     Diagnosis
     """
-    return diagnose_data(data_from_simulated(simulated, measured, numerical_sd),
-                         catalogue=SIMULATOR_EFFECTS)
+    result = diagnose_data(data_from_simulated(simulated, measured, numerical_sd),
+                           catalogue=SIMULATOR_EFFECTS)
+    return _gate_consistent_simulation(result)
+
+
+SIMULATED_CONSISTENCY_LEVEL = 0.01
+"""A simulator's output whose χ² against the reference is consistent at this level (its
+residuals are within its own numerical uncertainty) is declared to miss no physics, whatever
+ΔBIC says: discretisation errors are smooth and systematic by nature, so any smooth effect
+"explains" them while being physically negligible (a fraction of an element)."""
+
+
+def _gate_consistent_simulation(result: Diagnosis) -> Diagnosis:
+    """For simulated data: no mismatch when the reference fit is statistically consistent."""
+    from scipy import stats
+
+    before = result.fit_before
+    dof = max(1, before.n_data - before.n_params)
+    p_value = float(stats.chi2.sf(before.chi2_data, dof))
+    if p_value >= SIMULATED_CONSISTENCY_LEVEL or not result.mismatch:
+        note = (f"simulated data: chi2 of the reference {before.chi2_data:.1f} on {dof} dof"
+                f" (p = {p_value:.3g})")
+        if result.mismatch:
+            note += (f"; consistent at the {SIMULATED_CONSISTENCY_LEVEL:g} level, so the"
+                     f" best candidate ({result.effect}) is not declared")
+            return dataclasses.replace(result, mismatch=False, effect="none", parameters={},
+                                       fit_after=before, degenerate_with=[],
+                                       notes=[*result.notes, note])
+        return dataclasses.replace(result, notes=[*result.notes, note])
+    return result

@@ -39,6 +39,12 @@ Static-equilibrium criterion (:class:`~solvers.peers.EquilibriumMonitor`): tip s
 step (or every 0.05/ω_ref if finer), stop once it moved less than ``tol · L`` (default 1e-7)
 over the last 1/ω_ref; more than ``max_time`` / ω_ref (default 400) raises ConvergenceError.
 
+Measured (``benchmarks/bench_race.py``, H/L minus the master curve): Γ = 10, n = 50: inside
+−1.49e−2, centred −3.8e−4 (the O(1/n²) error of a DER, as the built-in
+``discrete-elastic-rod``: −4.1e−4); Γ = 100: −1.14e−2 and −1.03e−3; n = 200 centred: 4e−6 and
+1.6e−5. Wall time n = 50: 0.3 s (1800 steps), n = 200: 4.5 s. MuJoCo's default edge
+constraint (solref 0.02 s, default solimp) gives a 33% stretch at Γ = 10, n = 20: refused.
+
 Natural curvature is not supported (MuJoCo takes the rest curvature from the initial pose
 only): such cases are marked not applicable.
 """

@@ -44,8 +44,18 @@ are expensive: a few 10⁴ steps for a silicone rod (L/r_g ≈ 90) at n = 50, mi
 PET strip (L/r_g ≈ 4000). numba compiles PyElastica's kernels on first use (cached on disk by
 PyElastica's own ``cache=True``).
 
-Measured accuracy: see the report of issue 8 and ``benchmarks/bench_race.py``; with
-``clamp="inside"`` the error in H/L is ≈ −1.05/n (Γ = 10), with ``"centred"`` O(1/n²).
+Measured (``benchmarks/bench_race.py``, round rod L/d = 152 at Γ = 10, 328 at Γ = 100; H/L
+minus the master curve, the real stretch of the rod, strain ~1e-5, included):
+
+=====  ==========  ==========  ===========  ==================
+Γ      inside 50   centred 50  centred 200  wall time, n = 50
+=====  ==========  ==========  ===========  ==================
+10     −1.46e−2    −1.47e−4    +1.9e−5      11 s (3.8e5 steps)
+100    −1.09e−2    −4.66e−4    +7.0e−6      11 s (3.7e5 steps)
+=====  ==========  ==========  ===========  ==================
+
+``"inside"`` is a length offset of exactly half an element: the master curve of a rod
+clamped Δ/2 into the free length predicts −1.45e−2 and −1.04e−2.
 """
 
 from __future__ import annotations
@@ -222,6 +232,10 @@ class PyElasticaSolver(Solver):
     info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
                       reference="PyElastica (Gazzola et al. 2018), Cosserat rod")
     description = "PyElastica Cosserat rod (outside simulator), damped explicit relaxation"
+    in_report = False
+    not_in_report_reason = ("explicit stepping needs ~n L / r_g steps: about 1 min per point,"
+                            " 20-40 min per variant on the bundled campaign; run it with"
+                            " 'physval report --include pyelastica'")
     resolution = "n_elements"
     order = 2.0
 

@@ -1,0 +1,78 @@
+"""The diagnosis table of the report: which physics each simulator's output differs by.
+
+Every stored cantilever simulated dataset (built-in or outside) of the latest campaign versions
+is diagnosed against the exact reference (:func:`physval_data.diagnosis.diagnose_simulated`,
+with the solver's own Richardson uncertainty as the sd of its results): a solver that only
+carries discretisation error comes out ``none``; a simulator whose clamp sits inside its first
+element is named a ``length_offset`` of about half an element; a hinge energy with the wrong
+coefficient is named a ``rigidity_scale``. The diagnosis is deterministic, so the table is
+byte-identical on rebuild.
+"""
+
+from __future__ import annotations
+
+from physval_data.diagnosis import diagnose_simulated
+from physval_data.report import tables as tb
+from physval_data.store import Store
+
+COLUMNS = (
+    tb.Column("Solver", "Solver"), tb.Column("Variant", "Variant"),
+    tb.Column("Campaign", "Campaign"), tb.Column("Effect", "Effect"),
+    tb.Column("Parameter", "Parameter"),
+    tb.Column("χ²/dof before", r"$\chi^2$/dof before", "r"),
+    tb.Column("χ²/dof after", r"$\chi^2$/dof after", "r"),
+    tb.Column("ΔBIC", r"$\Delta$BIC", "r"),
+)
+
+
+def _parameter(result) -> str:
+    if not result.parameters:
+        return tb.MISSING
+    name, value = next(iter(result.parameters.items()))
+    return (f"{name} = {tb.fmt_number(value['value'], '.3g')} ± "
+            f"{tb.fmt_number(value['sd'], '.2g')} {value['units']}")
+
+
+def diagnosis_table(store: Store, campaigns: list[int] | None = None) -> tb.Table:
+    """Diagnose every cantilever simulated dataset; one row per solver variant and campaign.
+
+    Parameters
+    ----------
+    store : Store
+        The store (read only).
+    campaigns : list of int, optional
+        Campaign ids to include (default: all).
+
+    Returns
+    -------
+    Table
+        Key ``diagnosis``.
+    """
+    rows = []
+    for entry in store.entries(protocol="cantilever", kind="simulated"):
+        if campaigns is not None and entry.campaign_id not in campaigns:
+            continue
+        simulated = store.get(entry.id)
+        measured = store.get(entry.parents[0])
+        result = diagnose_simulated(simulated, measured, numerical_sd=None)
+        best = result.candidates[0][1] if result.candidates else float("nan")
+        rows.append((
+            (entry.solver or "", tb.variant_key(entry.variant), entry.campaign_id or 0),
+            (entry.solver or "", tb.variant_text(entry.variant), f"C{entry.campaign_id}",
+             result.effect, _parameter(result),
+             tb.fmt_number(result.fit_before.chi2_per_dof, ".3g"),
+             tb.fmt_number(result.fit_after.chi2_per_dof, ".3g"),
+             tb.fmt_number(best if result.mismatch else 0.0, ".3g")),
+        ))
+    rows.sort(key=lambda r: r[0])
+    return tb.Table(
+        key="diagnosis",
+        caption="Diagnosis: which physics each simulator's cantilever output differs by",
+        columns=COLUMNS,
+        rows=tuple(r[1] for r in rows),
+        notes=("Each simulated dataset is diagnosed against the exact elastica with the solver's"
+               " own Richardson uncertainty as the sd of its results; 'none' means its output"
+               " is consistent with the reference within that uncertainty.",
+               "ΔBIC: BIC(none) - BIC(effect) of the declared effect (an effect is declared when"
+               " it exceeds the diagnosis threshold and the reference fit is inconsistent)."),
+    )
