@@ -86,9 +86,9 @@ def protocol_grade(protocol: str):
 def rule_version(protocol: str) -> str:
     """The version of the rule that grades a protocol (part of a stored grade's digest)."""
     module = PROTOCOL_MODULES[protocol]
-    custom = [getattr(module, n) for n in ("THRESHOLD_RULE_VERSION", "RULE_VERSION")
+    custom = [getattr(module, n) for n in ("GRADE_RULE_VERSION", "THRESHOLD_RULE_VERSION")
               if hasattr(module, n)]
-    return str(custom[0]) if custom else RULE_VERSION
+    return f"{custom[0]} / {RULE_VERSION}" if custom else RULE_VERSION
 
 
 def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.Dataset:

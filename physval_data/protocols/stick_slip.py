@@ -156,6 +156,8 @@ def _add_samples(ds: xr.Dataset, campaign: Campaign) -> None:
 # --- simulation interface and grades ------------------------------------------------------------
 
 SCORED_OBSERVABLE = "Q_over_P"
+GRADE_RULE_VERSION = "stick-slip v2"
+"""Version of :func:`grade_stick_slip`'s rule (part of a stored grade's digest)."""
 """The observable the z-part of the grade is computed on."""
 
 DRIFT_TOLERANCE = 1e-3
@@ -455,8 +457,9 @@ def grade_stick_slip(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int =
     Otherwise the binomial rule of :mod:`physval_data.scoring` on z = (S − D) / u_val of the
     scored Q/P points gives pass / OK / fail. Q/P is scored where the measured P exceeds
     ``MIN_NORMAL_SD`` sds and the reference has a quasi-static state (not ``slipped``).
-    The bootstrap redraws the data within u_D and u_input and μ within its sd (moving the
-    reference onset along the tabulated stuck curve) 400 times with a fixed seed.
+    The bootstrap (400 draws, fixed seed) resamples the scored points with replacement, as
+    :mod:`physval_data.scoring` does, and redraws μ within its sd (moving the reference onset
+    along the tabulated stuck curve, so the stick/slide expectations move with it).
     """
     from physval_data.reference.stuck_elastica import onset_from_curve
     from physval_data.scoring import (
@@ -525,12 +528,12 @@ def grade_stick_slip(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int =
     observed, failed = criteria(before, after, z_all[scored])
     rng = np.random.default_rng(seed)
     counts = dict.fromkeys(GRADES, 0)
+    z_scored = z_all[scored]
     for _ in range(BOOTSTRAP_DRAWS):
-        shift = u_D * rng.standard_normal(len(D)) + u_input * rng.standard_normal(len(D))
         mu_draw = mu + mu_sd * rng.standard_normal()
         b, a, _ = expectations(mu_draw)
-        z_draw = np.where(converged, (S - (D + shift)) / u_val, np.nan)
-        counts[criteria(b, a, z_draw[scored])[0]] += 1
+        resample = z_scored[rng.integers(0, len(z_scored), len(z_scored))]
+        counts[criteria(b, a, resample)[0]] += 1
     E = S - D
     z = np.where(scored, z_all, np.nan)
     ds = xr.Dataset(coords={"point": measured["point"].to_numpy()})
