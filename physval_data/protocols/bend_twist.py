@@ -226,7 +226,8 @@ def _grade_one(lc: float, band: float, lo: float, hi: float) -> str:
     if lo <= lc <= hi:
         return "pass"
     distance = lo - lc if lc < lo else lc - hi
-    return "OK" if distance <= 2.0 * band else "fail"
+    with np.errstate(over="ignore", invalid="ignore"):
+        return "OK" if distance <= 2.0 * band else "fail"
 
 
 def threshold_grade(measured: xr.Dataset, simulated: xr.Dataset, observed_3d: np.ndarray,
@@ -277,8 +278,9 @@ def threshold_grade(measured: xr.Dataset, simulated: xr.Dataset, observed_3d: np
     worst = max(grades, key=order.__getitem__)
     rng = np.random.default_rng(seed)
     counts = {"pass": 0, "OK": 0, "fail": 0}
+    finite_band = np.where(np.isfinite(band), band, 0.0)
     for _ in range(draws):
-        lc_d = np.where(np.isfinite(lc), lc + band * rng.standard_normal(len(names)), lc)
+        lc_d = np.where(np.isfinite(lc), lc + finite_band * rng.standard_normal(len(names)), lc)
         lo_d = np.where(lo > 0, lo + sd_l * rng.standard_normal(len(names)), lo)
         hi_d = np.where(np.isfinite(hi), hi + sd_l * rng.standard_normal(len(names)), hi)
         draw = [_grade_one(a, b, c, d) for a, b, c, d in zip(lc_d, band, lo_d, hi_d,

@@ -6,7 +6,9 @@ The report only reads the store. Layout of ``out``::
     report.tex           standalone LaTeX document \\input-ing every table
     <table>.md, .tex     results, <protocol> (e.g. cantilever), configurations, convergence,
                          convergence-<solver>, campaigns
-    figures/*.png, .pdf  cantilever figure per campaign, convergence figure
+    figures/*.png, .pdf  cantilever figure per campaign; stick-slip (Q/P, tip drift),
+                         bend-twist (phase diagram), lateral-buckling (phase diagram, tilted
+                         clamp) figures per campaign; convergence figure
     index.html           one self-contained page (figures embedded as base64 PNG)
 
 Which grades are shown: for every protocol, the latest version of every campaign title; for
@@ -26,6 +28,7 @@ import xarray as xr
 
 from physval_data.registry import registry
 from physval_data.report import figures as figs
+from physval_data.report import protocol_figures as pfigs
 from physval_data.report import tables as tb
 from physval_data.report.html import render_html
 from physval_data.store import Entry, Store
@@ -226,8 +229,28 @@ def notices(data: ReportData) -> list[str]:
     return out
 
 
+def _protocol_figures(store: Store, data: ReportData, folder: Path) -> list[tuple[str, Path]]:
+    """Stick-slip, bend-twist and lateral-buckling figures of every graded campaign."""
+    out = []
+    for c in data.campaigns:
+        if c.protocol not in pfigs.PROTOCOLS:
+            continue
+        runs = []
+        for s in tb.sort_scores(r for r in data.scores if r.campaign_id == c.campaign_id):
+            e = data.score_entries[(s.protocol, s.campaign_id, s.solver,
+                                    tb.variant_text(s.variant))]
+            runs.append(pfigs.Run(store.get(e.parents[1]), store.get(e.id), dict(s.variant),
+                                  s.default))
+        if runs:
+            out.extend(pfigs.campaign_figures(
+                c.protocol, store.get(data.measured_ids[c.campaign_id]), runs, folder, c.label,
+                f"{c.title} v{c.version}"))
+    return out
+
+
 def _figures(store: Store, data: ReportData, folder: Path) -> list[tuple[str, Path]]:
-    """Cantilever figure per campaign and the convergence figure; (caption, png) pairs."""
+    """Cantilever figure per campaign, the stick-slip, bend-twist and lateral-buckling figures
+    per campaign, and the convergence figure; (caption, png) pairs."""
     out = []
     for c in data.campaigns:
         if c.protocol != "cantilever":
@@ -244,6 +267,7 @@ def _figures(store: Store, data: ReportData, folder: Path) -> list[tuple[str, Pa
             folder / f"cantilever-{c.label}", title=f"{c.label}: {c.title} v{c.version}")
         out.append((f"Cantilever, campaign {c.label} ({c.title}): H/W against Γ, one panel per"
                     " solver variant", written[0]))
+    out.extend(_protocol_figures(store, data, folder))
     if data.convergence_ids:
         written = figs.convergence_figure([store.get(i) for i in data.convergence_ids],
                                           folder / "convergence")
