@@ -313,3 +313,121 @@ def test_html_report_renders_in_headless_chromium(store: Store, report: tuple[Pa
         assert x1 - x0 > 100 and y1 - y0 > 100, "a figure is outside the screenshot"
         region = pixels[y0:y1, x0:x1]
         assert float(region.var()) > 1e-3, "a figure renders blank in the screenshot"
+
+
+# -- stick-slip, bend-twist, lateral-buckling figures ----------------------------------------------
+TEST_CODE = "figure-test-code"
+
+
+def _stick_slip_dataset(measured) -> object:
+    """A stick-slip simulation from the reference (no solver): the tip holds, Q/P on the
+    reference; one time series sample per point."""
+    from types import SimpleNamespace
+
+    from physval_data.protocols import stick_slip as ss
+
+    inputs = ss.sweep_inputs(measured)
+    reference = ss.reference_for(measured)["Q_over_P"].to_numpy()
+    runs = {}
+    for sample, rows in inputs.groupby("sample_id", sort=False):
+        where = rows.index.to_numpy()
+        n = len(where)
+        runs[sample] = (SimpleNamespace(
+            Q_over_P=reference[where], drift=np.zeros(n), slip=np.zeros(n),
+            converged=np.ones(n, bool), message="", time=np.arange(1.0, n + 1),
+            tip_x=np.full(n, 1e-9), tip_z=np.zeros(n), Q=reference[where], P=np.ones(n),
+            case=np.array(["stick"] * n)), 1.0, 1.0)
+    return ss.simulated_dataset(inputs, runs, TEST_CODE, {"mesh": "fine"})
+
+
+def _bend_twist_dataset(measured) -> object:
+    from physval_data.protocols import bend_twist as bt
+
+    inputs = bt.sweep_inputs(measured)
+    lc = np.zeros(len(inputs))
+    for sample in inputs["sample_id"].unique():  # the middle of each observed bracket
+        here = (inputs["sample_id"] == sample).to_numpy()
+        shape = measured["is_3d"].to_numpy()[here]
+        lengths = inputs["length"].to_numpy()[here]
+        lc[here] = 0.5 * (lengths[shape == 0].max() + lengths[shape == 1].min())
+    return bt.simulated_dataset(inputs, (inputs["length"].to_numpy() > lc).astype(int), lc,
+                                0.02 * lc, 0.001 * lc, np.ones(len(lc), bool), TEST_CODE,
+                                {"mesh": "fine"})
+
+
+def _lateral_dataset(measured) -> object:
+    from physval_data.protocols import lateral_buckling as lb
+    from physval_data.reference.buckling import gamma_star_c
+
+    inputs = lb.sweep_inputs(measured)
+    length = inputs["length"].to_numpy()
+    lateral = measured["lateral_displacement_over_L"].to_numpy() * length
+    gc = gamma_star_c(inputs["w_over_L"].to_numpy(), 0.35)
+    return lb.simulated_dataset(inputs, lateral, np.zeros(len(length)), gc,
+                                np.full(len(length), 0.22), np.full(len(length), 0.01),
+                                np.zeros(len(length)), np.ones(len(length), bool), TEST_CODE,
+                                {"mesh": "fine"})
+
+
+@pytest.fixture(scope="module")
+def protocol_report(tmp_path_factory: pytest.TempPathFactory
+                    ) -> tuple[Store, Path, list[Path]]:
+    """The three protocols' bundled campaigns, each with one graded simulation built from the
+    reference or the data (no solver runs), and their report."""
+    from physval_data.ingest import ingest_campaign
+
+    store = Store(tmp_path_factory.mktemp("protocols") / "store")
+    makers = {"stick_slip": _stick_slip_dataset, "bend_twist": _bend_twist_dataset,
+              "lateral_buckling": _lateral_dataset}
+    for protocol in makers:
+        for folder in sorted((REPO / "experiments" / protocol).iterdir()):
+            ingest_campaign(folder, store)
+    for protocol, make in makers.items():
+        for measured in store.entries(kind="measured", protocol=protocol):
+            store.put_result(make(store.get(measured.id)), "simulated",
+                             campaign_id=measured.campaign_id, solver=TEST_CODE,
+                             variant={"mesh": "fine"}, input_digest=f"test-{measured.id}",
+                             parents=[measured.id])
+        score_protocol(store, protocol, solver=TEST_CODE)
+    out = tmp_path_factory.mktemp("protocol-out") / "reports"
+    return store, out, build_report(store, out)
+
+
+def _ink(png: Path) -> float:
+    """Fraction of pixels that are not (near) white."""
+    pixels = mpimg.imread(png)[..., :3]
+    return float(np.mean(pixels.min(axis=-1) < 0.9))
+
+
+def test_protocol_figures_are_written_non_blank_and_embedded(
+        protocol_report: tuple[Store, Path, list[Path]]) -> None:
+    _, out, written = protocol_report
+    labels: dict[str, list[str]] = {}
+    for row in _md_rows(out / "campaigns.md"):
+        labels.setdefault(row[1], []).append(row[0])
+    stems = ([f"stick_slip-{c}" for c in labels["stick_slip"]]
+             + [f"stick_slip-drift-{c}" for c in labels["stick_slip"]]
+             + [f"bend_twist-{c}" for c in labels["bend_twist"]]
+             + [f"lateral_buckling-{c}" for c in labels["lateral_buckling"]]
+             + [f"tilted_clamp-{c}" for c in labels["lateral_buckling"]])
+    assert len(stems) == 2 * len(labels["stick_slip"]) + len(labels["bend_twist"]) + 2 * len(
+        labels["lateral_buckling"]) >= 5
+    html = (out / "index.html").read_text()
+    for stem in stems:
+        png, pdf = out / "figures" / f"{stem}.png", out / "figures" / f"{stem}.pdf"
+        assert png in written and pdf in written
+        assert pdf.read_bytes().startswith(b"%PDF")
+        ink = _ink(png)
+        assert 0.01 < ink < 0.6, (stem, ink)  # axes, data and text, not an empty canvas
+        assert f'id="figure-{stem}"' in html
+
+
+def test_protocol_figures_are_byte_identical_on_rebuild(
+        protocol_report: tuple[Store, Path, list[Path]], tmp_path: Path) -> None:
+    store, out, written = protocol_report
+    again = build_report(store, tmp_path / "again")
+    first = {p.relative_to(out): p.read_bytes() for p in written
+             if p.parent.name == "figures" or p.name == "index.html"}
+    second = {p.relative_to(tmp_path / "again"): p.read_bytes() for p in again
+              if p.parent.name == "figures" or p.name == "index.html"}
+    assert len(first) > 10 and first == second

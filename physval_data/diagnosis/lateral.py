@@ -122,7 +122,8 @@ class LateralData:
     tilt : numpy.ndarray
         Clamp tilt from the vertical per point. [rad]
     y : numpy.ndarray
-        Observed lateral displacement / L per point. [-]
+        Observed lateral displacement / L per reading, as compared with the model: its
+        magnitude for the ``isolated`` readings. [-]
     y_sd : numpy.ndarray
         Its reading sd (length part of the reduction included). [-]
     tilt_sd : numpy.ndarray
@@ -131,6 +132,10 @@ class LateralData:
         σ_L / L per point. [-]
     eta_sd : numpy.ndarray
         Prior sd of the log-Γ* factor per sample. [-]
+    isolated : numpy.ndarray
+        Readings of a length with no tilt sweep (tilt 0 only). Past the threshold the side a
+        strip buckles to is not set by the history there (nor, for the perfect strip, by the
+        model), so they are compared as |d| with |model|. [-]
     notes : list of str
         Remarks on how the data were read.
     """
@@ -145,6 +150,7 @@ class LateralData:
     tilt_sd: np.ndarray
     rel_length_sd: np.ndarray
     eta_sd: np.ndarray
+    isolated: np.ndarray
     notes: list[str] = field(default_factory=list)
 
     @property
@@ -165,6 +171,18 @@ def _gamma_star_log_sd(rows: pd.DataFrame) -> float:
     if np.isfinite(nu_sd):
         var += (2 * nu / (1 - nu**2) * nu_sd) ** 2
     return float(np.sqrt(var))
+
+
+def _isolated(sample_index: np.ndarray, length: np.ndarray, tilt: np.ndarray) -> np.ndarray:
+    """Readings of a length with no tilt sweep (tilt 0 only): the solver solves them afresh."""
+    out = np.zeros(length.size, dtype=bool)
+    for k in np.unique(sample_index):
+        mine = sample_index == k
+        for value in np.unique(length[mine]):
+            members = mine & np.isclose(length, value)
+            if np.all(np.isclose(tilt[members], 0.0, atol=1e-9)):
+                out |= members
+    return out
 
 
 def lateral_data(measured: xr.Dataset) -> LateralData:
@@ -205,8 +223,14 @@ def lateral_data(measured: xr.Dataset) -> LateralData:
     length = inputs["length"].to_numpy(dtype=float)
     length_sd = inputs["length_sd"].to_numpy(dtype=float)
     eta_sd = np.array([_gamma_star_log_sd(inputs[inputs["sample_id"] == s]) for s in samples])
+    tilt = inputs["tilt"].to_numpy(dtype=float)
+    isolated = _isolated(index, length, tilt)
+    if isolated.any():
+        notes.append(f"{int(isolated.sum())} tilt-0 readings without a tilt sweep compared as "
+                     "|d| with |model| (the side a buckled strip takes is not set there)")
+    y = np.where(isolated, np.abs(y), y)
     return LateralData(inputs=inputs, samples=samples, sample_index=index, length=length,
-                       tilt=inputs["tilt"].to_numpy(dtype=float), y=y, y_sd=y_sd,
+                       tilt=tilt, y=y, y_sd=y_sd, isolated=isolated,
                        tilt_sd=np.nan_to_num(tilt_sd),
                        rel_length_sd=np.nan_to_num(length_sd / length), eta_sd=eta_sd,
                        notes=notes)
@@ -276,6 +300,7 @@ class LateralModel:
         self.seconds += time.perf_counter() - start
         self.evaluations += 1
         values = sim[OBSERVABLE].to_numpy().astype(float)
+        values = np.where(self.data.isolated, np.abs(values), values)
         if not np.all(np.isfinite(values)):
             raise ConvergenceError(
                 f"{SOLVER} did not converge at misalignment {misalignment:.4g} deg: "
@@ -391,26 +416,13 @@ def fit_reference(model: LateralModel, u: np.ndarray, iterations: int = 4,
     return _result("none", model, u, eta, f, np.nan, np.nan, 0)
 
 
-def _isolated(data: LateralData) -> np.ndarray:
-    """Readings of a length with no tilt sweep (tilt 0 only): the solver solves them afresh."""
-    out = np.zeros(data.n_points, dtype=bool)
-    for k in range(len(data.samples)):
-        mine = data.sample_index == k
-        for length in np.unique(data.length[mine]):
-            members = mine & np.isclose(data.length, length)
-            if np.all(np.isclose(data.tilt[members], 0.0, atol=1e-9)):
-                out |= members
-    return out
-
-
 def noise_sd(model: LateralModel, eta: np.ndarray) -> np.ndarray:
     """Total sd per reading: reading sd plus the tilt and length sds through the model.
 
     Each input sd σ enters as the RMS of the two one-sided changes of the model,
     ``sqrt(((f(+σ) − f)² + (f(−σ) − f)²) / 2)`` (``|f'| σ`` for a smooth response; the right
     size on a pitchfork, where a tilt error of either sign deflects the strip). The perfect
-    strip's tilt-0 readings without a sweep are compared as |d| (the solver's convention), so
-    their shifted values are taken as magnitudes too.
+    model's values at the ``isolated`` readings are magnitudes already.
 
     Parameters
     ----------
@@ -425,12 +437,9 @@ def noise_sd(model: LateralModel, eta: np.ndarray) -> np.ndarray:
         sd of d/L per reading. [-]
     """
     data = model.data
-    isolated = _isolated(data)
     centre = model(eta, 0.0)
 
     def spread(plus: np.ndarray, minus: np.ndarray) -> np.ndarray:
-        plus = np.where(isolated, np.abs(plus), plus)
-        minus = np.where(isolated, np.abs(minus), minus)
         return np.sqrt(((plus - centre) ** 2 + (minus - centre) ** 2) / 2)
 
     var = data.y_sd**2
@@ -811,8 +820,8 @@ class LateralDiagnosis:
 
 
 def diagnose_lateral(measured: xr.Dataset, solver=None, variant: dict | None = None,
-                     model_factory: Callable[[LateralData], LateralModel] | None = None
-                     ) -> LateralDiagnosis:
+                     model_factory: Callable[[LateralData], LateralModel] | None = None,
+                     propagate_inputs: bool = True) -> LateralDiagnosis:
     """Diagnose a reduced lateral-buckling campaign against the perfect 3D rod strip.
 
     Parameters
@@ -827,6 +836,9 @@ def diagnose_lateral(measured: xr.Dataset, solver=None, variant: dict | None = N
         Further solver variant values (``n_elements``, ``model``).
     model_factory : callable, optional
         Builds the :class:`LateralModel` (tests).
+    propagate_inputs : bool
+        Add the stated tilt and length sds through the model to the reading sds (default);
+        False fits with the reading sds alone (tilts and lengths taken as exact).
 
     Returns
     -------
@@ -850,17 +862,21 @@ def diagnose_lateral(measured: xr.Dataset, solver=None, variant: dict | None = N
     model = (model_factory(data) if model_factory is not None
              else LateralModel(data, solver, variant))
     first = fit_reference(model, data.y_sd, iterations=3)
-    noise = noise_sd(model, first.eta)
-    none = fit_reference(model, noise, iterations=2, eta0=first.eta)
+    if propagate_inputs:
+        noise = noise_sd(model, first.eta)
+        none = fit_reference(model, noise, iterations=2, eta0=first.eta)
+    else:
+        noise, none = data.y_sd, first
     imperfect, profile = fit_imperfection(model, noise, none)
     fits = {"none": none, "imperfection": imperfect}
-    delta = {name: none.bic - fit.bic for name, fit in fits.items()}
+    delta = {name: float(none.bic - fit.bic) for name, fit in fits.items()}
     candidates = sorted(delta.items(), key=lambda item: -item[1])
     mismatch = delta["imperfection"] > DETECTION_THRESHOLD
     effect = "imperfection" if mismatch else "none"
     notes = list(data.notes)
     notes.append("noise: reading sd plus the stated tilt and length sds through the model "
-                 "(at the reference fit), the same for every candidate")
+                 "(at the reference fit), the same for every candidate" if propagate_inputs
+                 else "noise: reading sds only (tilts and lengths taken as exact)")
     parameters = {}
     if mismatch:
         scale = max(1.0, np.sqrt(imperfect.chi2_per_dof))

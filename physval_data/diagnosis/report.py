@@ -343,12 +343,18 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None,
 
 
 def diagnose(measured: xr.Dataset, model: str = "reference") -> Diagnosis:
-    """Diagnose a reduced cantilever campaign against the reference elastica.
+    """Diagnose a reduced campaign against its protocol's reference.
+
+    Cantilever: the reference elastica. Lateral buckling: the perfect 3D rod strip, with the
+    ``imperfection`` catalogue (dispatched to
+    :func:`physval_data.diagnosis.lateral.diagnose_lateral`, which returns a
+    :class:`~physval_data.diagnosis.lateral.LateralDiagnosis` with the same contract).
 
     Parameters
     ----------
     measured : xarray.Dataset
-        Output of :func:`physval_data.protocols.reduce_campaign` (protocol ``cantilever``).
+        Output of :func:`physval_data.protocols.reduce_campaign` (``cantilever`` or
+        ``lateral_buckling``).
     model : str
         ``"reference"`` (the elastica at the nominal sample values). A solver is diagnosed
         the other way round, with :func:`diagnose_simulated` on its simulated dataset.
@@ -360,7 +366,7 @@ def diagnose(measured: xr.Dataset, model: str = "reference") -> Diagnosis:
     Raises
     ------
     ValueError
-        If the dataset is not a cantilever one, the model is not ``"reference"``, or the
+        If the protocol has no catalogue, the model is not ``"reference"``, or the
         readings have no positive sds.
     ConvergenceError
         If the reference elastica cannot be solved at the nominal values.
@@ -369,8 +375,13 @@ def diagnose(measured: xr.Dataset, model: str = "reference") -> Diagnosis:
         raise ValueError("diagnose compares with the reference only; to diagnose a solver, "
                          "call diagnose_simulated on its simulated dataset")
     protocol = measured.attrs.get("protocol", "cantilever")
+    if protocol == "lateral_buckling":
+        from physval_data.diagnosis.lateral import diagnose_lateral
+
+        return diagnose_lateral(measured)
     if protocol != "cantilever":
-        raise ValueError(f"no diagnosis catalogue for protocol {protocol!r} yet (cantilever)")
+        raise ValueError(f"no diagnosis catalogue for protocol {protocol!r} yet (cantilever, "
+                         "lateral_buckling)")
     return diagnose_data(data_from_measured(measured))
 
 

@@ -30,6 +30,7 @@ from physval_data.registry import registry
 from physval_data.report import figures as figs
 from physval_data.report import protocol_figures as pfigs
 from physval_data.report import tables as tb
+from physval_data.report.diagnosis_table import diagnosis_table
 from physval_data.report.html import render_html
 from physval_data.store import Entry, Store
 
@@ -295,6 +296,9 @@ def build_report(store: Store, out: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     data = collect(store)
     tables = make_tables(data)
+    cantilever = [c.campaign_id for c in data.campaigns if c.protocol == "cantilever"]
+    if cantilever and store.entries(protocol="cantilever", kind="simulated"):
+        tables.insert(len(tables) - 1, diagnosis_table(store, campaigns=cantilever))
     notes = notices(data)
     written: list[Path] = []
 
