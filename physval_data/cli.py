@@ -241,6 +241,10 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 2 if result.problems else 0
 
 
+DIAGNOSABLE = ("cantilever", "lateral_buckling")
+"""Protocols with a diagnosis catalogue."""
+
+
 def cmd_diagnose(args: argparse.Namespace) -> int:
     """Locate a mismatch, name the physics left out, refit (cantilever)."""
     from physval_data.diagnosis import diagnose, diagnose_simulated
@@ -257,14 +261,17 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
         campaign = read_campaign(target)
         for warning in campaign.warnings:
             print(f"warning: {warning}", file=sys.stderr)
+        if campaign.protocol not in DIAGNOSABLE:
+            raise PhysvalError(f"no diagnosis for {campaign.protocol} yet (available:"
+                               f" {', '.join(DIAGNOSABLE)})")
         result = diagnose(reduce_campaign(campaign))
     elif args.campaign.isdigit():
         store = _store(args)
         entry = store.entry(int(args.campaign))
-        if entry.protocol != "cantilever":
-            raise PhysvalError(f"diagnosis is available for the cantilever only, not"
-                               f" {entry.protocol}")
-        if entry.kind == "simulated":
+        if entry.protocol not in DIAGNOSABLE:
+            raise PhysvalError(f"no diagnosis for {entry.protocol} yet (available:"
+                               f" {', '.join(DIAGNOSABLE)})")
+        if entry.kind == "simulated" and entry.protocol == "cantilever":
             result = diagnose_simulated(store.get(entry.id), store.get(entry.parents[0]),
                                         numerical_sd=None)
         elif entry.kind == "measured":
@@ -424,7 +431,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also run a solver that the default report leaves out (pyelastica)")
     p.set_defaults(func=cmd_report)
 
-    p = sub.add_parser("diagnose", help="name the physics a model leaves out (cantilever)")
+    p = sub.add_parser("diagnose", help="name the physics a model leaves out (cantilever,"
+                       " lateral buckling)")
     p.add_argument("campaign", help="a campaign folder, or a measured/simulated dataset id")
     p.add_argument("--solver", help="compare with a solver variant (not available yet)")
     p.add_argument("--json", action="store_true")
