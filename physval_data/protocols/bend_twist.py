@@ -280,7 +280,9 @@ def threshold_grade(measured: xr.Dataset, simulated: xr.Dataset, observed_3d: np
     counts = {"pass": 0, "OK": 0, "fail": 0}
     finite_band = np.where(np.isfinite(band), band, 0.0)
     for _ in range(draws):
-        lc_d = np.where(np.isfinite(lc), lc + finite_band * rng.standard_normal(len(names)), lc)
+        with np.errstate(over="ignore", invalid="ignore"):
+            lc_d = np.where(np.isfinite(lc),
+                            lc + finite_band * rng.standard_normal(len(names)), lc)
         lo_d = np.where(lo > 0, lo + sd_l * rng.standard_normal(len(names)), lo)
         hi_d = np.where(np.isfinite(hi), hi + sd_l * rng.standard_normal(len(names)), hi)
         draw = [_grade_one(a, b, c, d) for a, b, c, d in zip(lc_d, band, lo_d, hi_d,
