@@ -5,12 +5,13 @@ Layout of a store directory (``$PHYSVAL_STORE``, default ``./physval-store``)::
     catalog.sqlite        campaigns, samples, datasets (kind measured | simulated | score |
                           convergence)
     datasets/<kind>-<id>.nc
-    tmp/                  files being written (never read)
+    tmp/                  files being written (never read), named after the writer's pid
 
 A write first puts the complete netCDF file in ``tmp/``, then, inside one ``BEGIN IMMEDIATE``
 catalog transaction, inserts the rows, renames the file into ``datasets/`` and commits. A process
 killed at any moment leaves either the old store or the new one: a file renamed but never
-committed is an orphan, removed (under the same lock) the next time the store is opened. File
+committed is an orphan, removed (under the same lock) the next time the store is opened, as is
+a temporary file whose writing process no longer exists. File
 names are built from integer ids only, so sample ids and titles never become paths.
 """
 
@@ -259,7 +260,8 @@ class Store:
 
     def _write_temporary(self, dataset: xr.Dataset) -> Path:
         """Write the complete file in tmp/ and flush it to disk."""
-        handle, name = tempfile.mkstemp(suffix=".nc", dir=self.path / "tmp")
+        handle, name = tempfile.mkstemp(prefix=f"{os.getpid()}-", suffix=".nc",
+                                        dir=self.path / "tmp")
         os.close(handle)
         tmp = Path(name)
         try:
@@ -375,7 +377,16 @@ def _now() -> str:
 
 
 def _stale(file: Path, seconds: float = 3600.0) -> bool:
-    """A temporary file old enough that no live write can own it."""
+    """A temporary file no live write can own: its writer's process (the pid its name starts
+    with) is gone, or it is older than ``seconds`` (pid reuse, or a foreign name)."""
+    pid_text = file.name.split("-", 1)[0]
+    if pid_text.isdigit() and int(pid_text) != os.getpid():
+        try:
+            os.kill(int(pid_text), 0)
+        except ProcessLookupError:
+            return True
+        except PermissionError:
+            pass  # alive, owned by another user
     try:
         return (datetime.now().timestamp() - file.stat().st_mtime) > seconds
     except FileNotFoundError:
