@@ -19,6 +19,10 @@ which points happened to be measured. A parametric redraw of the data within the
 tried first and rejected: a redrawn datum carries its noise twice (once measured, once drawn),
 so either a correct model "passes" only about a third of the time, or, standardizing by the
 doubled noise, the probabilities contradict the observed grade.
+``u_num_share`` is the median share u_num²/u_val² of the validation variance that is the
+solver's own discretisation error: a pass with a share above one half is a pass within the
+solver's numerical uncertainty (refine before trusting it), which the report shows.
+
 The area metric is the u-pooling area (Ferson & Oberkampf): the
 1-Wasserstein distance between the values Φ(z_i) and the uniform distribution.
 """
@@ -38,7 +42,7 @@ from physval_data.protocols import PROTOCOL_MODULES
 from physval_data.store import Store
 
 GRADES = ("pass", "OK", "fail")
-RULE_VERSION = "binomial-95 v3"
+RULE_VERSION = "binomial-95 v4"
 GRADE_RULE = (
     "pass: #{|E|>u_val} <= Binom95(n,0.3173) and #{|E|>2u_val} <= Binom95(n,0.0455);"
     " OK: the same with u_val doubled; fail otherwise; unconverged points are outside every"
@@ -156,6 +160,7 @@ def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.D
         "protocol": protocol, "kind": "score", "observable": name, "grade": observed,
         **{f"p_{g}": counts[g] / BOOTSTRAP_DRAWS for g in GRADES},
         "max_abs_E_over_uval": float(finite.max()) if len(finite) else float("inf"),
+        "u_num_share": float(np.median((u_num / u_val) ** 2)) if len(u_val) else float("nan"),
         "n_points": len(D), "n_unconverged": int(np.sum(~np.isfinite(z))),
         "area_metric": area_metric(z), "grade_rule": GRADE_RULE, "rule_version": RULE_VERSION,
         "bootstrap_draws": BOOTSTRAP_DRAWS, "bootstrap_seed": seed,

@@ -132,8 +132,11 @@ def test_cantilever_table_lists_every_variant_resolution_and_campaign(
         assert row[3] == _cantilever_label(out) and row[4] == attrs["grade"]
         assert row[8] == format(float(attrs["max_abs_E_over_uval"]), ".3g")
         assert row[9] == format(float(attrs["area_metric"]), ".3f")
+        assert row[10] == format(float(attrs["u_num_share"]), ".2f")
+    # the coarsest rod's pass is mostly its own numerical uncertainty; the finest's is not
+    assert float(by_resolution["n_elements=5"][10]) > float(by_resolution["n_elements=200"][10])
     outside = next(r for r in rows if r[0] == OUTSIDE)
-    assert outside[1] == "mesh=coarse" and outside[2] == "—" and outside[10] == "35"
+    assert outside[1] == "mesh=coarse" and outside[2] == "—" and outside[11] == "35"
 
 
 def test_configurations_table_has_builtins_and_the_outside_code(

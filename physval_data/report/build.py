@@ -137,7 +137,8 @@ def collect(store: Store) -> ReportData:
             area_metric=_float(a, "area_metric"), n_points=int(a.get("n_points", 0)),
             n_unconverged=int(a.get("n_unconverged", 0)),
             resolution_key=_resolution_key(e.solver or ""),
-            default=_is_default(e.solver or "", e.variant)))
+            default=_is_default(e.solver or "", e.variant),
+            u_num_share=_float(a, "u_num_share")))
     data.grade_rules = sorted(r for r in rules if r)
     data.codes = _codes(store)
     studies: dict[str, Entry] = {}

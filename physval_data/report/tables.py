@@ -104,6 +104,9 @@ class ScoreRow:
         The variant key that is the solver's resolution (None: unknown, outside code).
     default : bool
         Whether this is the solver's default variant.
+    u_num_share : float
+        Median share of the validation variance that is numerical, u_num²/u_val² (NaN where
+        the grade has none). [-]
     """
 
     protocol: str
@@ -119,6 +122,7 @@ class ScoreRow:
     n_unconverged: int
     resolution_key: str | None = None
     default: bool = False
+    u_num_share: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -403,7 +407,8 @@ def protocol_table(rows: Sequence[ScoreRow], protocol: str) -> Table:
         body.append((r.solver, other, resolution, r.campaign, r.grade,
                      f"{p['pass']:.2f}", f"{p['OK']:.2f}", f"{p['fail']:.2f}",
                      fmt_number(r.max_abs_E_over_uval), fmt_number(r.area_metric, ".3f"),
-                     str(r.n_points), str(r.n_unconverged)))
+                     fmt_number(r.u_num_share, ".2f"), str(r.n_points),
+                     str(r.n_unconverged)))
     columns = (
         Column("Solver", "Solver"), Column("Variant", "Variant"),
         Column("Resolution", "Resolution"), Column("Campaign", "Campaign"),
@@ -412,10 +417,14 @@ def protocol_table(rows: Sequence[ScoreRow], protocol: str) -> Table:
         Column("p(fail)", r"$p_\mathrm{fail}$", "r"),
         Column("max |E|/u_val", r"$\max|E|/u_\mathrm{val}$", "r"),
         Column("area metric", "Area metric", "r"),
+        Column("u_num share", r"$u_\mathrm{num}$ share", "r"),
         Column("points", "Points", "r"), Column("unconverged", "Unconverged", "r"),
     )
     notes = ("Grade: pass / OK / fail by the grade rule; p: bootstrap probabilities of each"
-             " grade; area metric: u-pooling (0 = perfect).",)
+             " grade; area metric: u-pooling (0 = perfect).",
+             "u_num share: median u_num^2/u_val^2, the part of the validation uncertainty that"
+             " is the solver's own discretisation error; a pass with a share above 0.5 is a"
+             " pass within the solver's numerical uncertainty: refine before trusting it.")
     name = protocol.replace("_", " ").replace("-", " ").capitalize()
     return Table(protocol, f"{name}: every solver, variant, resolution and"
                  " campaign", columns, tuple(body), notes)
