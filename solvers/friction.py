@@ -51,7 +51,7 @@ import pandas as pd
 
 from physval_data.errors import ConvergenceError
 from physval_data.protocols import stick_slip as _protocol
-from physval_data.reference.stuck_elastica import BUCKLING_ROOT
+from physval_data.reference.stuck_elastica import BUCKLING_ROOT, capped_newton_step
 from physval_data.registry import Solver, SolverInfo, Variant
 from solvers.kirchhoff_rod import PlanarRodEnergy, mesh_nodes, solve_planar_cantilever
 
@@ -219,15 +219,7 @@ def _solve_case(rod: RodOnFloor, step: _Step, theta: np.ndarray, case: str, sign
         scale = 1.0 + float(np.max(np.abs(f), initial=0.0)) + e.gamma
         if float(np.max(np.abs(res))) < _NEWTON_TOL * scale * max(1.0, a * 1e-4):
             return theta, f, tip
-        try:
-            delta = np.linalg.solve(jac, -res)
-        except np.linalg.LinAlgError as exc:
-            raise ConvergenceError(f"friction rod: singular step system ({exc})") from exc
-        big = float(np.max(np.abs(delta[:n])))
-        if not np.isfinite(big):
-            raise ConvergenceError("friction rod: non-finite Newton step")
-        if big > _MAX_STEP:
-            delta *= _MAX_STEP / big
+        delta = capped_newton_step(jac, res, n, _MAX_STEP, "friction rod")
         theta += delta[:n]
         u += delta[n:]
     raise ConvergenceError(f"friction rod: {case} step did not converge in {_MAX_NEWTON} "

@@ -93,6 +93,41 @@ _EPS = float(np.finfo(float).eps)
 _MAX_STEP = 0.4  # [rad] largest nodal change of θ per Newton step
 
 
+def capped_newton_step(jacobian: np.ndarray, residual: np.ndarray, n_angles: int,
+                       max_step: float, label: str) -> np.ndarray:
+    """Newton step of a bordered system (angles first, then multipliers), its angle part
+    scaled down to at most ``max_step``; a singular or non-finite step is a ConvergenceError.
+
+    Parameters
+    ----------
+    jacobian : numpy.ndarray
+        Square Jacobian of the residual.
+    residual : numpy.ndarray
+        Residual at the current iterate.
+    n_angles : int
+        Number of leading unknowns that are nodal angles (the capped part). [-]
+    max_step : float
+        Largest change of any angle in one step. [rad]
+    label : str
+        What is being solved, for the error message.
+
+    Returns
+    -------
+    numpy.ndarray
+        The (possibly scaled) step.
+    """
+    try:
+        step = np.linalg.solve(jacobian, -residual)
+    except np.linalg.LinAlgError as exc:
+        raise ConvergenceError(f"{label}: singular Newton system ({exc})") from exc
+    biggest = float(np.max(np.abs(step[:n_angles])))
+    if not np.isfinite(biggest):
+        raise ConvergenceError(f"{label}: non-finite Newton step")
+    if biggest > max_step:
+        step *= max_step / biggest
+    return step
+
+
 def weightless_onset(clamp_angle: float) -> tuple[float, float, float]:
     """Closed-form Q/P, P and Q at the onset of loading of a weightless stuck rod.
 
@@ -179,15 +214,7 @@ class _Rod:
             floor = 64.0 * _EPS * self.d2_norm * (1.0 + float(np.max(np.abs(theta))))
             if float(np.max(np.abs(full))) < _NEWTON_TOL * scale + floor:
                 return theta, u
-            try:
-                step = np.linalg.solve(jac, -full)
-            except np.linalg.LinAlgError as exc:
-                raise ConvergenceError(f"stuck elastica: singular Newton system ({exc})") from exc
-            biggest = float(np.max(np.abs(step[:n])))
-            if not np.isfinite(biggest):
-                raise ConvergenceError("stuck elastica: non-finite Newton step")
-            if biggest > _MAX_STEP:
-                step *= _MAX_STEP / biggest
+            step = capped_newton_step(jac, full, n, _MAX_STEP, "stuck elastica")
             theta += step[:n]
             u += step[n:]
         raise ConvergenceError(
