@@ -241,19 +241,14 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 2 if result.problems else 0
 
 
-DIAGNOSABLE = ("cantilever", "lateral_buckling")
-"""Protocols with a diagnosis catalogue."""
-
-
 def cmd_diagnose(args: argparse.Namespace) -> int:
-    """Locate a mismatch, name the physics left out, refit (cantilever)."""
-    from physval_data.diagnosis import diagnose, diagnose_simulated
+    """Locate a mismatch, name the physics left out, refit (every protocol)."""
+    from physval_data.diagnosis import DIAGNOSABLE, diagnose, diagnose_simulated
 
-    if args.solver:
-        raise PhysvalError("--solver: diagnosing against a solver variant is not available yet;"
-                           " the model is the protocol's reference (diagnose a solver's own"
-                           " output by giving its simulated dataset id)")
     target = Path(args.campaign)
+    variant = _variant(args.variant)
+    if variant and not args.solver:
+        raise PhysvalError("--variant goes with --solver")
     if target.is_dir():
         from physval_data.io.campaign import read_campaign
         from physval_data.protocols import reduce_campaign
@@ -261,26 +256,31 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
         campaign = read_campaign(target)
         for warning in campaign.warnings:
             print(f"warning: {warning}", file=sys.stderr)
-        if campaign.protocol not in DIAGNOSABLE:
-            raise PhysvalError(f"no diagnosis for {campaign.protocol} yet (available:"
-                               f" {', '.join(DIAGNOSABLE)})")
-        result = diagnose(reduce_campaign(campaign))
+        measured, simulated = reduce_campaign(campaign), None
     elif args.campaign.isdigit():
         store = _store(args)
         entry = store.entry(int(args.campaign))
-        if entry.protocol not in DIAGNOSABLE:
-            raise PhysvalError(f"no diagnosis for {entry.protocol} yet (available:"
-                               f" {', '.join(DIAGNOSABLE)})")
-        if entry.kind == "simulated" and entry.protocol == "cantilever":
-            result = diagnose_simulated(store.get(entry.id), store.get(entry.parents[0]),
-                                        numerical_sd=None)
+        if entry.kind == "simulated" and entry.protocol == "cantilever" and not args.solver:
+            measured, simulated = store.get(entry.parents[0]), store.get(entry.id)
         elif entry.kind == "measured":
-            result = diagnose(store.get(entry.id))
+            measured, simulated = store.get(entry.id), None
         else:
-            raise PhysvalError(f"dataset {entry.id} is a {entry.kind} dataset: give a campaign"
-                               " folder, or a measured or simulated dataset id")
+            raise PhysvalError(f"dataset {entry.id} is a {entry.kind} {entry.protocol} dataset:"
+                               " give a campaign folder, a measured dataset id, or a simulated"
+                               " cantilever dataset id")
     else:
         raise PhysvalError(f"{args.campaign}: not a campaign folder nor a store dataset id")
+    protocol = str(measured.attrs.get("protocol", ""))
+    if protocol not in DIAGNOSABLE:
+        raise PhysvalError(f"no diagnosis for {protocol} (available: {', '.join(DIAGNOSABLE)})")
+    if simulated is not None:
+        result = diagnose_simulated(simulated, measured, numerical_sd=None)
+    elif args.solver:
+        from physval_data.diagnosis.against_solver import diagnose_against_solver
+
+        result = diagnose_against_solver(measured, args.solver, variant)
+    else:
+        result = diagnose(measured)
     if args.plot:
         result.plot(Path(args.plot))
     print(result.to_json() if args.json else result.format())
@@ -431,10 +431,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also run a solver that the default report leaves out (pyelastica)")
     p.set_defaults(func=cmd_report)
 
-    p = sub.add_parser("diagnose", help="name the physics a model leaves out (cantilever,"
-                       " lateral buckling)")
+    p = sub.add_parser("diagnose", help="locate a mismatch and name the physics a model leaves"
+                       " out")
     p.add_argument("campaign", help="a campaign folder, or a measured/simulated dataset id")
-    p.add_argument("--solver", help="compare with a solver variant (not available yet)")
+    p.add_argument("--solver", help="model: this registered solver (default: the protocol's"
+                   " reference; cantilever and lateral buckling)")
+    p.add_argument("--variant", action="append", metavar="KEY=VALUE",
+                   help="variant parameters of --solver")
     p.add_argument("--json", action="store_true")
     p.add_argument("--plot", help="before/after figure (PNG path)")
     p.set_defaults(func=cmd_diagnose)

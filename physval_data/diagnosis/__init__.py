@@ -1,7 +1,10 @@
 """Missing-physics diagnosis: locate a mismatch, name the effect left out, refit, benchmark.
 
-Cantilever only so far; see :mod:`physval_data.diagnosis.report` for the selection criterion
-and :mod:`physval_data.diagnosis.effects` for the catalogue.
+Every protocol: :func:`diagnose` dispatches on the dataset's protocol (cantilever:
+:mod:`~physval_data.diagnosis.effects` and :mod:`~physval_data.diagnosis.report`; lateral
+buckling: :mod:`~physval_data.diagnosis.lateral`; bend-twist:
+:mod:`~physval_data.diagnosis.bend_twist`; stick-slip: :mod:`~physval_data.diagnosis.stick_slip`).
+A solver variant as the model: :mod:`~physval_data.diagnosis.against_solver`.
 """
 
 from physval_data.diagnosis.benchmark import BenchmarkResult, run_benchmark
@@ -10,6 +13,7 @@ from physval_data.diagnosis.effects import CANTILEVER_EFFECTS
 from physval_data.diagnosis.report import (
     DEGENERACY_THRESHOLD,
     DETECTION_THRESHOLD,
+    DIAGNOSABLE,
     Diagnosis,
     diagnose,
     diagnose_data,
@@ -20,6 +24,7 @@ __all__ = [
     "CANTILEVER_EFFECTS",
     "DEGENERACY_THRESHOLD",
     "DETECTION_THRESHOLD",
+    "DIAGNOSABLE",
     "HIDDEN_EFFECTS",
     "BenchmarkResult",
     "Diagnosis",

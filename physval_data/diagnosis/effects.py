@@ -79,6 +79,11 @@ class CantileverData:
         ``"measured"`` or ``"simulated"``.
     notes : list of str
         Remarks on how the data were read (fallbacks taken).
+    model_offset : callable or None
+        Added to the reference's H/L and W/L at every evaluation: called with the Γ each
+        point is solved at (shape (m N,), m stacked parameter sets) it returns shape
+        (m N, 2) — a solver's discrepancy from the reference at that Γ, when a campaign is
+        diagnosed against that solver (:mod:`physval_data.diagnosis.against_solver`). [-]
     """
 
     samples: tuple[str, ...]
@@ -94,6 +99,7 @@ class CantileverData:
     width_label: tuple[str, ...]
     kind: str = "measured"
     notes: list[str] = field(default_factory=list)
+    model_offset: Callable[[np.ndarray], np.ndarray] | None = None
 
     @property
     def n_points(self) -> int:

@@ -67,8 +67,10 @@ def predict(data: CantileverData, eta: np.ndarray, effect: Effect | None,
     ConvergenceError
         If the elastica cannot be solved at these parameters.
     """
-    solution = solve_cantilever(**model_inputs(data, eta, effect, value))
-    return np.column_stack([solution.H_over_L, solution.W_over_L])
+    inputs = model_inputs(data, eta, effect, value)
+    solution = solve_cantilever(**inputs)
+    values = np.column_stack([solution.H_over_L, solution.W_over_L])
+    return values if data.model_offset is None else values + data.model_offset(inputs["gamma"])
 
 
 def whitener(data: CantileverData) -> Whitener:
@@ -204,6 +206,8 @@ def fit_candidate(data: CantileverData, white: Whitener, effect: Effect | None,
         counter["n"] += len(sets)
         solution = solve_cantilever(**stacked)
         out = np.column_stack([solution.H_over_L, solution.W_over_L]).reshape(len(sets), -1, 2)
+        if data.model_offset is not None:
+            out = out + data.model_offset(stacked["gamma"]).reshape(len(sets), -1, 2)
         if reuse:  # least_squares asks for the Jacobian where it has just evaluated
             out = np.concatenate([cache["model"][None], out])
         if not with_jacobian:

@@ -42,7 +42,8 @@ from physval_data.diagnosis.effects import (
 from physval_data.diagnosis.fit import FitResult, fit_candidate, whitener
 from physval_data.diagnosis.locate import VARIABLES, Located, locate
 
-__all__ = ["DEGENERACY_THRESHOLD", "DETECTION_THRESHOLD", "Diagnosis", "diagnose",
+__all__ = ["DEGENERACY_THRESHOLD", "DETECTION_THRESHOLD", "DIAGNOSABLE", "Diagnosis",
+           "diagnose",
            "diagnose_data", "diagnose_simulated"]
 
 DETECTION_THRESHOLD = 6.0
@@ -322,6 +323,12 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None,
         for name in [effect, *degenerate]:
             parameters[name] = _parameter(fits[name], specs[name], data)
         notes.append(f"{effect}: {specs[effect].note}")
+        lo, hi = specs[effect].bounds(data)
+        if min(fits[effect].value - lo, hi - fits[effect].value) < 1e-3 * (hi - lo):
+            notes.append(f"{effect} sits at the edge of its physical prior range: the mismatch "
+                         "is larger than this effect can physically be, so its value is a bound "
+                         "on the size and the residual misfit (chi2/dof after) is real; the "
+                         "physics left out may be another, or several")
         if effect == "rigidity_scale":
             outlier = _material_outlier(data, white, none, best_delta)
             if outlier is not None:
@@ -342,26 +349,33 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None,
     )
 
 
-def diagnose(measured: xr.Dataset, model: str = "reference") -> Diagnosis:
+DIAGNOSABLE = ("cantilever", "lateral_buckling", "bend_twist", "stick_slip")
+"""Protocols with a diagnosis catalogue (:func:`diagnose` dispatches on the dataset's)."""
+
+
+def diagnose(measured: xr.Dataset, model: str = "reference"):
     """Diagnose a reduced campaign against its protocol's reference.
 
-    Cantilever: the reference elastica. Lateral buckling: the perfect 3D rod strip, with the
-    ``imperfection`` catalogue (dispatched to
-    :func:`physval_data.diagnosis.lateral.diagnose_lateral`, which returns a
-    :class:`~physval_data.diagnosis.lateral.LateralDiagnosis` with the same contract).
+    Cantilever: the reference elastica (:func:`diagnose_data`). Lateral buckling: the perfect
+    3D rod strip, catalogue ``imperfection``
+    (:func:`physval_data.diagnosis.lateral.diagnose_lateral`). Bend-twist: catalogue
+    ``intrinsic_torsion`` (:func:`physval_data.diagnosis.bend_twist.diagnose_bend_twist`).
+    Stick-slip: catalogue ``friction_coefficient`` and its competitors
+    (:func:`physval_data.diagnosis.stick_slip.diagnose_stick_slip`). Every result has the
+    same JSON contract (``to_json``), ``format`` and ``plot``.
 
     Parameters
     ----------
     measured : xarray.Dataset
-        Output of :func:`physval_data.protocols.reduce_campaign` (``cantilever`` or
-        ``lateral_buckling``).
+        Output of :func:`physval_data.protocols.reduce_campaign`.
     model : str
-        ``"reference"`` (the elastica at the nominal sample values). A solver is diagnosed
-        the other way round, with :func:`diagnose_simulated` on its simulated dataset.
+        ``"reference"``. A solver variant as the model:
+        :func:`physval_data.diagnosis.against_solver.diagnose_against_solver`; a solver's own
+        output against the reference: :func:`diagnose_simulated`.
 
     Returns
     -------
-    Diagnosis
+    Diagnosis, or the protocol's diagnosis class
 
     Raises
     ------
@@ -369,19 +383,27 @@ def diagnose(measured: xr.Dataset, model: str = "reference") -> Diagnosis:
         If the protocol has no catalogue, the model is not ``"reference"``, or the
         readings have no positive sds.
     ConvergenceError
-        If the reference elastica cannot be solved at the nominal values.
+        If the reference cannot be solved at the nominal values.
     """
     if model != "reference":
-        raise ValueError("diagnose compares with the reference only; to diagnose a solver, "
-                         "call diagnose_simulated on its simulated dataset")
+        raise ValueError("diagnose compares with the reference only; for a solver as the model "
+                         "use diagnose_against_solver, for a solver's output diagnose_simulated")
     protocol = measured.attrs.get("protocol", "cantilever")
     if protocol == "lateral_buckling":
         from physval_data.diagnosis.lateral import diagnose_lateral
 
         return diagnose_lateral(measured)
+    if protocol == "bend_twist":
+        from physval_data.diagnosis.bend_twist import diagnose_bend_twist
+
+        return diagnose_bend_twist(measured)
+    if protocol == "stick_slip":
+        from physval_data.diagnosis.stick_slip import diagnose_stick_slip
+
+        return diagnose_stick_slip(measured)
     if protocol != "cantilever":
-        raise ValueError(f"no diagnosis catalogue for protocol {protocol!r} yet (cantilever, "
-                         "lateral_buckling)")
+        raise ValueError(f"no diagnosis catalogue for protocol {protocol!r} (available: "
+                         f"{', '.join(DIAGNOSABLE)})")
     return diagnose_data(data_from_measured(measured))
 
 
