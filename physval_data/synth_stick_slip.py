@@ -58,6 +58,8 @@ def stick_slip_campaign(seed: int, *, clamp_angle_deg: float = 85.0,
                         samples_per_step: int = 2000, raw: bool = False,
                         displacement_sd: float = 0.05e-3,
                         strips: tuple[SyntheticStickSlipStrip, ...] = STICK_SLIP_SAMPLES,
+                        true_friction_coefficient: float | None = None,
+                        clamp_angle_offset_deg: float = 0.0,
                         ) -> dict[str, str]:
     """Texts of a synthetic stick-slip campaign: campaign.toml, samples.csv, measurements.csv.
 
@@ -83,6 +85,13 @@ def stick_slip_campaign(seed: int, *, clamp_angle_deg: float = 85.0,
         Sd of the clamp displacement reading. [m]
     strips : tuple of SyntheticStickSlipStrip
         Samples.
+    true_friction_coefficient : float, optional
+        A hidden true μ the readings are generated with, while the campaign states
+        ``friction_coefficient`` (± ``friction_sd``); default: the stated one. [-]
+    clamp_angle_offset_deg : float
+        A hidden clamp-angle error: the readings are generated at ``clamp_angle_deg`` plus
+        this (positive: the clamp points further below the horizontal than stated), while the
+        campaign states ``clamp_angle_deg``. [deg]
 
     Returns
     -------
@@ -92,7 +101,9 @@ def stick_slip_campaign(seed: int, *, clamp_angle_deg: float = 85.0,
     from physval_data.reference.stuck_elastica import stick_slip_path
 
     rng = np.random.default_rng(seed)
-    angle = np.radians(clamp_angle_deg)
+    angle = np.radians(clamp_angle_deg + clamp_angle_offset_deg)
+    true_mu = friction_coefficient if true_friction_coefficient is None \
+        else float(true_friction_coefficient)
     dys = _loading_steps(length, step)
     sample_lines = ["sample_id,material,cross_section,thickness [mm],width [mm],"
                     "density [kg/m^3],young_modulus [GPa],poisson_ratio,thickness_sd [mm],"
@@ -111,7 +122,7 @@ def stick_slip_campaign(seed: int, *, clamp_angle_deg: float = 85.0,
         nu = strip.poisson_ratio + strip.poisson_ratio_sd * rng.standard_normal()
         bending = modulus * h**3 / (12 * (1 - nu**2)) * w
         gamma = rho * h * w * STANDARD_GRAVITY * length**3 / bending
-        path = stick_slip_path(gamma, angle, friction_coefficient, dys / length)
+        path = stick_slip_path(gamma, angle, true_mu, dys / length)
         heights.append(path.clamp_height * length)
         force = bending / length**2
         stop = len(dys)
