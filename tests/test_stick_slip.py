@@ -203,3 +203,13 @@ def test_solver_declarations():
         assert cls.info.time == "dynamic"
     assert "regularization" in ViscousFrictionSolver.variants
     assert "time_step" in CoulombFrictionSolver.variants
+
+
+def test_a_complete_descent_in_coarse_steps_is_not_flagged_as_slid(tmp_path):
+    # 4 mm steps on 20 cm end the full descent at 0.32 L: one step short of 0.33 L is complete
+    for file, text in stick_slip_campaign(1, step=4e-3).items():
+        (tmp_path / file).write_text(text)
+    ds = reduce_campaign(read_campaign(tmp_path))
+    dy = ds["clamp_displacement_over_L"].to_numpy()
+    assert 0.31 < dy.max() < protocol.FULL_DESCENT
+    assert ds.attrs["slid"] == "none"

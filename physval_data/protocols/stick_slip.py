@@ -123,10 +123,13 @@ def reduce(campaign: Campaign) -> xr.Dataset:
     ds.attrs.update(provenance_attrs(campaign))
     slid = []
     for sample, group in meas.groupby("sample_id", sort=False):
-        deepest = float((group["clamp_displacement"] / group["length"]).max())
-        if deepest < FULL_DESCENT - 0.5 * float((group["clamp_displacement_sd"] if
-                                                  "clamp_displacement_sd" in group else 0).max()
-                                                 / group["length"].min() + 0.01):
+        dy = (group["clamp_displacement"] / group["length"]).to_numpy(dtype=float)
+        deepest = float(dy.max())
+        steps = np.diff(dy[: int(np.argmax(dy)) + 1])
+        step = float(np.median(steps[steps > 0])) if np.any(steps > 0) else 0.0
+        # A run that slid stopped its descent more than one step short of the full one (a
+        # complete descent in steps of s ends within s of FULL_DESCENT).
+        if deepest < FULL_DESCENT - max(step, 0.005):
             slid.append(f"{sample} at Delta_y/L = {deepest:.3f}")
     ds.attrs["slid"] = "; ".join(slid) if slid else "none"
     ds.attrs["observables"] = ",".join(OBSERVABLES)
