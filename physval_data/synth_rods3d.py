@@ -65,12 +65,19 @@ def _draw(rng: np.random.Generator, value: float, sd: float) -> float:
 
 def bend_twist_campaign(seed: int, model: BendTwistModel, *, lengths_per_rod: int = 8,
                         spread: float = 0.25, length_sd: float = 1e-3,
-                        model_name: str = "kirchhoff-rod-3d") -> dict[str, str]:
+                        model_name: str = "kirchhoff-rod-3d", torsion_offset: float = 0.0,
+                        rods: tuple[CurlyRod, ...] = CURLY_RODS) -> dict[str, str]:
     """Texts of a synthetic bend-twist campaign (campaign.toml, samples.csv, measurements.csv).
 
     Each rod is observed at ``lengths_per_rod`` lengths spread by ``spread`` (relative) around
     its true transition length; the shape is 3D where the true length (setting plus a length
     error of sd ``length_sd``) exceeds the transition.
+
+    ``torsion_offset`` [1/m] adds a hidden natural torsion, common to every rod, to the true
+    values given to ``model`` (the stated values do not show it; the generator line does): the
+    missing physics of the bend-twist diagnosis. It acts only if ``model`` uses the natural
+    torsion (``bend_twist_truth(..., use_torsion=True)``). ``rods`` replaces the stated rods
+    (:data:`CURLY_RODS`).
     """
     rng = np.random.default_rng(seed)
     sample_lines = ["sample_id,material,cross_section,diameter [mm],density [kg/m^3],"
@@ -79,10 +86,11 @@ def bend_twist_campaign(seed: int, model: BendTwistModel, *, lengths_per_rod: in
                     "young_modulus_sd [MPa],poisson_ratio_sd,natural_curvature_sd [1/m],"
                     "natural_torsion_sd [1/m]"]
     rows = ["sample_id,length [cm],shape"]
-    for rod in CURLY_RODS:
+    for rod in rods:
         true = {name: _draw(rng, getattr(rod, name), getattr(rod, name + "_sd"))
                 for name in ("diameter", "density", "young_modulus", "poisson_ratio",
                              "natural_curvature", "natural_torsion")}
+        true["natural_torsion"] += torsion_offset
         lc = float(model(gravity=STANDARD_GRAVITY, **true))
         settings = np.round(lc * np.linspace(1 - spread, 1 + spread, lengths_per_rod), 3)
         actual = settings + length_sd * rng.standard_normal(len(settings))
@@ -99,7 +107,9 @@ def bend_twist_campaign(seed: int, model: BendTwistModel, *, lengths_per_rod: in
         f'title = "Synthetic curly VPS rods (seed {seed})"\n'
         "synthetic = true\n"
         f'generator = "{GENERATOR}.bend_twist_campaign v1: planar/3D transition of the'
-        f' {model_name} model at true values drawn within the stated sds, length error"\n'
+        f' {model_name} model at true values drawn within the stated sds, length error'
+        + (f", natural torsion offset by {torsion_offset:g} 1/m (hidden)"
+           if torsion_offset else "") + '"\n'
         f"seed = {seed}\n\n[uncertainty]\n"
         f'length = "{length_sd * 1e3:g} mm"\n')
     return {"campaign.toml": toml, "samples.csv": "\n".join(sample_lines) + "\n",
