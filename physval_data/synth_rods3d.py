@@ -125,22 +125,28 @@ nu = 0.35), with stated sds chosen here (the seed gives none)."""
 SEED_LENGTHS = (0.17, 0.23, 0.27)
 """Free lengths of the seed's three plates. [m]"""
 
+SEED_TILTS = (90, 75, 60, 45, 30, 20, 15, 10, 8, 6, 4, 3, 2, 1, 0)
+"""Clamp tilts of a synthetic sweep, in visiting order (dense near 0, where an imperfect
+pitchfork shows). [deg]"""
+
 
 def lateral_buckling_campaign(seed: int, model: LateralModel, *,
-                              tilts_deg: tuple[float, ...] = (90, 75, 60, 45, 30, 20, 10, 5,
-                                                              2, 0),
+                              tilts_deg: tuple[float, ...] = SEED_TILTS,
                               extra_lengths: tuple[float, ...] = (0.19, 0.21, 0.25),
                               misalignment_deg: float = 1.0, reading_sd: float = 2e-3,
-                              length_sd: float = 0.5e-3,
+                              length_sd: float = 0.5e-3, tilt_sd_deg: float = 0.2,
                               model_name: str = "kirchhoff-rod-3d plate-strip"
                               ) -> dict[str, str]:
     """Texts of the synthetic tilted-clamp campaign of the seed's section 5.
 
     One plate sample with the seed's values (true values drawn within the stated sds), at the
-    lengths 17, 23, 27 cm turned from 90 deg down to 0 (``tilts_deg``), plus tilt-0 readings
-    at ``extra_lengths`` to bracket the threshold. The clamp of the synthetic rig is misaligned
-    by ``misalignment_deg`` about its axis (the imperfection of the seed's discussion): the
-    model receives it, the campaign states it in its generator line only.
+    lengths 17, 23, 27 cm turned from 90 deg down to 0 (``tilts_deg``, dense at small tilt
+    where the seed's curves part), plus tilt-0 readings at ``extra_lengths`` to bracket the
+    threshold. The clamp of the synthetic rig is misaligned by ``misalignment_deg`` about its
+    axis (the imperfection of the seed's discussion): the model receives it, the campaign
+    states it in its generator line only. Every tilt is set with an independent error of sd
+    ``tilt_sd_deg`` (the stated tilt sd), every length with one of sd ``length_sd``, and
+    every reading has Gaussian noise of sd ``reading_sd``.
     """
     rng = np.random.default_rng(seed)
     true = {k: _draw(rng, *v) for k, v in SEED_PLATES.items()}
@@ -148,7 +154,8 @@ def lateral_buckling_campaign(seed: int, model: LateralModel, *,
     for length in SEED_LENGTHS + tuple(extra_lengths):
         tilts = tilts_deg if length in SEED_LENGTHS else (0.0,)
         actual = length + length_sd * rng.standard_normal()
-        values = np.asarray(model(length=actual, tilts=np.radians(np.asarray(tilts, float)),
+        set_tilts = np.asarray(tilts, float) + tilt_sd_deg * rng.standard_normal(len(tilts))
+        values = np.asarray(model(length=actual, tilts=np.radians(set_tilts),
                                   misalignment=np.radians(misalignment_deg),
                                   gravity=STANDARD_GRAVITY, **true), dtype=float)
         noisy = values + reading_sd * rng.standard_normal(len(values))
@@ -168,11 +175,11 @@ def lateral_buckling_campaign(seed: int, model: LateralModel, *,
         'protocol = "lateral_buckling"\n'
         f'title = "Synthetic tilted clamp, the seed\'s three plates (seed {seed})"\n'
         "synthetic = true\n"
-        f'generator = "{GENERATOR}.lateral_buckling_campaign v1: {model_name} model at true'
+        f'generator = "{GENERATOR}.lateral_buckling_campaign v2: {model_name} model at true'
         f' values drawn within the stated sds, clamp misaligned by {misalignment_deg:g} deg,'
-        ' Gaussian reading noise"\n'
+        f' tilt set within {tilt_sd_deg:g} deg, Gaussian reading noise"\n'
         f"seed = {seed}\n\n[uncertainty]\n"
-        f'length = "{length_sd * 1e3:g} mm"\ntilt = "0.5 deg"\n'
+        f'length = "{length_sd * 1e3:g} mm"\ntilt = "{tilt_sd_deg:g} deg"\n'
         f'lateral_displacement = "{reading_sd * 1e3:g} mm"\n')
     return {"campaign.toml": toml, "samples.csv": samples,
             "measurements.csv": "\n".join(rows) + "\n"}

@@ -90,7 +90,7 @@ def test_catalogue_entry():
 
 def test_data_model_reads_the_campaign(tmp_path):
     data = lateral_data(_campaign(tmp_path, 3, 1.0))
-    assert data.n_points == 33 and data.samples == ("P1",)
+    assert data.n_points == 48 and data.samples == ("P1",)  # 3 sweeps of 15 tilts + 3
     assert np.isclose(np.degrees(data.tilt.max()), 90.0)
     # Γ* ∝ ρ (1 − ν²) / (E h²): the thickness (5 %) dominates the 11 % prior
     assert 0.10 < data.eta_sd[0] < 0.12
@@ -179,7 +179,15 @@ def test_seed_tilted_clamp_campaign(tmp_path):
     assert abs(p["value"] - 1.0) < 2 * p["sd"] and p["sd"] < 0.5, p
     assert result.candidates[0][0] == "imperfection" and result.candidates[0][1] > 20
     assert result.fit_before.chi2_per_dof > 1.5 and result.fit_after.chi2_per_dof < 1.2
-    assert result.located  # some systematic range of the perfect strip's residuals
+    # the seed's finding: the mismatch sits at small tilt near the threshold (physval's model
+    # puts the threshold of these plates at L ~ 21 cm: the tilt-0 readings at 17-21 cm and the
+    # small-tilt end of the sweeps), where the imperfect pitchfork parts from the perfect one
+    strongest = result.located[0]
+    small_tilt = [loc for loc in result.located
+                  if (loc.variable == "tilt" and loc.stop <= 10.0)
+                  or (loc.variable == "length" and loc.start < 0.215)]
+    assert small_tilt and strongest in small_tilt, [loc.to_dict() for loc in result.located]
+    assert all(loc.mean_z > 0 for loc in small_tilt)  # the data deflect more than the model
     assert seconds < 120
     assert result.plot(tmp_path / "seed.png").stat().st_size > 10_000
 
