@@ -8,8 +8,10 @@ A solver variant as the model: :mod:`~physval_data.diagnosis.against_solver`.
 """
 
 from physval_data.diagnosis.benchmark import BenchmarkResult, run_benchmark
+from physval_data.diagnosis.bend_twist import BEND_TWIST_EFFECTS, diagnose_bend_twist
 from physval_data.diagnosis.blinded import HIDDEN_EFFECTS, write_blinded_campaign
 from physval_data.diagnosis.effects import CANTILEVER_EFFECTS
+from physval_data.diagnosis.lateral import LATERAL_EFFECTS, diagnose_lateral
 from physval_data.diagnosis.report import (
     DEGENERACY_THRESHOLD,
     DETECTION_THRESHOLD,
@@ -19,18 +21,30 @@ from physval_data.diagnosis.report import (
     diagnose_data,
     diagnose_simulated,
 )
+from physval_data.diagnosis.stick_slip import STICK_SLIP_EFFECTS, diagnose_stick_slip
+
+CATALOGUES = {"cantilever": CANTILEVER_EFFECTS, "lateral_buckling": LATERAL_EFFECTS,
+              "bend_twist": BEND_TWIST_EFFECTS, "stick_slip": STICK_SLIP_EFFECTS}
+"""The named effects of every protocol's catalogue, by protocol and name."""
 
 __all__ = [
+    "BEND_TWIST_EFFECTS",
     "CANTILEVER_EFFECTS",
+    "CATALOGUES",
     "DEGENERACY_THRESHOLD",
     "DETECTION_THRESHOLD",
     "DIAGNOSABLE",
     "HIDDEN_EFFECTS",
+    "LATERAL_EFFECTS",
+    "STICK_SLIP_EFFECTS",
     "BenchmarkResult",
     "Diagnosis",
     "diagnose",
+    "diagnose_bend_twist",
+    "diagnose_lateral",
     "diagnose_data",
     "diagnose_simulated",
+    "diagnose_stick_slip",
     "run_benchmark",
     "write_blinded_campaign",
 ]

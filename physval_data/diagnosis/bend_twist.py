@@ -836,12 +836,13 @@ def diagnose_bend_twist(measured: xr.Dataset, solver=None, variant: dict | None 
     for name in BEND_TWIST_EFFECTS:
         fits[name], transitions[name], profiles[name] = fit_effect(data, tables, name)
         predicted[name] = tables.at(name, fits[name].value)[0]
-    delta = {name: float(none.bic - fit.bic) for name, fit in fits.items() if name != "none"}
-    candidates = sorted(delta.items(), key=lambda item: -item[1])
-    best, best_delta = candidates[0]
+    delta = {name: float(none.bic - fit.bic) for name, fit in fits.items()}
+    candidates = sorted(delta.items(), key=lambda item: -item[1])  # none (0) included
+    effects = [(name, d) for name, d in candidates if name != "none"]
+    best, best_delta = effects[0]
     mismatch = best_delta > DETECTION_THRESHOLD
     effect = best if mismatch else "none"
-    degenerate = [name for name, d in candidates[1:]
+    degenerate = [name for name, d in effects[1:]
                   if mismatch and d >= best_delta - DEGENERACY_THRESHOLD]
     parameters = {name: {"value": fits[name].value, "sd": fits[name].sd,
                          "units": BEND_TWIST_EFFECTS[name].units}

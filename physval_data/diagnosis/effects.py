@@ -35,7 +35,6 @@ import xarray as xr
 
 __all__ = [
     "CANTILEVER_EFFECTS",
-    "CATALOGUES",
     "RELATIVE_LENGTH_OFFSET",
     "SIMULATOR_EFFECTS",
     "CantileverData",
@@ -286,12 +285,6 @@ RELATIVE_LENGTH_OFFSET = Effect(
 SIMULATOR_EFFECTS: dict[str, Effect] = {**CANTILEVER_EFFECTS,
                                         RELATIVE_LENGTH_OFFSET.name: RELATIVE_LENGTH_OFFSET}
 """Catalogue used by :func:`~physval_data.diagnosis.report.diagnose_simulated`."""
-
-CATALOGUES: dict[str, dict[str, Effect]] = {"cantilever": CANTILEVER_EFFECTS}
-"""Effect catalogue per protocol (lateral buckling's ``imperfection``, bend-twist's
-``intrinsic_torsion`` and stick-slip's ``friction_coefficient`` go here when their references
-can be extended)."""
-
 
 def model_inputs(data: CantileverData, eta: np.ndarray, effect: Effect | None,
                  value: float) -> dict[str, np.ndarray]:

@@ -102,7 +102,7 @@ LATERAL_EFFECTS: dict[str, LateralEffect] = {
         "solved at tilt alpha + m); positive leans the strip toward positive lateral "
         "displacement", IMPERFECTION_BOUNDS, IMPERFECTION_NOTE),
 }
-"""The lateral-buckling catalogue, by name (for ``CATALOGUES["lateral_buckling"]``)."""
+"""The lateral-buckling catalogue, by name (``physval_data.diagnosis.CATALOGUES``)."""
 
 
 @dataclass(frozen=True)
