@@ -237,6 +237,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     written = build_report(store, Path(args.out))
     print(f"ingested {len(result.ingested)} campaign(s); simulated {result.simulated} sweep(s),"
           f" reused {result.reused}; {len(result.scores)} grade(s);"
+          f" {len(result.diagnoses)} campaign diagnosis(es);"
           f" wrote {len(written)} file(s) to {args.out}")
     return 2 if result.problems else 0
 

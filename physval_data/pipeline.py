@@ -51,6 +51,7 @@ class PipelineResult:
     reused: int = 0
     scores: list[dict[str, Any]] = field(default_factory=list)
     convergence: list[int] = field(default_factory=list)
+    diagnoses: list[int] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
 
 
@@ -124,8 +125,9 @@ def run_convergence(store: Store, progress: bool = True,
 def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs: int = 1,
                  scheduler: str | None = None, progress: bool = True,
                  solvers: list[str] | None = None,
-                 include: tuple[str, ...] = ()) -> PipelineResult:
-    """Ingest, simulate every variant of every built-in solver, score, study convergence.
+                 include: tuple[str, ...] = (), diagnose: bool = True) -> PipelineResult:
+    """Ingest, simulate every variant of every built-in solver, score, study convergence,
+    diagnose every campaign against its reference.
 
     Parameters
     ----------
@@ -143,6 +145,9 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
         Restrict to these solver names.
     include : tuple of str
         Solvers to run although they are not in the default report (``in_report = False``).
+    diagnose : bool
+        Store the diagnosis of every measured campaign (kind ``diagnosis``, reused while the
+        campaign and the diagnosis code are unchanged).
 
     Returns
     -------
@@ -176,4 +181,8 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
         if store.entries(protocol=protocol, kind="simulated"):
             result.scores.extend(score_protocol(store, protocol))
     result.convergence = run_convergence(store, progress=progress, names=solvers)
+    if diagnose:
+        from physval_data.diagnosis.stored import diagnose_store
+
+        result.diagnoses = diagnose_store(store)
     return result

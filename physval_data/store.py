@@ -33,7 +33,7 @@ import xarray as xr
 
 from physval_data.errors import StoreError
 
-KINDS = ("measured", "simulated", "score", "convergence")
+KINDS = ("measured", "simulated", "score", "convergence", "diagnosis")
 DEFAULT_STORE = "physval-store"
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS campaigns (
@@ -56,7 +56,8 @@ CREATE TABLE IF NOT EXISTS samples (
 );
 CREATE TABLE IF NOT EXISTS datasets (
     id INTEGER PRIMARY KEY,
-    kind TEXT NOT NULL CHECK (kind IN ('measured', 'simulated', 'score', 'convergence')),
+    kind TEXT NOT NULL CHECK (kind IN ('measured', 'simulated', 'score', 'convergence',
+                                       'diagnosis')),
     protocol TEXT NOT NULL,
     campaign_id INTEGER REFERENCES campaigns(id),
     solver TEXT,
@@ -138,7 +139,33 @@ class Store:
         (self.path / "tmp").mkdir(exist_ok=True)
         with self._connect() as con:
             con.executescript(SCHEMA)
+        self._migrate()
         self._recover()
+
+    def _migrate(self) -> None:
+        """Widen the ``kind`` check of a catalog written before the ``diagnosis`` kind.
+
+        SQLite cannot alter a CHECK constraint: the table is rebuilt under the new schema and
+        its rows copied, in one exclusive transaction (ids, files and sha256 unchanged).
+        """
+        with self._connect() as con:
+            row = con.execute("SELECT sql FROM sqlite_master WHERE type = 'table' AND"
+                              " name = 'datasets'").fetchone()
+        if row is None or "'diagnosis'" in row["sql"]:
+            return
+        create = SCHEMA[SCHEMA.index("CREATE TABLE IF NOT EXISTS datasets"):
+                        SCHEMA.index("CREATE INDEX")]
+        with self._write() as con:
+            row = con.execute("SELECT sql FROM sqlite_master WHERE type = 'table' AND"
+                              " name = 'datasets'").fetchone()
+            if "'diagnosis'" in row["sql"]:  # another process migrated meanwhile
+                return
+            con.execute(create.replace("IF NOT EXISTS datasets", "datasets_migrated"))
+            con.execute("INSERT INTO datasets_migrated SELECT * FROM datasets")
+            con.execute("DROP TABLE datasets")
+            con.execute("ALTER TABLE datasets_migrated RENAME TO datasets")
+            con.execute("CREATE INDEX IF NOT EXISTS datasets_lookup ON datasets"
+                        " (kind, protocol, solver, input_digest)")
 
     # -- connections and locking -------------------------------------------------------------
     def _connect(self) -> sqlite3.Connection:

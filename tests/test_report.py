@@ -87,7 +87,7 @@ def test_report_writes_every_table_and_figure(report: tuple[Path, list[Path]]) -
     assert written == sorted(written) and all(p.is_file() for p in written)
     names = {p.relative_to(out).as_posix() for p in written}
     for stem in ("results", "cantilever", "configurations", "convergence", "campaigns",
-                 "convergence-kirchhoff-rod"):
+                 "convergence-kirchhoff-rod", "campaign_diagnosis"):
         assert {f"{stem}.md", f"{stem}.tex"} <= names
     label = _cantilever_label(out)
     assert {"index.html", "report.md", "report.tex", f"figures/cantilever-{label}.png",
@@ -301,8 +301,11 @@ def test_html_report_renders_in_headless_chromium(store: Store, report: tuple[Pa
     n_scores = len(store.entries(kind="score"))
     assert dom.rows["results"] == n_scores and dom.rows["cantilever"] == n_scores
     assert dom.rows["configurations"] >= 4 and dom.rows["convergence"] >= 1
-    assert len(dom.images) == 2 and all(s.startswith("data:image/png;base64,")
-                                        for s in dom.images)
+    n_diagnosis_figures = sum("figure_png" in store.get(e.id)
+                              for e in store.entries(kind="diagnosis"))
+    assert n_diagnosis_figures >= 1  # the tilted-clamp campaign's imperfection
+    assert len(dom.images) == 2 + n_diagnosis_figures
+    assert all(s.startswith("data:image/png;base64,") for s in dom.images)
     for src in dom.images:
         embedded = mpimg.imread(io.BytesIO(base64.b64decode(src.split(",", 1)[1])), format="png")
         assert float(embedded[..., :3].var()) > 1e-3, "an embedded figure is blank"

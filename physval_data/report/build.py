@@ -5,10 +5,12 @@ The report only reads the store. Layout of ``out``::
     report.md            every table, the notices and the grade rule
     report.tex           standalone LaTeX document \\input-ing every table
     <table>.md, .tex     results, <protocol> (e.g. cantilever), configurations, convergence,
-                         convergence-<solver>, campaigns
+                         convergence-<solver>, diagnosis (simulators against the reference),
+                         campaign_diagnosis (every campaign against its reference), campaigns
     figures/*.png, .pdf  cantilever figure per campaign; stick-slip (Q/P, tip drift),
                          bend-twist (phase diagram), lateral-buckling (phase diagram, tilted
-                         clamp) figures per campaign; convergence figure
+                         clamp) figures per campaign; convergence figure; the
+                         before/after figure of every campaign diagnosis that names an effect
     index.html           one self-contained page (figures embedded as base64 PNG)
 
 Which grades are shown: for every protocol, the latest version of every campaign title; for
@@ -30,7 +32,11 @@ from physval_data.registry import registry
 from physval_data.report import figures as figs
 from physval_data.report import protocol_figures as pfigs
 from physval_data.report import tables as tb
-from physval_data.report.diagnosis_table import diagnosis_table
+from physval_data.report.diagnosis_table import (
+    campaign_diagnosis_table,
+    diagnosis_table,
+    stored_diagnoses,
+)
 from physval_data.report.html import render_html
 from physval_data.store import Entry, Store
 
@@ -278,6 +284,20 @@ def _figures(store: Store, data: ReportData, folder: Path) -> list[tuple[str, Pa
     return out
 
 
+def _diagnosis_figures(diagnoses: list[tuple], folder: Path) -> list[tuple[str, Path]]:
+    """The stored before/after figure of every campaign diagnosis that declared an effect."""
+    out = []
+    for label, protocol, result, _, figure in diagnoses:
+        if result is None or figure is None:
+            continue
+        folder.mkdir(parents=True, exist_ok=True)
+        path = folder / f"diagnosis-{label}.png"
+        path.write_bytes(figure)
+        out.append((f"Diagnosis of campaign {label} ({protocol}): {result['effect']}, reference "
+                    "fit before (dashed) and after (solid) with residuals", path))
+    return out
+
+
 def build_report(store: Store, out: Path) -> list[Path]:
     """Write the report of a store into a folder.
 
@@ -300,6 +320,10 @@ def build_report(store: Store, out: Path) -> list[Path]:
     cantilever = [c.campaign_id for c in data.campaigns if c.protocol == "cantilever"]
     if cantilever and store.entries(protocol="cantilever", kind="simulated"):
         tables.insert(len(tables) - 1, diagnosis_table(store, campaigns=cantilever))
+    diagnoses = stored_diagnoses(store, [(data.measured_ids[c.campaign_id], c.label)
+                                         for c in data.campaigns])
+    if diagnoses:
+        tables.insert(len(tables) - 1, campaign_diagnosis_table(diagnoses))
     notes = notices(data)
     written: list[Path] = []
 
@@ -315,6 +339,7 @@ def build_report(store: Store, out: Path) -> list[Path]:
     write("report.md", head + "\n".join(tb.markdown(t) for t in tables))
     write("report.tex", tb.latex_document(tables, notes))
     figures = _figures(store, data, out / "figures")
+    figures.extend(_diagnosis_figures(diagnoses, out / "figures"))
     for _, png in figures:
         written.extend(sorted(png.parent.glob(png.stem + ".*")))
     write("index.html", render_html(tables, notes, figures))

@@ -76,3 +76,99 @@ def diagnosis_table(store: Store, campaigns: list[int] | None = None) -> tb.Tabl
                "ΔBIC: BIC(none) - BIC(effect) of the declared effect (an effect is declared when"
                " it exceeds the diagnosis threshold and the reference fit is inconsistent)."),
     )
+
+
+CAMPAIGN_COLUMNS = (
+    tb.Column("Campaign", "Campaign"), tb.Column("Protocol", "Protocol"),
+    tb.Column("Effect", "Effect"), tb.Column("Parameter", "Parameter"),
+    tb.Column("χ²/dof before", r"$\chi^2$/dof before", "r"),
+    tb.Column("χ²/dof after", r"$\chi^2$/dof after", "r"),
+    tb.Column("ΔBIC", r"$\Delta$BIC", "r"), tb.Column("Located", "Located"),
+    tb.Column("Candidates", "Candidates"),
+)
+
+
+def _located(result: dict) -> str:
+    located = result.get("located") or []
+    if not located:
+        return tb.MISSING
+    first = located[0]
+    more = f" (+{len(located) - 1} more)" if len(located) > 1 else ""
+    at = f" at L = {tb.fmt_number(first['length'], '.3g')} m" if "length" in first else ""
+    units = f" {first['units']}" if "units" in first else ""
+    return (f"{first['sample']} {first['variable']} {tb.fmt_number(first['from'], '.3g')}–"
+            f"{tb.fmt_number(first['to'], '.3g')}{units}{at}{more}")
+
+
+def _number(value) -> float:
+    return float("nan") if value is None else float(value)
+
+
+def stored_diagnoses(store: Store, campaigns: list[tuple[int, str]]) -> list[tuple]:
+    """The stored diagnosis of each campaign (the newest for its measured dataset).
+
+    Parameters
+    ----------
+    store : Store
+        The store (read only).
+    campaigns : list of tuple
+        (measured dataset id, label) per campaign, in report order.
+
+    Returns
+    -------
+    list of tuple
+        (label, protocol, diagnosis JSON dict or None, error text, figure PNG bytes or None)
+        per campaign that has a stored diagnosis.
+    """
+    from physval_data.diagnosis.stored import read_diagnosis
+
+    newest = {}
+    for entry in store.entries(kind="diagnosis"):
+        if entry.parents:
+            newest[entry.parents[0]] = entry
+    out = []
+    for measured_id, label in campaigns:
+        if measured_id in newest:
+            entry = newest[measured_id]
+            result, error, figure = read_diagnosis(store.get(entry.id))
+            out.append((label, entry.protocol, result, error, figure))
+    return out
+
+
+def campaign_diagnosis_table(results: list[tuple]) -> tb.Table:
+    """The table of :func:`stored_diagnoses`: key ``campaign_diagnosis``."""
+    rows = []
+    for label, protocol, result, error, _ in results:
+        if result is None:
+            rows.append((label, protocol, error, tb.MISSING, tb.MISSING, tb.MISSING,
+                         tb.MISSING, tb.MISSING, tb.MISSING))
+            continue
+        parameters = result.get("parameters") or {}
+        if parameters:
+            name, value = next(iter(parameters.items()))
+            parameter = (f"{name} = {tb.fmt_number(_number(value['value']), '.3g')} ± "
+                         f"{tb.fmt_number(_number(value['sd']), '.2g')} {value['units']}")
+        else:
+            parameter = tb.MISSING
+        candidates = result.get("candidates") or []
+        best = _number(candidates[0]["delta_bic"]) if candidates else float("nan")
+        rows.append((
+            label, protocol, str(result["effect"]), parameter,
+            tb.fmt_number(_number(result["fit_before"]["chi2_per_dof"]), ".3g"),
+            tb.fmt_number(_number(result["fit_after"]["chi2_per_dof"]), ".3g"),
+            tb.fmt_number(best if result["mismatch"] else 0.0, ".3g"), _located(result),
+            ", ".join(f"{c['effect']} {_number(c['delta_bic']):+.1f}" for c in candidates[:4])))
+    return tb.Table(
+        key="campaign_diagnosis",
+        caption="Diagnosis of every campaign against its protocol's reference: the physics "
+                "the reference leaves out",
+        columns=CAMPAIGN_COLUMNS, rows=tuple(rows),
+        notes=("Each campaign is fitted by the reference with every sample's material values "
+               "free within their stated sds, then by each named effect of the protocol's "
+               "catalogue; an effect is declared when its ΔBIC over 'none' exceeds 6 "
+               "(stored by the main job as 'diagnosis' datasets).",
+               "Located: the strongest systematic range of the reference fit's standardized "
+               "residuals (sample, variable, from–to); Candidates: ΔBIC over none, best "
+               "first. The synthetic campaigns' generators state the effect they conceal "
+               "(campaign table)."),
+    )

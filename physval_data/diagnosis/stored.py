@@ -1,0 +1,133 @@
+"""Campaign diagnoses as stored datasets (catalog kind ``diagnosis``), for the report.
+
+The main job (:func:`physval_data.pipeline.run_pipeline`) diagnoses every measured campaign
+against its protocol's reference and stores the outcome; the report only reads it, so a
+rebuild is fast and byte-identical. A diagnosis dataset holds, as attributes, the JSON of
+the diagnosis (the contract plus ``criterion``, ``notes`` and the like) or the error that
+prevented it, and, as a ``uint8`` variable ``figure_png``, the PNG bytes of its before/after
+figure when an effect was declared. It is reused while the measured file (sha256) and
+:data:`DIAGNOSIS_VERSION` are unchanged.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from physval_data.errors import PhysvalError
+from physval_data.store import Entry, Store
+
+__all__ = ["DIAGNOSIS_VERSION", "diagnose_store", "diagnosis_dataset", "read_diagnosis"]
+
+DIAGNOSIS_VERSION = "physval-diagnosis v1"
+"""Bumped whenever a catalogue, a fit or the selection rule changes (stored results of an
+older version are not reused)."""
+
+
+def _digest(measured: Entry) -> str:
+    return hashlib.sha256(f"{DIAGNOSIS_VERSION}|{measured.sha256}".encode()).hexdigest()
+
+
+def diagnosis_dataset(protocol: str, result=None, error: str = "") -> xr.Dataset:
+    """The stored form of one campaign diagnosis.
+
+    Parameters
+    ----------
+    protocol : str
+        The campaign's protocol.
+    result : object, optional
+        A diagnosis (anything with ``to_json(extras=True)``, ``mismatch`` and ``plot``).
+    error : str
+        Why the campaign could not be diagnosed (when ``result`` is None).
+
+    Returns
+    -------
+    xarray.Dataset
+    """
+    ds = xr.Dataset(attrs={"protocol": protocol, "kind": "diagnosis",
+                           "diagnosis_version": DIAGNOSIS_VERSION})
+    if result is None:
+        ds.attrs.update({"diagnosed": 0, "error": error or "not diagnosed"})
+        return ds
+    ds.attrs.update({"diagnosed": 1, "json": result.to_json(indent=None, extras=True),
+                     "effect": str(result.effect), "mismatch": int(bool(result.mismatch))})
+    if result.mismatch:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        with _temporary_png() as path:
+            result.plot(path)
+            png = np.frombuffer(path.read_bytes(), dtype=np.uint8)
+        ds["figure_png"] = ("byte", png, {"long_name": "before/after figure (PNG bytes)"})
+    return ds
+
+
+class _temporary_png:
+    """A temporary .png path, removed on exit (plots are written by path)."""
+
+    def __enter__(self) -> Path:
+        import tempfile
+
+        handle = tempfile.NamedTemporaryFile(suffix=".png", delete=False)
+        handle.close()
+        self.path = Path(handle.name)
+        return self.path
+
+    def __exit__(self, *exc) -> None:
+        self.path.unlink(missing_ok=True)
+
+
+def read_diagnosis(dataset: xr.Dataset) -> tuple[dict | None, str, bytes | None]:
+    """(diagnosis JSON as a dict or None, error text, figure PNG bytes or None)."""
+    if not int(dataset.attrs.get("diagnosed", 0)):
+        return None, str(dataset.attrs.get("error", "not diagnosed")), None
+    figure = (bytes(dataset["figure_png"].to_numpy().astype(np.uint8).tobytes())
+              if "figure_png" in dataset else None)
+    return json.loads(str(dataset.attrs["json"])), "", figure
+
+
+def diagnose_store(store: Store, progress: bool = False) -> list[int]:
+    """Diagnose every measured campaign of a store that has no current stored diagnosis.
+
+    A campaign whose diagnosis fails (no sds, a reference that does not converge) is stored
+    with its error, so that the report says so instead of leaving it out.
+
+    Parameters
+    ----------
+    store : Store
+        The store (diagnoses are added).
+    progress : bool
+        Print one line per campaign diagnosed.
+
+    Returns
+    -------
+    list of int
+        The diagnosis dataset ids, one per measured dataset (reused or new).
+    """
+    from physval_data.diagnosis.report import DIAGNOSABLE, diagnose
+
+    ids = []
+    for measured in store.entries(kind="measured"):
+        digest = _digest(measured)
+        found = store.find("diagnosis", measured.protocol, None, {}, digest, [measured.id])
+        if found is not None:
+            ids.append(found.id)
+            continue
+        if measured.protocol not in DIAGNOSABLE:
+            ds = diagnosis_dataset(measured.protocol, error="no diagnosis catalogue")
+        else:
+            try:
+                ds = diagnosis_dataset(measured.protocol, diagnose(store.get(measured.id)))
+            except (ValueError, PhysvalError) as exc:
+                ds = diagnosis_dataset(measured.protocol, error=f"not diagnosed: {exc}")
+        if progress:
+            print(f"diagnosed dataset {measured.id} ({measured.protocol}): "
+                  f"{ds.attrs.get('effect', ds.attrs.get('error'))}")
+        ids.append(store.put_result(ds, "diagnosis", campaign_id=measured.campaign_id,
+                                    solver=None, variant={}, input_digest=digest,
+                                    parents=[measured.id]).id)
+    return ids

@@ -1,0 +1,88 @@
+"""Campaign diagnoses stored by the main job (catalog kind ``diagnosis``) and their table."""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from pathlib import Path
+
+import pytest
+
+from physval_data.diagnosis import diagnose
+from physval_data.diagnosis.stored import diagnose_store, read_diagnosis
+from physval_data.ingest import ingest_campaign
+from physval_data.report.diagnosis_table import campaign_diagnosis_table, stored_diagnoses
+from physval_data.store import SCHEMA, Store
+
+REPO = Path(__file__).parents[1]
+FAST = ("cantilever/synthetic-pet-acetate-vps", "stick_slip/synthetic-pet-85deg")
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory) -> Store:
+    store = Store(tmp_path_factory.mktemp("diag") / "store")
+    for name in FAST:
+        ingest_campaign(REPO / "experiments" / name, store)
+    return store
+
+
+def test_every_campaign_is_diagnosed_once_and_reused(store):
+    first = diagnose_store(store)
+    assert len(first) == 2
+    assert diagnose_store(store) == first  # unchanged inputs: reused, nothing recomputed
+    for measured, diagnosis_id in zip(store.entries(kind="measured"), first, strict=True):
+        entry = store.entry(diagnosis_id)
+        assert entry.kind == "diagnosis" and entry.parents == [measured.id]
+        stored, error, _ = read_diagnosis(store.get(diagnosis_id))
+        fresh = json.loads(diagnose(store.get(measured.id)).to_json(extras=True))
+        assert error == "" and stored["effect"] == fresh["effect"]
+        assert stored["fit_before"] == fresh["fit_before"]
+        assert stored["candidates"] == fresh["candidates"]
+
+
+def test_table_rows_come_from_the_stored_json(store):
+    ids = diagnose_store(store)
+    labels = [(e.id, f"C{e.campaign_id}") for e in store.entries(kind="measured")]
+    results = stored_diagnoses(store, labels)
+    table = campaign_diagnosis_table(results)
+    assert [row[1] for row in table.rows] == ["cantilever", "stick_slip"]
+    for row, (_, _, result, _, _) in zip(table.rows, results, strict=True):
+        assert row[2] == result["effect"]
+        assert row[4] == f"{result['fit_before']['chi2_per_dof']:.3g}"
+    assert len(ids) == len(table.rows)
+
+
+def test_a_failed_diagnosis_is_stored_with_its_reason(tmp_path, monkeypatch):
+    import physval_data.diagnosis.report as report
+
+    store = Store(tmp_path / "store")
+    ingest_campaign(REPO / "experiments" / FAST[0], store)
+
+    def refuse(measured, model="reference"):
+        raise ValueError("the H and W readings need positive standard deviations")
+
+    monkeypatch.setattr(report, "diagnose", refuse)
+    (diagnosis_id,) = diagnose_store(store)
+    result, error, figure = read_diagnosis(store.get(diagnosis_id))
+    assert result is None and figure is None and "positive standard deviations" in error
+    table = campaign_diagnosis_table(stored_diagnoses(store, [(1, "C1")]))
+    assert "not diagnosed" in table.rows[0][2]
+
+
+def test_a_catalog_written_before_the_diagnosis_kind_is_migrated(tmp_path):
+    path = tmp_path / "old"
+    (path / "datasets").mkdir(parents=True)
+    old = SCHEMA.replace(",\n                                       'diagnosis'", "")
+    assert "'diagnosis'" not in old
+    con = sqlite3.connect(path / "catalog.sqlite")
+    con.executescript(old)
+    con.execute("INSERT INTO datasets (kind, protocol, file, sha256, created) VALUES"
+                " ('score', 'cantilever', 'datasets/score-000001.nc', 'x', 'now')")
+    con.commit()
+    con.close()
+    store = Store(path)
+    (entry,) = store.entries()
+    assert entry.id == 1 and entry.kind == "score" and entry.sha256 == "x"
+    ingest_campaign(REPO / "experiments" / FAST[0], store)
+    diagnose_store(store)  # the widened CHECK accepts the new kind
+    assert [e.kind for e in store.entries()] == ["score", "measured", "diagnosis"]
