@@ -76,21 +76,25 @@ import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 import scipy.optimize
 import xarray as xr
 from scipy.interpolate import PchipInterpolator
-from scipy.special import log_ndtr, ndtr, ndtri
+from scipy.special import log_ndtr, ndtr
 
 from physval_data.diagnosis.fit import FitResult
 from physval_data.errors import ConvergenceError
 
+if TYPE_CHECKING:
+    from physval_data.diagnosis.bend_twist_locate import BendTwistLocated
+
 __all__ = ["BEND_TWIST_EFFECTS", "CURVATURE_BOUNDS", "OBSERVATION_BLUR", "RIGIDITY_BOUNDS",
            "TORSION_BOUNDS", "BendTwistData", "BendTwistDiagnosis", "BendTwistEffect",
-           "BendTwistLocated", "TransitionTables", "bend_twist_data", "build_tables",
-           "diagnose_bend_twist", "fit_effect", "fit_none", "locate_bend_twist"]
+           "TransitionTables", "bend_twist_data", "build_tables",
+           "diagnose_bend_twist", "fit_effect", "fit_none"]
 
 SOLVER = "kirchhoff-rod-3d"
 """Registry name of the model."""
@@ -571,94 +575,6 @@ def fit_effect(data: BendTwistData, tables: TransitionTables, effect: str
     return fit, fitted, list(zip(values.tolist(), chis.tolist(), strict=True))
 
 
-# --- locating ------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class BendTwistLocated:
-    """A length range of one sample where the observations disagree with the reference.
-
-    Attributes
-    ----------
-    sample : str
-        Sample identifier.
-    start, stop : float
-        Shortest and longest disagreeing length. [m]
-    points : int
-        Disagreeing observations.
-    kind : str
-        ``"3D below"`` (seen 3D shorter than the reference allows), ``"planar above"``, or
-        both joined by ``" and "``.
-    predicted : float
-        The reference's transition at the stated material. [m]
-    allowed : tuple of float
-        The range of transitions the material band allows at the familywise level. [m]
-    """
-
-    sample: str
-    start: float
-    stop: float
-    points: int
-    kind: str
-    predicted: float
-    allowed: tuple[float, float]
-
-    def to_dict(self) -> dict:
-        """Contract entry (``sample``, ``variable``, ``from``, ``to``) plus details."""
-        return {"sample": self.sample, "variable": "length", "from": float(self.start),
-                "to": float(self.stop), "units": "m", "kind": self.kind,
-                "predicted_transition": float(self.predicted)}
-
-
-def locate_bend_twist(data: BendTwistData, tables: TransitionTables, none: FitResult,
-                      level: float = LOCATE_LEVEL) -> list[BendTwistLocated]:
-    """Per sample, the observations the reference cannot explain within its material band.
-
-    An observation disagrees when it is 3D at a length shorter than the shortest transition
-    the sample's band allows (``L_c e^{−z σ}``, z the Bonferroni quantile of ``level`` over
-    the samples) by more than 1.645 probit widths, planar longer than the longest allowed
-    transition likewise, or misclassified by the fitted reference with probability < 5 %
-    (an inconsistent bracket: planar longer than a 3D of the same sample).
-
-    Parameters
-    ----------
-    data : BendTwistData
-        The campaign.
-    tables : TransitionTables
-        The tabulated transitions.
-    none : FitResult
-        The reference fit.
-    level : float
-        Familywise level over the samples. [-]
-
-    Returns
-    -------
-    list of BendTwistLocated
-        In sample order.
-    """
-    lc, rel_sd = tables.reference
-    z = float(ndtri(1.0 - level / (2.0 * len(data.samples))))
-    margin = float(ndtri(0.95))
-    p_obs = np.where(data.is_3d == 1, none.model, 1.0 - none.model)
-    found = []
-    for k, sample in enumerate(data.samples):
-        mine = data.sample_index == k
-        low, high = lc[k] * np.exp(-z * rel_sd[k]), lc[k] * np.exp(z * rel_sd[k])
-        early = mine & (data.is_3d == 1) & (data.length < low - margin * data.spread)
-        late = mine & (data.is_3d == 0) & (data.length > high + margin * data.spread)
-        wrong = mine & (p_obs < 0.05)
-        bad = early | late | wrong
-        if not bad.any():
-            continue
-        kinds = [name for name, m in (("3D below", early | (wrong & (data.is_3d == 1))),
-                                      ("planar above", late | (wrong & (data.is_3d == 0))))
-                 if m.any()]
-        found.append(BendTwistLocated(sample, float(data.length[bad].min()),
-                                      float(data.length[bad].max()), int(bad.sum()),
-                                      " and ".join(kinds), float(lc[k]), (low, high)))
-    return found
-
-
 # --- the diagnosis -------------------------------------------------------------------------------
 
 
@@ -820,6 +736,7 @@ def diagnose_bend_twist(measured: xr.Dataset, solver=None, variant: dict | None 
     ConvergenceError
         If the reference transition cannot be solved.
     """
+    from physval_data.diagnosis.bend_twist_locate import locate_bend_twist
     from physval_data.diagnosis.report import (
         CRITERION,
         DEGENERACY_THRESHOLD,
