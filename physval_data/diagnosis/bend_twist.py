@@ -72,7 +72,6 @@ the best reported as degenerate (their parameters listed too).
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -85,6 +84,7 @@ import xarray as xr
 from scipy.interpolate import PchipInterpolator
 from scipy.special import log_ndtr, ndtr
 
+from physval_data.diagnosis.contract import ContractJson, NamedEffect, contract
 from physval_data.diagnosis.fit import FitResult
 from physval_data.errors import ConvergenceError
 
@@ -92,7 +92,7 @@ if TYPE_CHECKING:
     from physval_data.diagnosis.bend_twist_locate import BendTwistLocated
 
 __all__ = ["BEND_TWIST_EFFECTS", "CURVATURE_BOUNDS", "OBSERVATION_BLUR", "RIGIDITY_BOUNDS",
-           "TORSION_BOUNDS", "BendTwistData", "BendTwistDiagnosis", "BendTwistEffect",
+           "TORSION_BOUNDS", "BendTwistData", "BendTwistDiagnosis",
            "TransitionTables", "bend_twist_data", "build_tables",
            "diagnose_bend_twist", "fit_effect", "fit_none"]
 
@@ -130,45 +130,19 @@ TORSION_NOTE = ("mirror symmetry about the plane of the natural curvature: only 
                 "identifiable from planar/3D observations (the handedness is not)")
 
 
-@dataclass(frozen=True)
-class BendTwistEffect:
-    """One named effect of the bend-twist catalogue.
-
-    Attributes
-    ----------
-    name : str
-        Catalogue name (the JSON ``effect``).
-    units : str
-        Units of its parameter.
-    description : str
-        Meaning and sign convention.
-    prior : tuple of float
-        Physical prior range of the parameter. [units]
-    null : float
-        Parameter value of the reference (no effect). [units]
-    note : str
-        What the fit cannot tell apart.
-    """
-
-    name: str
-    units: str
-    description: str
-    prior: tuple[float, float]
-    null: float
-    note: str = ""
 
 
-BEND_TWIST_EFFECTS: dict[str, BendTwistEffect] = {
-    "intrinsic_torsion": BendTwistEffect(
+BEND_TWIST_EFFECTS: dict[str, NamedEffect] = {
+    "intrinsic_torsion": NamedEffect(
         "intrinsic_torsion", "1/m",
         "natural torsion tau0 common to the campaign's rods (replacing the stated torsion the "
         "reference ignores); positive for a right-handed helix, but only |tau0| is fitted",
         TORSION_BOUNDS, 0.0, TORSION_NOTE),
-    "natural_curvature_scale": BendTwistEffect(
+    "natural_curvature_scale": NamedEffect(
         "natural_curvature_scale", "1",
         "campaign-wide factor on the stated natural curvatures (kappa = c kappa_stated)",
         CURVATURE_BOUNDS, 1.0),
-    "rigidity_scale": BendTwistEffect(
+    "rigidity_scale": NamedEffect(
         "rigidity_scale", "1",
         "campaign-wide factor on the bending rigidity B (l_g and kappa l_g scale as B^(1/3))",
         RIGIDITY_BOUNDS, 1.0),
@@ -578,12 +552,9 @@ def fit_effect(data: BendTwistData, tables: TransitionTables, effect: str
 # --- the diagnosis -------------------------------------------------------------------------------
 
 
-def _finite(value: float) -> float | None:
-    return float(value) if np.isfinite(value) else None
-
 
 @dataclass
-class BendTwistDiagnosis:
+class BendTwistDiagnosis(ContractJson):
     """Outcome of a bend-twist diagnosis (same JSON contract as the cantilever's).
 
     Attributes
@@ -646,18 +617,7 @@ class BendTwistDiagnosis:
     def to_dict(self, extras: bool = False) -> dict:
         """The JSON contract as a dict (``extras`` adds degeneracy, criterion, notes, timing,
         transitions)."""
-        out = {
-            "protocol": self.protocol,
-            "mismatch": bool(self.mismatch),
-            "effect": self.effect,
-            "parameters": {name: {"value": _finite(p["value"]), "sd": _finite(p["sd"]),
-                                  "units": p["units"]} for name, p in self.parameters.items()},
-            "located": [loc.to_dict() for loc in self.located],
-            "fit_before": {"chi2_per_dof": _finite(self.fit_before.chi2_per_dof)},
-            "fit_after": {"chi2_per_dof": _finite(self.fit_after.chi2_per_dof)},
-            "candidates": [{"effect": name, "delta_bic": _finite(d)}
-                           for name, d in self.candidates],
-        }
+        out = contract(self)
         if extras:
             out["degenerate_with"] = list(self.degenerate_with)
             out["criterion"] = self.criterion
@@ -669,9 +629,6 @@ class BendTwistDiagnosis:
                 for name, values in self.transitions.items()}
         return out
 
-    def to_json(self, indent: int | None = 2, extras: bool = False) -> str:
-        """:meth:`to_dict` as JSON text."""
-        return json.dumps(self.to_dict(extras), indent=indent)
 
     def format(self) -> str:
         """A human-readable summary."""

@@ -37,7 +37,6 @@ over ``none``; ``imperfection`` is declared above
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -49,12 +48,13 @@ import scipy.optimize
 import xarray as xr
 from scipy.special import ndtri
 
+from physval_data.diagnosis.contract import ContractJson, NamedEffect, contract
 from physval_data.diagnosis.fit import FitResult
 from physval_data.diagnosis.locate import best_segment, runs_test
 from physval_data.errors import ConvergenceError
 
 __all__ = ["IMPERFECTION_BOUNDS", "LATERAL_EFFECTS", "LateralData", "LateralDiagnosis",
-           "LateralEffect", "LateralLocated", "LateralModel", "diagnose_lateral",
+           "LateralLocated", "LateralModel", "diagnose_lateral",
            "fit_imperfection", "fit_reference", "lateral_data", "locate_lateral"]
 
 SOLVER = "kirchhoff-rod-3d"
@@ -70,37 +70,14 @@ IMPERFECTION_NOTE = ("a clamp misalignment about its axis is exactly a common ze
                      "torsion) imperfects the pitchfork alike and is not told apart here")
 
 
-@dataclass(frozen=True)
-class LateralEffect:
-    """One named effect of the lateral-buckling catalogue.
-
-    Attributes
-    ----------
-    name : str
-        Catalogue name (the JSON ``effect``).
-    units : str
-        Units of the reported parameter.
-    description : str
-        Meaning and sign convention.
-    prior : tuple of float
-        Physical prior range of the parameter. [units]
-    note : str
-        What the fit cannot tell apart.
-    """
-
-    name: str
-    units: str
-    description: str
-    prior: tuple[float, float]
-    note: str = ""
 
 
-LATERAL_EFFECTS: dict[str, LateralEffect] = {
-    "imperfection": LateralEffect(
+LATERAL_EFFECTS: dict[str, NamedEffect] = {
+    "imperfection": NamedEffect(
         "imperfection", "deg",
         "clamp misalignment about the clamp axis, common to the campaign (the readings are "
         "solved at tilt alpha + m); positive leans the strip toward positive lateral "
-        "displacement", IMPERFECTION_BOUNDS, IMPERFECTION_NOTE),
+        "displacement", IMPERFECTION_BOUNDS, note=IMPERFECTION_NOTE),
 }
 """The lateral-buckling catalogue, by name (``physval_data.diagnosis.CATALOGUES``)."""
 
@@ -628,12 +605,9 @@ def locate_lateral(data: LateralData, z: np.ndarray, level: float = 0.01
 # --- the diagnosis -------------------------------------------------------------------------------
 
 
-def _finite(value: float) -> float | None:
-    return float(value) if np.isfinite(value) else None
-
 
 @dataclass
-class LateralDiagnosis:
+class LateralDiagnosis(ContractJson):
     """Outcome of a lateral-buckling diagnosis (same JSON contract as the cantilever's).
 
     Attributes
@@ -688,18 +662,7 @@ class LateralDiagnosis:
 
     def to_dict(self, extras: bool = False) -> dict:
         """The JSON contract as a dict (``extras`` adds criterion, notes, profile, timing)."""
-        out = {
-            "protocol": self.protocol,
-            "mismatch": bool(self.mismatch),
-            "effect": self.effect,
-            "parameters": {name: {"value": _finite(p["value"]), "sd": _finite(p["sd"]),
-                                  "units": p["units"]} for name, p in self.parameters.items()},
-            "located": [loc.to_dict() for loc in self.located],
-            "fit_before": {"chi2_per_dof": _finite(self.fit_before.chi2_per_dof)},
-            "fit_after": {"chi2_per_dof": _finite(self.fit_after.chi2_per_dof)},
-            "candidates": [{"effect": name, "delta_bic": _finite(d)}
-                           for name, d in self.candidates],
-        }
+        out = contract(self)
         if extras:
             out["degenerate_with"] = list(self.degenerate_with)
             out["criterion"] = self.criterion
@@ -709,9 +672,6 @@ class LateralDiagnosis:
             out["solver_runs"] = self.evaluations
         return out
 
-    def to_json(self, indent: int | None = 2, extras: bool = False) -> str:
-        """:meth:`to_dict` as JSON text."""
-        return json.dumps(self.to_dict(extras), indent=indent)
 
     def format(self) -> str:
         """A human-readable summary."""

@@ -23,13 +23,13 @@ fitted too; if it is within the same 2 it is reported as ``material_nuisance(<sa
 from __future__ import annotations
 
 import dataclasses
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
+from physval_data.diagnosis.contract import ContractJson, contract
 from physval_data.diagnosis.effects import (
     CANTILEVER_EFFECTS,
     RELATIVE_LENGTH_OFFSET,
@@ -57,12 +57,9 @@ CRITERION = (f"BIC = chi2 + k ln n (n readings, nuisances common to all candidat
              f"within {DEGENERACY_THRESHOLD:g} of the best are reported as degenerate")
 
 
-def _finite(value: float) -> float | None:
-    return float(value) if np.isfinite(value) else None
-
 
 @dataclass
-class Diagnosis:
+class Diagnosis(ContractJson):
     """Outcome of a diagnosis.
 
     Attributes
@@ -123,27 +120,13 @@ class Diagnosis:
             ``protocol``, ``mismatch``, ``effect``, ``parameters``, ``located``,
             ``fit_before``, ``fit_after``, ``candidates`` (and the extras).
         """
-        out = {
-            "protocol": self.protocol,
-            "mismatch": bool(self.mismatch),
-            "effect": self.effect,
-            "parameters": {name: {"value": _finite(p["value"]), "sd": _finite(p["sd"]),
-                                  "units": p["units"]} for name, p in self.parameters.items()},
-            "located": [loc.to_dict() for loc in self.located],
-            "fit_before": {"chi2_per_dof": _finite(self.fit_before.chi2_per_dof)},
-            "fit_after": {"chi2_per_dof": _finite(self.fit_after.chi2_per_dof)},
-            "candidates": [{"effect": name, "delta_bic": _finite(d)}
-                           for name, d in self.candidates],
-        }
+        out = contract(self)
         if extras:
             out["degenerate_with"] = list(self.degenerate_with)
             out["criterion"] = self.criterion
             out["notes"] = list(self.notes)
         return out
 
-    def to_json(self, indent: int | None = 2, extras: bool = False) -> str:
-        """:meth:`to_dict` as JSON text."""
-        return json.dumps(self.to_dict(extras), indent=indent)
 
     def format(self) -> str:
         """A human-readable summary."""

@@ -90,7 +90,6 @@ time (ΔBIC 50–93, within 1.8 sd); 2–7 s per diagnosis.
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -100,13 +99,14 @@ import numpy as np
 import scipy.optimize
 import xarray as xr
 
+from physval_data.diagnosis.contract import ContractJson, NamedEffect, contract
 from physval_data.errors import ConvergenceError
 
 if TYPE_CHECKING:
     from physval_data.diagnosis.stick_slip_locate import StickSlipLocated
 
 __all__ = ["CLAMP_ANGLE_BOUNDS", "FRICTION_BOUNDS", "STICK_SLIP_EFFECTS", "StickSlipData",
-           "StickSlipDiagnosis", "StickSlipEffect", "StickSlipFit", "StickSlipModel",
+           "StickSlipDiagnosis", "StickSlipFit", "StickSlipModel",
            "diagnose_stick_slip", "fit_stick_slip", "stick_slip_data"]
 
 VARIABLE = "clamp_displacement_over_L"
@@ -148,34 +148,14 @@ LOWER_BOUND_NOTE = ("no run slid: the data bound μ from below only (the largest
                     "the value reported is that bound and its sd is null")
 
 
-@dataclass(frozen=True)
-class StickSlipEffect:
-    """One named effect of the stick-slip catalogue.
-
-    Attributes
-    ----------
-    name : str
-        Catalogue name (the JSON ``effect``).
-    units : str
-        Units of the reported parameter.
-    description : str
-        Meaning and sign convention.
-    prior : tuple of float
-        Physical prior range of the parameter. [units]
-    """
-
-    name: str
-    units: str
-    description: str
-    prior: tuple[float, float]
 
 
-STICK_SLIP_EFFECTS: dict[str, StickSlipEffect] = {
-    "friction_coefficient": StickSlipEffect(
+STICK_SLIP_EFFECTS: dict[str, NamedEffect] = {
+    "friction_coefficient": NamedEffect(
         "friction_coefficient", "1",
         "the true friction coefficient of the tip on the floor differs from the stated one; "
         "the parameter is the fitted coefficient itself", FRICTION_BOUNDS),
-    "clamp_angle": StickSlipEffect(
+    "clamp_angle": NamedEffect(
         "clamp_angle", "rad",
         "clamp angle offset: the clamp points at the stated angle plus this below the "
         "horizontal (positive: further down toward the floor)", CLAMP_ANGLE_BOUNDS),
@@ -616,12 +596,9 @@ def _mu_profile(model: StickSlipModel, eta: np.ndarray, mu_hat: float, chi2_hat:
 # --- the diagnosis -------------------------------------------------------------------------------
 
 
-def _finite(value: float) -> float | None:
-    return float(value) if np.isfinite(value) else None
-
 
 @dataclass
-class StickSlipDiagnosis:
+class StickSlipDiagnosis(ContractJson):
     """Outcome of a stick-slip diagnosis (same JSON contract as the cantilever's).
 
     Attributes
@@ -670,18 +647,7 @@ class StickSlipDiagnosis:
     def to_dict(self, extras: bool = False) -> dict:
         """The JSON contract as a dict (``extras`` adds degeneracy, criterion, notes, the
         nuisance values and timing)."""
-        out = {
-            "protocol": self.protocol,
-            "mismatch": bool(self.mismatch),
-            "effect": self.effect,
-            "parameters": {name: {"value": _finite(p["value"]), "sd": _finite(p["sd"]),
-                                  "units": p["units"]} for name, p in self.parameters.items()},
-            "located": [loc.to_dict() for loc in self.located],
-            "fit_before": {"chi2_per_dof": _finite(self.fit_before.chi2_per_dof)},
-            "fit_after": {"chi2_per_dof": _finite(self.fit_after.chi2_per_dof)},
-            "candidates": [{"effect": name, "delta_bic": _finite(d)}
-                           for name, d in self.candidates],
-        }
+        out = contract(self)
         if extras:
             out["degenerate_with"] = list(self.degenerate_with)
             out["criterion"] = self.criterion
@@ -695,9 +661,6 @@ class StickSlipDiagnosis:
             out["reference_paths"] = self.evaluations
         return out
 
-    def to_json(self, indent: int | None = 2, extras: bool = False) -> str:
-        """:meth:`to_dict` as JSON text."""
-        return json.dumps(self.to_dict(extras), indent=indent)
 
     def format(self) -> str:
         """A human-readable summary (:func:`~physval_data.diagnosis.stick_slip_plot.

@@ -1,0 +1,91 @@
+"""What every protocol's diagnosis shares: the JSON contract and the named-effect record.
+
+The contract (outside checks read it): one object with ``protocol``, ``mismatch``, ``effect``,
+``parameters`` (name → {``value``, ``sd``, ``units``}), ``located`` (list of {``sample``,
+``variable``, ``from``, ``to``}, plus optional keys), ``fit_before`` and ``fit_after`` (each
+{``chi2_per_dof``}) and ``candidates`` (list of {``effect``, ``delta_bic``}, best first).
+Non-finite numbers are written as ``null``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["ContractJson", "NamedEffect", "contract", "finite"]
+
+
+def finite(value: float) -> float | None:
+    """``float(value)``, or None when it is not finite (JSON ``null``)."""
+    return float(value) if value is not None and np.isfinite(value) else None
+
+
+def contract(diagnosis: Any) -> dict:
+    """The contract keys of a diagnosis object.
+
+    Parameters
+    ----------
+    diagnosis : object
+        Anything with ``protocol``, ``mismatch``, ``effect``, ``parameters``, ``located``
+        (items with ``to_dict``), ``fit_before`` / ``fit_after`` (with ``chi2_per_dof``) and
+        ``candidates`` ((effect, ΔBIC) pairs, best first).
+
+    Returns
+    -------
+    dict
+    """
+    return {
+        "protocol": diagnosis.protocol,
+        "mismatch": bool(diagnosis.mismatch),
+        "effect": diagnosis.effect,
+        "parameters": {name: {"value": finite(p["value"]), "sd": finite(p["sd"]),
+                              "units": p["units"]}
+                       for name, p in diagnosis.parameters.items()},
+        "located": [loc.to_dict() for loc in diagnosis.located],
+        "fit_before": {"chi2_per_dof": finite(diagnosis.fit_before.chi2_per_dof)},
+        "fit_after": {"chi2_per_dof": finite(diagnosis.fit_after.chi2_per_dof)},
+        "candidates": [{"effect": name, "delta_bic": finite(d)}
+                       for name, d in diagnosis.candidates],
+    }
+
+
+class ContractJson:
+    """Mixin: ``to_json`` from the class's ``to_dict(extras)``."""
+
+    def to_dict(self, extras: bool = False) -> dict:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def to_json(self, indent: int | None = 2, extras: bool = False) -> str:
+        """:meth:`to_dict` as JSON text (``extras``: the keys beyond the contract too)."""
+        return json.dumps(self.to_dict(extras), indent=indent)
+
+
+@dataclass(frozen=True)
+class NamedEffect:
+    """One named effect of a protocol's catalogue (lateral buckling, bend-twist, stick-slip).
+
+    Attributes
+    ----------
+    name : str
+        Catalogue name (the JSON ``effect``).
+    units : str
+        Units of the reported parameter.
+    description : str
+        Meaning and sign convention.
+    prior : tuple of float
+        Physical prior range of the parameter. [units]
+    null : float
+        Parameter value of the reference, no effect. [units]
+    note : str
+        What the fit cannot tell apart.
+    """
+
+    name: str
+    units: str
+    description: str
+    prior: tuple[float, float]
+    null: float = 0.0
+    note: str = ""
