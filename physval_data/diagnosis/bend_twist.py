@@ -130,8 +130,6 @@ TORSION_NOTE = ("mirror symmetry about the plane of the natural curvature: only 
                 "identifiable from planar/3D observations (the handedness is not)")
 
 
-
-
 BEND_TWIST_EFFECTS: dict[str, NamedEffect] = {
     "intrinsic_torsion": NamedEffect(
         "intrinsic_torsion", "1/m",
@@ -550,7 +548,6 @@ def fit_effect(data: BendTwistData, tables: TransitionTables, effect: str
 
 
 # --- the diagnosis -------------------------------------------------------------------------------
-
 
 
 @dataclass

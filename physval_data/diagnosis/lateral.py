@@ -70,8 +70,6 @@ IMPERFECTION_NOTE = ("a clamp misalignment about its axis is exactly a common ze
                      "torsion) imperfects the pitchfork alike and is not told apart here")
 
 
-
-
 LATERAL_EFFECTS: dict[str, NamedEffect] = {
     "imperfection": NamedEffect(
         "imperfection", "deg",
@@ -603,7 +601,6 @@ def locate_lateral(data: LateralData, z: np.ndarray, level: float = 0.01
 
 
 # --- the diagnosis -------------------------------------------------------------------------------
-
 
 
 @dataclass

@@ -57,7 +57,6 @@ CRITERION = (f"BIC = chi2 + k ln n (n readings, nuisances common to all candidat
              f"within {DEGENERACY_THRESHOLD:g} of the best are reported as degenerate")
 
 
-
 @dataclass
 class Diagnosis(ContractJson):
     """Outcome of a diagnosis.

@@ -148,8 +148,6 @@ LOWER_BOUND_NOTE = ("no run slid: the data bound μ from below only (the largest
                     "the value reported is that bound and its sd is null")
 
 
-
-
 STICK_SLIP_EFFECTS: dict[str, NamedEffect] = {
     "friction_coefficient": NamedEffect(
         "friction_coefficient", "1",
@@ -594,7 +592,6 @@ def _mu_profile(model: StickSlipModel, eta: np.ndarray, mu_hat: float, chi2_hat:
 
 
 # --- the diagnosis -------------------------------------------------------------------------------
-
 
 
 @dataclass
