@@ -60,6 +60,7 @@ def stick_slip_campaign(seed: int, *, clamp_angle_deg: float = 85.0,
                         strips: tuple[SyntheticStickSlipStrip, ...] = STICK_SLIP_SAMPLES,
                         true_friction_coefficient: float | None = None,
                         clamp_angle_offset_deg: float = 0.0,
+                        continue_sliding: bool = False,
                         ) -> dict[str, str]:
     """Texts of a synthetic stick-slip campaign: campaign.toml, samples.csv, measurements.csv.
 
@@ -92,6 +93,10 @@ def stick_slip_campaign(seed: int, *, clamp_angle_deg: float = 85.0,
         A hidden clamp-angle error: the readings are generated at ``clamp_angle_deg`` plus
         this (positive: the clamp points further below the horizontal than stated), while the
         campaign states ``clamp_angle_deg``. [deg]
+    continue_sliding : bool
+        Keep recording through quasi-static sliding (|Q| = μ P) and the re-sticking that
+        follows, down to the full descent and back; a run still stops where the tip would
+        slip dynamically. Default: every run stops before the step where it first slid.
 
     Returns
     -------
@@ -126,7 +131,8 @@ def stick_slip_campaign(seed: int, *, clamp_angle_deg: float = 85.0,
         heights.append(path.clamp_height * length)
         force = bending / length**2
         stop = len(dys)
-        moving = np.flatnonzero(path.state != np.where(dys == 0.0, "free", "stuck"))
+        moving = (np.flatnonzero(path.state == "slipped") if continue_sliding else
+                  np.flatnonzero(path.state != np.where(dys == 0.0, "free", "stuck")))
         if len(moving):
             stop = int(moving[0])  # the run is stopped before the step where it slid
         for k in range(stop):

@@ -169,3 +169,23 @@ def test_figure(tmp_path, hidden_friction):
     path = result.plot(tmp_path / "stick_slip.png")
     assert path.exists() and path.stat().st_size > 10_000
     assert "friction_coefficient" in result.format()
+
+
+@pytest.mark.parametrize(("true_mu", "expected"), [(None, "none"), (0.35, "friction_coefficient")])
+def test_quasi_static_sliding_readings(tmp_path, true_mu, expected):
+    """At 60 deg the strips slide quasi-statically from just after first contact (the stuck
+    |Q/P| is largest there, before the first reading) and slide back on the ascent: readings
+    sit on the ±μ plateaus. Stated μ = 0.45 ± 0.02 (null: true = stated)."""
+    stated = 0.45 if true_mu is not None else 0.35
+    measured = _reduced(tmp_path, 3, friction_coefficient=stated, friction_sd=0.02,
+                        true_friction_coefficient=true_mu, clamp_angle_deg=60.0,
+                        continue_sliding=True)
+    q = measured["Q_over_P"].to_numpy()
+    truth = stated if true_mu is None else true_mu
+    assert np.sum(np.isclose(np.abs(q), truth, atol=0.02)) > 20  # plateau readings present
+    result = diagnose_stick_slip(measured)
+    assert result.effect == expected, result.format()
+    assert result.fit_after.chi2_per_dof < 1.5
+    if true_mu is not None:
+        mu = result.parameters["friction_coefficient"]
+        assert abs(mu["value"] - true_mu) < 3 * mu["sd"] + 1e-3 and mu["sd"] < 0.02, mu

@@ -350,6 +350,23 @@ class StickSlipModel:
             self._stuck[key] = stuck_curve(gamma, angle, dy, degree=self.degree).Q_over_P
         return self._stuck[key]
 
+    PROBE = (1e-4, 3e-4, 1e-3, 2e-3, 4e-3, 7e-3)
+    """Δy/L just after first contact where the stuck |Q/P| is probed (below the first
+    reading, where a strip may start to slide unseen). [-]"""
+
+    def _probe(self, k: int, gamma: float, angle: float) -> float:
+        """Largest stuck |Q/P| between first contact and sample k's first reading."""
+        from physval_data.reference.stuck_elastica import stuck_curve
+
+        key = ("probe", k, round(gamma, 13), round(angle, 13))
+        if key not in self._stuck:
+            first = float(np.min(self.data.path_dy[k])) if len(self.data.path_dy[k]) else 0.0
+            probe = np.array([d for d in self.PROBE if d < first])
+            self._stuck[key] = (np.abs(stuck_curve(gamma, angle, probe,
+                                                   degree=self.degree).Q_over_P)
+                                if probe.size else np.zeros(1))
+        return float(np.max(self._stuck[key], initial=0.0))
+
     def sample(self, k: int, eta: float, mu: float, offset: float
                ) -> tuple[np.ndarray, float]:
         """Model Q/P along sample k's path and its stuck |Q/P| at the termination step.
@@ -383,7 +400,10 @@ class StickSlipModel:
         stuck = self._stuck_values(k, gamma, angle)
         n = len(self.data.path_dy[k])
         termination = float(abs(stuck[-1])) if self.data.slid[k] else np.nan
-        if np.all(np.abs(stuck[:n]) <= mu):  # never reaches the friction limit: stuck path
+        # The friction limit can be reached before the first reading (the stuck |Q/P| is
+        # largest just after first contact) and the strip then slides on: the stuck branch is
+        # probed there too before the full path is skipped.
+        if max(np.max(np.abs(stuck[:n]), initial=0.0), self._probe(k, gamma, angle)) <= mu:
             values = stuck[:n].copy()
         else:
             self.evaluations += 1
@@ -530,6 +550,12 @@ def fit_stick_slip(model: StickSlipModel, effect: str = "none",
                          lower[-1] + 1e-6))
         x0.append(0.0 if start is None else float(start.offset))
         scale.append(np.radians(0.5))
+    # The onset makes χ² multimodal in η and μ (a reading slides or sticks): coarse scans first.
+    x0[:n_s] = _eta_start(model, effect, np.asarray(x0[:n_s], dtype=float), eta_sd,
+                          float(x0[n_s]) if mu_free else data.mu,
+                          float(x0[-1]) if effect == "clamp_angle" else 0.0)
+    if effect == "friction_coefficient":  # χ²(μ) is flat above every stuck |Q/P|
+        x0[n_s] = _mu_start(model, np.asarray(x0[:n_s], dtype=float), float(x0[n_s]))
     x0 = np.clip(x0, np.array(lower) + 1e-12, np.array(upper) - 1e-12)
 
     def fun(x: np.ndarray) -> np.ndarray:
@@ -561,10 +587,38 @@ def fit_stick_slip(model: StickSlipModel, effect: str = "none",
                         model=f, success=bool(result.success) and np.all(np.isfinite(f)))
 
 
+def _eta_start(model: StickSlipModel, effect: str, eta0: np.ndarray, eta_sd: np.ndarray,
+               mu: float, offset: float) -> np.ndarray:
+    """Each sample's best log-Γ start on a grid of ±3 prior sds (the others held)."""
+    eta = eta0.copy()
+    for k in range(eta.size):
+        best, best_chi2 = eta[k], np.inf
+        for step in np.linspace(-3.0, 3.0, 7):
+            trial = eta.copy()
+            trial[k] = eta0[k] + step * eta_sd[k]
+            chi2 = _chi2(model, effect, trial, mu, offset)
+            if chi2 < best_chi2:
+                best, best_chi2 = trial[k], chi2
+        eta[k] = best
+    return eta
+
+
+def _mu_start(model: StickSlipModel, eta: np.ndarray, mu0: float) -> float:
+    """The best start for a free μ on a grid: the stated value, 0.05–1.5, and the upper
+    quantiles of the observed |Q/P| (where a sliding plateau sits)."""
+    observed = np.abs(model.data.y[np.isfinite(model.data.y)])
+    grid = np.concatenate([[mu0], np.geomspace(0.05, 1.5, 16),
+                           np.quantile(observed, [0.5, 0.75, 0.9]) if observed.size else []])
+    grid = np.unique(np.clip(grid, *FRICTION_BOUNDS))
+    chi2 = [_chi2(model, "friction_coefficient", eta, float(mu), 0.0) for mu in grid]
+    return float(grid[int(np.argmin(chi2))])
+
+
 def _mu_profile(model: StickSlipModel, eta: np.ndarray, mu_hat: float, chi2_hat: float
                 ) -> tuple[float, float]:
     """Centre and half-width of {μ : χ²(μ) ≤ χ²_min + 1} (η at the optimum), or the lower
-    bound and inf when no run slid (the profile is flat above it)."""
+    bound and inf when the profile is flat above it (no reading slid, no run ended by
+    sliding)."""
     lo_bound, hi_bound = FRICTION_BOUNDS
 
     def excess(mu: float) -> float:
@@ -583,7 +637,7 @@ def _mu_profile(model: StickSlipModel, eta: np.ndarray, mu_hat: float, chi2_hat:
             inner, step = outer, 2 * step
 
     low = edge(-1.0, lo_bound)
-    high = edge(1.0, hi_bound) if model.data.slid.any() else np.nan
+    high = edge(1.0, hi_bound)  # nan where the profile is flat above (nothing slid)
     if not np.isfinite(high):
         return (low if np.isfinite(low) else mu_hat), np.inf
     if not np.isfinite(low):
