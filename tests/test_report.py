@@ -311,7 +311,7 @@ def test_html_report_renders_in_headless_chromium(store: Store, report: tuple[Pa
         assert float(embedded[..., :3].var()) > 1e-3, "an embedded figure is blank"
     assert dom.probe is not None, "the probe script did not run"
     boxes = json.loads(dom.probe)
-    assert len(boxes) == 2
+    assert len(boxes) == 2 + n_diagnosis_figures
     for natural_w, natural_h, left, top, width, height in boxes:
         assert natural_w > 100 and natural_h > 100, "Chromium did not decode a figure"
         x0, y0 = int(max(left, 0)), int(max(top, 0))
