@@ -274,14 +274,17 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     protocol = str(measured.attrs.get("protocol", ""))
     if protocol not in DIAGNOSABLE:
         raise PhysvalError(f"no diagnosis for {protocol} (available: {', '.join(DIAGNOSABLE)})")
-    if simulated is not None:
-        result = diagnose_simulated(simulated, measured, numerical_sd=None)
-    elif args.solver:
-        from physval_data.diagnosis.against_solver import diagnose_against_solver
+    try:
+        if simulated is not None:
+            result = diagnose_simulated(simulated, measured, numerical_sd=None)
+        elif args.solver:
+            from physval_data.diagnosis.against_solver import diagnose_against_solver
 
-        result = diagnose_against_solver(measured, args.solver, variant)
-    else:
-        result = diagnose(measured)
+            result = diagnose_against_solver(measured, args.solver, variant)
+        else:
+            result = diagnose(measured)
+    except ValueError as exc:  # unusable readings (no sds, no finite points): one line
+        raise PhysvalError(f"cannot diagnose {args.campaign}: {exc}") from exc
     if args.plot:
         result.plot(Path(args.plot))
     print(result.to_json() if args.json else result.format())

@@ -114,4 +114,41 @@ def test_discrete_shell_hinge_is_named_too_stiff(measured):
     p = result.parameters["rigidity_scale"]
     assert abs(p["value"] - 1 / 2.31) < 3 * p["sd"] + 0.01, p
     assert result.fit_after.chi2_per_dof < 2.0 < result.fit_before.chi2_per_dof
-    assert any("not apply" in note for note in result.notes)  # the round rods are left out
+    assert any("not applicable" in note for note in result.notes)  # the round rods left out
+
+
+def test_gamma_map_with_repeated_readings_and_a_curled_strip():
+    def ref(g, rest=0.0):
+        s = solve_cantilever(gamma=g, rest_curvature=rest)
+        return np.column_stack([s.H_over_L, s.W_over_L])
+
+    gamma = np.array([5.0, 5.0, 20.0, 50.0])  # two readings at one length
+    f = SolverGammaMap(np.zeros(4, int), gamma, np.zeros(4), ref(gamma / 2))
+    probe = gamma / 2
+    np.testing.assert_allclose(f(probe), ref(probe / 2) - ref(probe), atol=1e-7)
+    # W/L of a strip curled upward is not monotonic in Γ: no inversion, the constant
+    # discrepancy of the nominal point instead (finite, exact at the nominal Γ)
+    rest = np.full(3, 1.5)
+    gamma = np.array([1.0, 10.0, 100.0])
+    solver = ref(gamma / 2, rest)
+    f = SolverGammaMap(np.zeros(3, int), gamma, rest, solver)
+    assert not f.matched[:, 1].any()
+    np.testing.assert_allclose(f(gamma) + ref(gamma, rest), solver, atol=1e-7)
+
+
+def test_lateral_solver_model_leaves_the_misalignment_to_the_fit(monkeypatch):
+    import physval_data.diagnosis.lateral as lateral
+
+    calls = []
+
+    class Result:
+        notes: list = []
+
+    monkeypatch.setattr(lateral, "diagnose_lateral",
+                        lambda measured, solver=None, variant=None: calls.append(variant)
+                        or Result())
+    fake = xr.Dataset(attrs={"protocol": "lateral_buckling"})
+    diagnose_against_solver(fake, "kirchhoff-rod-3d", {"n_elements": "16"})
+    assert calls and "misalignment" not in calls[0] and calls[0]["n_elements"] == 16
+    with pytest.raises(PhysvalError, match="misalignment"):
+        diagnose_against_solver(fake, "kirchhoff-rod-3d", {"misalignment": "1.0"})

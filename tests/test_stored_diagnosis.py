@@ -86,3 +86,20 @@ def test_a_catalog_written_before_the_diagnosis_kind_is_migrated(tmp_path):
     ingest_campaign(REPO / "experiments" / FAST[0], store)
     diagnose_store(store)  # the widened CHECK accepts the new kind
     assert [e.kind for e in store.entries()] == ["score", "measured", "diagnosis"]
+
+
+def test_a_failed_diagnosis_is_tried_again(tmp_path, monkeypatch):
+    import physval_data.diagnosis.report as report
+
+    store = Store(tmp_path / "store")
+    ingest_campaign(REPO / "experiments" / FAST[0], store)
+    original = report.diagnose
+    monkeypatch.setattr(report, "diagnose", lambda measured, model="reference": 1 / 0)
+    (failed,) = diagnose_store(store)
+    assert "ZeroDivisionError" in read_diagnosis(store.get(failed))[1]
+    monkeypatch.setattr(report, "diagnose", original)
+    (again,) = diagnose_store(store)
+    assert again != failed and read_diagnosis(store.get(again))[0]["effect"] == "none"
+    assert diagnose_store(store) == [again]
+    (row,) = campaign_diagnosis_table(stored_diagnoses(store, [(1, "C1")])).rows
+    assert row[2] == "none"

@@ -87,11 +87,10 @@ def solver_output(measured: xr.Dataset, solver_name: str,
         else np.ones(simulated.sizes["point"], bool)
     if "applicable" in simulated:
         converged |= ~simulated["applicable"].to_numpy().astype(bool)
-    if not converged.all():
+    if not converged.any():
         raise ConvergenceError(
-            f"{solver_name} ({_variant_text(variant)}) did not converge at "
-            f"{int((~converged).sum())} of {converged.size} points: "
-            f"{simulated.attrs.get('convergence_messages', '')}")
+            f"{solver_name} ({_variant_text(variant)}) converged at none of the "
+            f"{converged.size} points: {simulated.attrs.get('convergence_messages', '')}")
     return simulated, variant
 
 
@@ -132,11 +131,35 @@ class SolverGammaMap:
         reference = self._reference(np.exp(np.column_stack([log_gamma, log_gamma])))
         self.constant = np.asarray(solver_y, dtype=float) - reference
         log_s, self.matched = self._invert(log_gamma, np.asarray(solver_y, dtype=float))
+        self.matched &= self._monotonic(log_gamma)
         self.tables = {}
         for k in np.unique(self.sample_index):
             mine = np.flatnonzero(self.sample_index == k)
-            order = mine[np.argsort(log_gamma[mine])]
-            self.tables[int(k)] = (log_gamma[order], log_s[order], self.matched[order])
+            # readings repeated at one length share their Γ: one node each (mean ln Γ_s)
+            xs, inverse = np.unique(np.round(log_gamma[mine], 12), return_inverse=True)
+            ys = np.zeros((xs.size, 2))
+            ok = np.zeros((xs.size, 2), dtype=bool)
+            for j in range(xs.size):
+                rows = mine[inverse == j]
+                for col in range(2):
+                    good = rows[self.matched[rows, col]]
+                    ok[j, col] = good.size > 0
+                    ys[j, col] = np.mean(log_s[good, col]) if good.size else 0.0
+            self.tables[int(k)] = (xs, ys, ok)
+
+    def _monotonic(self, log_gamma: np.ndarray, samples: int = 25) -> np.ndarray:
+        """Per point and observable: whether the reference is monotonic in Γ across the
+        bisection bracket (W/L of an upward-curled strip is not; such a point keeps the
+        constant discrepancy rather than a root of a non-unique inversion)."""
+        grid = np.linspace(-self.SPAN, self.SPAN, samples)
+        g = np.exp(log_gamma[:, None] + grid[None, :]).ravel()
+        rest = np.repeat(self.rest, samples)
+        values = self._reference(np.column_stack([g, g]), rest=rest)
+        h = values[:, 0].reshape(-1, samples)
+        w = values[:, 1].reshape(-1, samples)
+        tol = 1e-9
+        return np.column_stack([np.all(np.diff(h, axis=1) >= -tol, axis=1),
+                                np.all(np.diff(w, axis=1) <= tol, axis=1)])
 
     def _reference(self, gamma: np.ndarray, rest: np.ndarray | None = None) -> np.ndarray:
         """Reference H/L at column 0's Γ and W/L at column 1's Γ, shape (M, 2)."""
@@ -189,13 +212,14 @@ class SolverGammaMap:
 
 
 def _extrapolating_interp(x: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
-    """Linear interpolation, extrapolated with the end segments' slopes (slope 1 alone)."""
+    """Linear interpolation on distinct increasing ``xs``, extrapolated with the end segments'
+    slopes (slope 1 for a single node)."""
     if xs.size == 1:
         return ys[0] + (x - xs[0])
     out = np.interp(x, xs, ys)
     left, right = x < xs[0], x > xs[-1]
-    slope_left = (ys[1] - ys[0]) / max(xs[1] - xs[0], 1e-12)
-    slope_right = (ys[-1] - ys[-2]) / max(xs[-1] - xs[-2], 1e-12)
+    slope_left = (ys[1] - ys[0]) / (xs[1] - xs[0])
+    slope_right = (ys[-1] - ys[-2]) / (xs[-1] - xs[-2])
     out = np.where(left, ys[0] + slope_left * (x - xs[0]), out)
     return np.where(right, ys[-1] + slope_right * (x - xs[-1]), out)
 
@@ -248,6 +272,14 @@ def _against_cantilever_solver(measured: xr.Dataset, solver_name: str,
     notes = []
     usable = np.isfinite(simulated["H_over_L"].to_numpy().astype(float)) & np.isfinite(
         simulated["W_over_L"].to_numpy().astype(float))
+    if "converged" in simulated:
+        failed = ~simulated["converged"].to_numpy().astype(bool) & usable
+        if "applicable" in simulated:
+            failed &= simulated["applicable"].to_numpy().astype(bool)
+        if failed.any():
+            notes.append(f"{int(failed.sum())} points where {solver_name} did not converge left "
+                         f"out: {simulated.attrs.get('convergence_messages', '')}")
+        usable &= simulated["converged"].to_numpy().astype(bool)
     for name in ("H_over_L_unum", "W_over_L_unum"):
         if name in simulated:
             usable &= np.isfinite(simulated[name].to_numpy().astype(float))
@@ -255,8 +287,8 @@ def _against_cantilever_solver(measured: xr.Dataset, solver_name: str,
         raise PhysvalError(f"{solver_name} gives no usable point on this campaign (not "
                            "applicable, or infinite numerical uncertainty everywhere)")
     if not usable.all():
-        notes.append(f"{int((~usable).sum())} points the solver does not apply to (or with an "
-                     "infinite u_num) left out")
+        notes.append(f"{int((~usable).sum())} points left out in all (not applicable, not "
+                     "converged, or an infinite u_num)")
         measured = measured.isel(point=np.flatnonzero(usable))
         simulated = simulated.isel(point=np.flatnonzero(usable))
         if "sample" in measured.coords:
@@ -308,6 +340,10 @@ def _against_lateral_solver(measured: xr.Dataset, solver_name: str,
     if "lateral_buckling" not in solver.protocols:
         raise PhysvalError(f"solver {solver_name} does not run the lateral_buckling protocol")
     resolved = solver.resolve_variant(variant or {})
+    # the imperfection is the misalignment the diagnosis fits: it is not a fixed variant here
+    if float(resolved.pop("misalignment", 0.0) or 0.0) != 0.0:
+        raise PhysvalError("--solver: leave the misalignment variant out; the lateral "
+                           "diagnosis fits the misalignment (the 'imperfection' effect)")
     result = diagnose_lateral(measured, solver=solver, variant=resolved)
     result.notes.append(f"model: {solver_name} ({_variant_text(resolved)}) run at every "
                         "candidate's parameters")

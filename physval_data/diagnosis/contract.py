@@ -44,12 +44,18 @@ def contract(diagnosis: Any) -> dict:
         "parameters": {name: {"value": finite(p["value"]), "sd": finite(p["sd"]),
                               "units": p["units"]}
                        for name, p in diagnosis.parameters.items()},
-        "located": [loc.to_dict() for loc in diagnosis.located],
+        "located": [_finite_values(loc.to_dict()) for loc in diagnosis.located],
         "fit_before": {"chi2_per_dof": finite(diagnosis.fit_before.chi2_per_dof)},
         "fit_after": {"chi2_per_dof": finite(diagnosis.fit_after.chi2_per_dof)},
         "candidates": [{"effect": name, "delta_bic": finite(d)}
                        for name, d in diagnosis.candidates],
     }
+
+
+def _finite_values(entry: dict) -> dict:
+    """A located entry with its non-finite numbers as None."""
+    return {key: finite(value) if isinstance(value, float) else value
+            for key, value in entry.items()}
 
 
 class ContractJson:

@@ -13,19 +13,37 @@ from __future__ import annotations
 
 import hashlib
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
-from physval_data.errors import PhysvalError
 from physval_data.store import Entry, Store
 
-__all__ = ["DIAGNOSIS_VERSION", "diagnose_store", "diagnosis_dataset", "read_diagnosis"]
+__all__ = ["DIAGNOSIS_VERSION", "diagnose_store", "diagnosis_dataset", "diagnosis_digest",
+           "is_current", "latest_measured", "read_diagnosis"]
 
-DIAGNOSIS_VERSION = "physval-diagnosis v1"
+DIAGNOSIS_VERSION = "physval-diagnosis v2"
 """Bumped whenever a catalogue, a fit or the selection rule changes (stored results of an
 older version are not reused)."""
+
+
+FAILED = "-failed-"
+"""Infix of the digest of a failed diagnosis (never reused; numbered per attempt)."""
+
+
+def is_current(diagnosis: Entry, measured: Entry) -> bool:
+    """Whether a stored diagnosis belongs to this measured dataset and this code version."""
+    digest = _digest(measured)
+    return diagnosis.parents == [measured.id] and (
+        diagnosis.input_digest == digest
+        or str(diagnosis.input_digest).startswith(digest + FAILED))
+
+
+def diagnosis_digest(measured: Entry) -> str:
+    """Input digest of the diagnosis of a measured dataset (its sha256 and the version)."""
+    return _digest(measured)
 
 
 def _digest(measured: Entry) -> str:
@@ -91,10 +109,11 @@ def read_diagnosis(dataset: xr.Dataset) -> tuple[dict | None, str, bytes | None]
 
 
 def diagnose_store(store: Store, progress: bool = False) -> list[int]:
-    """Diagnose every measured campaign of a store that has no current stored diagnosis.
+    """Diagnose the latest version of every campaign that has no current stored diagnosis.
 
-    A campaign whose diagnosis fails (no sds, a reference that does not converge) is stored
-    with its error, so that the report says so instead of leaving it out.
+    A campaign whose diagnosis fails (no sds, a reference that does not converge, or any other
+    error) is stored with its error, so that the report says so instead of leaving it out; a
+    failed diagnosis is tried again on the next run.
 
     Parameters
     ----------
@@ -111,10 +130,10 @@ def diagnose_store(store: Store, progress: bool = False) -> list[int]:
     from physval_data.diagnosis.report import DIAGNOSABLE, diagnose
 
     ids = []
-    for measured in store.entries(kind="measured"):
+    for measured in latest_measured(store):
         digest = _digest(measured)
         found = store.find("diagnosis", measured.protocol, None, {}, digest, [measured.id])
-        if found is not None:
+        if found is not None:  # only successful diagnoses carry the plain digest
             ids.append(found.id)
             continue
         if measured.protocol not in DIAGNOSABLE:
@@ -122,12 +141,31 @@ def diagnose_store(store: Store, progress: bool = False) -> list[int]:
         else:
             try:
                 ds = diagnosis_dataset(measured.protocol, diagnose(store.get(measured.id)))
-            except (ValueError, PhysvalError) as exc:
-                ds = diagnosis_dataset(measured.protocol, error=f"not diagnosed: {exc}")
+            except Exception as exc:  # noqa: BLE001 - one campaign never stops the main job
+                ds = diagnosis_dataset(measured.protocol,
+                                       error=f"not diagnosed: {type(exc).__name__}: {exc}")
+                print(f"warning: dataset {measured.id} ({measured.protocol}) "
+                      f"{ds.attrs['error']}", file=sys.stderr)
         if progress:
             print(f"diagnosed dataset {measured.id} ({measured.protocol}): "
                   f"{ds.attrs.get('effect', ds.attrs.get('error'))}")
+        if not int(ds.attrs.get("diagnosed", 0)):  # a failure is tried again on the next run
+            tries = sum(1 for e in store.entries(kind="diagnosis")
+                        if e.parents == [measured.id]
+                        and str(e.input_digest).startswith(digest + FAILED))
+            digest = f"{digest}{FAILED}{tries + 1}"
         ids.append(store.put_result(ds, "diagnosis", campaign_id=measured.campaign_id,
                                     solver=None, variant={}, input_digest=digest,
                                     parents=[measured.id]).id)
     return ids
+
+
+def latest_measured(store: Store) -> list[Entry]:
+    """The measured dataset of the latest version of every (protocol, title), by id."""
+    latest: dict[tuple, Entry] = {}
+    for entry in store.entries(kind="measured"):
+        key = (entry.protocol, entry.title)
+        if key not in latest or ((entry.version or 0), entry.id) > (
+                (latest[key].version or 0), latest[key].id):
+            latest[key] = entry
+    return sorted(latest.values(), key=lambda e: e.id)

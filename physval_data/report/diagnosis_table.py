@@ -120,12 +120,14 @@ def stored_diagnoses(store: Store, campaigns: list[tuple[int, str]]) -> list[tup
         (label, protocol, diagnosis JSON dict or None, error text, figure PNG bytes or None)
         per campaign that has a stored diagnosis.
     """
-    from physval_data.diagnosis.stored import read_diagnosis
+    from physval_data.diagnosis.stored import is_current, read_diagnosis
 
+    measured = {e.id: e for e in store.entries(kind="measured")}
     newest = {}
-    for entry in store.entries(kind="diagnosis"):
-        if entry.parents:
-            newest[entry.parents[0]] = entry
+    for entry in store.entries(kind="diagnosis"):  # of this code's version only, newest last
+        parent = measured.get(entry.parents[0]) if entry.parents else None
+        if parent is not None and is_current(entry, parent):
+            newest[parent.id] = entry
     out = []
     for measured_id, label in campaigns:
         if measured_id in newest:
