@@ -42,8 +42,8 @@ residual, so a μ within its stated sd is not missing physics (a stated sd of 0 
 ``clamp_angle`` keeps it and frees δ. Each is a :func:`scipy.optimize.least_squares` fit
 (trust-region reflective, bounded, finite-difference Jacobian). χ² includes the prior terms.
 The stuck (μ = ∞) curve of a sample is computed once per (Γ, θ) and reused; the path at the
-model's μ is solved only when that curve reaches ±μ at a fitted reading (it is the stuck
-curve otherwise), so a change of μ alone usually costs nothing.
+model's μ is solved only when that curve reaches ±μ at a fitted reading or just after first
+contact (it is the stuck curve otherwise), so a change of μ alone usually costs nothing.
 
 Residuals and the onset (robust treatment): the synthetic runs and the seed stop at the last
 step before the tip slid, so sliding is seen only as the end of a run. With the model's μ,
@@ -118,18 +118,6 @@ FRICTION_BOUNDS = (0.01, 2.0)
 CLAMP_ANGLE_BOUNDS = (-np.radians(10.0), np.radians(10.0))
 """Prior range of the clamp angle offset. [rad]"""
 
-FIRST_STEP = 0.005
-"""Δy/L of the first stuck solve of every model path. [-]
-
-The reference picks its stuck branch at the first step from the hanging cantilever and then
-continues it in sub-steps of 0.005 L. From a very small first Δy (a reading at first contact,
-1e-4 L) the next sub-step is 50 times larger and can land on another stuck branch for some
-(Γ, θ_c) — measured: Q/P at 0.02 L jumping by 0.1 under a clamp-angle change of 1e-6 rad —
-which would make the objective discontinuous. The model paths therefore go only through the
-fitted readings (P resolved, so not at first contact) and start at this Δy, as the generator
-does (its first step is 0.01 L, solved at 0.005 L); then no jump is seen over Γ in [1.6, 3.8]
-and clamp angles 80–89.5 deg."""
-
 CLAMP_ANGLE_LIMIT = np.radians(89.5)
 """Largest clamp angle of the fits. [rad] At 90 deg the stuck strip's curl direction flips (the
 geometry beyond is the mirror image, Q/P changes sign), so the fit stays on the stated side."""
@@ -175,9 +163,7 @@ class StickSlipData:
         Prior sd of the log-Γ factor per sample. [-]
     path_dy : list of numpy.ndarray
         Per sample, the Δy/L of its model path: its fitted readings in loading order
-        (clipped at 0), preceded by :data:`FIRST_STEP` when the first is below it. [-]
-    used : list of numpy.ndarray
-        Per sample, which path points are fitted readings. [-]
+        (clipped at 0; the reference follows the branch from first contact). [-]
     point, sample_index, dy, phase : numpy.ndarray
         Per fitted reading (samples in order): dataset ``point``, sample index, Δy/L [-],
         ``descending`` / ``ascending``.
@@ -196,7 +182,6 @@ class StickSlipData:
     gamma: np.ndarray
     eta_sd: np.ndarray
     path_dy: list[np.ndarray]
-    used: list[np.ndarray]
     point: np.ndarray
     sample_index: np.ndarray
     dy: np.ndarray
@@ -267,7 +252,7 @@ def stick_slip_data(measured: xr.Dataset) -> StickSlipData:
     phase_all = measured["phase"].to_numpy().astype(str)
     ids = inputs["sample_id"].to_numpy().astype(str)
     slid = _slid_samples(measured, samples)
-    path_dy, used, rows = [], [], []
+    path_dy, rows = [], []
     gamma = np.zeros(len(samples))
     next_dy = np.full(len(samples), np.nan)
     next_sd = np.full(len(samples), np.nan)
@@ -276,11 +261,7 @@ def stick_slip_data(measured: xr.Dataset) -> StickSlipData:
         members = np.flatnonzero(ids == sample)
         gamma[k] = float(inputs["gamma"].iloc[members[0]])
         fitted = members[resolved[members]]
-        path = np.maximum(dy_all[fitted], 0.0)
-        start = path.size and path[0] < FIRST_STEP
-        path_dy.append(np.concatenate(([FIRST_STEP], path)) if start else path)
-        used.append(np.concatenate(([False], np.ones(path.size, bool))) if start
-                    else np.ones(path.size, bool))
+        path_dy.append(np.maximum(dy_all[fitted], 0.0))
         rows.append(fitted)
         last_dy[k] = float(dy_all[members].max())
         if sample in slid and phase_all[members[-1]] == "descending":
@@ -305,7 +286,7 @@ def stick_slip_data(measured: xr.Dataset) -> StickSlipData:
                      "termination residual): " + ", ".join(sorted(slid - set(ended))))
     return StickSlipData(
         samples=samples, gamma=gamma,
-        eta_sd=np.array([rel_sd[s] for s in samples]), path_dy=path_dy, used=used,
+        eta_sd=np.array([rel_sd[s] for s in samples]), path_dy=path_dy,
         point=measured["point"].to_numpy()[point_rows], sample_index=index,
         dy=dy_all[point_rows], phase=phase_all[point_rows], y=y_all[point_rows],
         y_sd=ysd_all[point_rows], noise=noise_all[point_rows], next_dy=next_dy,
@@ -335,37 +316,30 @@ class StickSlipModel:
         self.evaluations = 0
         self.failed_paths = 0
         self._paths: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
-        self._stuck: dict[tuple, np.ndarray] = {}
-
-    def _stuck_values(self, k: int, gamma: float, angle: float) -> np.ndarray:
-        """Stuck (μ = ∞) Q/P along sample k's path, plus its termination step if any."""
-        from physval_data.reference.stuck_elastica import stuck_curve
-
-        key = (k, round(gamma, 13), round(angle, 13))
-        if key not in self._stuck:
-            self.evaluations += 1
-            dy = self.data.path_dy[k]
-            if self.data.slid[k]:
-                dy = np.append(dy, self.data.next_dy[k])
-            self._stuck[key] = stuck_curve(gamma, angle, dy, degree=self.degree).Q_over_P
-        return self._stuck[key]
+        self._stuck: dict[tuple, tuple[np.ndarray, float]] = {}
 
     PROBE = (1e-4, 3e-4, 1e-3, 2e-3, 4e-3, 7e-3)
     """Δy/L just after first contact where the stuck |Q/P| is probed (below the first
     reading, where a strip may start to slide unseen). [-]"""
 
-    def _probe(self, k: int, gamma: float, angle: float) -> float:
-        """Largest stuck |Q/P| between first contact and sample k's first reading."""
+    def _stuck_values(self, k: int, gamma: float, angle: float) -> tuple[np.ndarray, float]:
+        """Stuck (μ = ∞) Q/P along sample k's path (plus its termination step if any), and
+        the largest stuck |Q/P| between first contact and its first reading: one solve."""
         from physval_data.reference.stuck_elastica import stuck_curve
 
-        key = ("probe", k, round(gamma, 13), round(angle, 13))
+        key = (k, round(gamma, 13), round(angle, 13))
         if key not in self._stuck:
-            first = float(np.min(self.data.path_dy[k])) if len(self.data.path_dy[k]) else 0.0
+            self.evaluations += 1
+            path = self.data.path_dy[k]
+            first = float(np.min(path)) if len(path) else 0.0
             probe = np.array([d for d in self.PROBE if d < first])
-            self._stuck[key] = (np.abs(stuck_curve(gamma, angle, probe,
-                                                   degree=self.degree).Q_over_P)
-                                if probe.size else np.zeros(1))
-        return float(np.max(self._stuck[key], initial=0.0))
+            dy = np.concatenate([probe, path])
+            if self.data.slid[k]:
+                dy = np.append(dy, self.data.next_dy[k])
+            values = stuck_curve(gamma, angle, dy, degree=self.degree).Q_over_P
+            self._stuck[key] = (values[probe.size:],
+                                float(np.max(np.abs(values[:probe.size]), initial=0.0)))
+        return self._stuck[key]
 
     def sample(self, k: int, eta: float, mu: float, offset: float
                ) -> tuple[np.ndarray, float]:
@@ -397,13 +371,13 @@ class StickSlipModel:
         key = (k, round(gamma, 13), round(angle, 13), round(float(mu), 13))
         if key in self._paths:
             return self._paths[key]
-        stuck = self._stuck_values(k, gamma, angle)
+        stuck, before_first = self._stuck_values(k, gamma, angle)
         n = len(self.data.path_dy[k])
         termination = float(abs(stuck[-1])) if self.data.slid[k] else np.nan
         # The friction limit can be reached before the first reading (the stuck |Q/P| is
         # largest just after first contact) and the strip then slides on: the stuck branch is
         # probed there too before the full path is skipped.
-        if max(np.max(np.abs(stuck[:n]), initial=0.0), self._probe(k, gamma, angle)) <= mu:
+        if max(np.max(np.abs(stuck[:n]), initial=0.0), before_first) <= mu:
             values = stuck[:n].copy()
         else:
             self.evaluations += 1
@@ -426,7 +400,7 @@ class StickSlipModel:
         out, term = [], np.full(len(self.data.samples), np.nan)
         for k in range(len(self.data.samples)):
             values, term[k] = self.sample(k, float(eta[k]), mu, offset)
-            out.append(values[self.data.used[k]])
+            out.append(values)
         return np.concatenate(out), term
 
 
