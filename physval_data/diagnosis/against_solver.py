@@ -265,7 +265,6 @@ def diagnose_against_solver(measured: xr.Dataset, solver_name: str,
 def _against_cantilever_solver(measured: xr.Dataset, solver_name: str,
                                variant: dict[str, Any] | None):
     from physval_data.diagnosis.effects import data_from_measured
-    from physval_data.diagnosis.fit import predict
     from physval_data.diagnosis.report import diagnose_data
 
     simulated, variant = solver_output(measured, solver_name, variant)
@@ -295,19 +294,18 @@ def _against_cantilever_solver(measured: xr.Dataset, solver_name: str,
             kept = list(dict.fromkeys(measured["sample_id"].to_numpy().astype(str)))
             measured = measured.sel(sample=kept)
     data = data_from_measured(measured)
-    keep = _kept_points(measured, data)
+    keep = data.points
     solver_y = np.column_stack([simulated["H_over_L"].to_numpy()[keep],
                                 simulated["W_over_L"].to_numpy()[keep]]).astype(float)
     unum = np.column_stack([
         simulated[f"{name}_unum"].to_numpy()[keep].astype(float)
         if f"{name}_unum" in simulated else np.zeros(int(keep.sum()))
         for name in ("H_over_L", "W_over_L")])
-    reference = predict(data, np.zeros(len(data.samples)), None, 0.0)
     discrepancy = SolverGammaMap(data.sample_index, data.gamma, data.rest_curvature, solver_y)
     if not discrepancy.matched.all():
         notes.append(f"{int((~discrepancy.matched).sum())} solver values outside the "
                      "reference's range: their discrepancy is held at the nominal point's")
-    rms = float(np.sqrt(np.mean((solver_y - reference) ** 2)))
+    rms = float(np.sqrt(np.mean(discrepancy.constant**2)))  # at the nominal Γ
     data = dataclasses.replace(
         data, y_sd=np.hypot(data.y_sd, unum), model_offset=discrepancy,
         notes=[*data.notes, *notes,
@@ -317,18 +315,6 @@ def _against_cantilever_solver(measured: xr.Dataset, solver_name: str,
                f"reference at a mapped Γ, interpolated per sample in ln Γ; RMS {rms:.3g} in "
                f"H/L, W/L at the nominal Γ), its u_num added to the reading sds"])
     return diagnose_data(data)
-
-
-def _kept_points(measured: xr.Dataset, data) -> np.ndarray:
-    """The points :func:`data_from_measured` keeps (finite H, W, L, Γ)."""
-    y = np.column_stack([measured["H_over_L"].to_numpy(), measured["W_over_L"].to_numpy()])
-    gamma = measured["gamma"].to_numpy().astype(float)
-    length = measured["length"].to_numpy().astype(float)
-    keep = (np.isfinite(y).all(axis=1) & np.isfinite(gamma) & (gamma >= 0)
-            & np.isfinite(length) & (length > 0))
-    if int(keep.sum()) != data.n_points:  # pragma: no cover - guards a change of the reader
-        raise PhysvalError("internal: measured points and diagnosis data disagree")
-    return keep
 
 
 def _against_lateral_solver(measured: xr.Dataset, solver_name: str,

@@ -78,6 +78,9 @@ class CantileverData:
         ``"measured"`` or ``"simulated"``.
     notes : list of str
         Remarks on how the data were read (fallbacks taken).
+    points : numpy.ndarray or None
+        Index, into the dataset's ``point`` dimension, of each point kept (those with finite
+        H, W, L and Γ). [-]
     model_offset : callable or None
         Added to the reference's H/L and W/L at every evaluation: called with the Γ each
         point is solved at (shape (m N,), m stacked parameter sets) it returns shape
@@ -98,6 +101,7 @@ class CantileverData:
     width_label: tuple[str, ...]
     kind: str = "measured"
     notes: list[str] = field(default_factory=list)
+    points: np.ndarray | None = None
     model_offset: Callable[[np.ndarray], np.ndarray] | None = None
 
     @property
@@ -415,6 +419,7 @@ def data_from_measured(measured: xr.Dataset) -> CantileverData:
         rest_curvature=np.nan_to_num(rest)[keep], y=y[keep], y_sd=y_sd[keep],
         rel_length_sd=rel_length_sd[keep], eta_sd=eta_sd,
         rigidity_per_width=rigidity, width_label=tuple(labels), kind="measured", notes=notes,
+        points=np.flatnonzero(keep),
     )
 
 
