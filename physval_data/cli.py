@@ -285,6 +285,13 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
             result = diagnose(measured)
     except ValueError as exc:  # unusable readings (no sds, no finite points): one line
         raise PhysvalError(f"cannot diagnose {args.campaign}: {exc}") from exc
+    if args.suggest:
+        if not hasattr(result, "suggested_measurements"):
+            raise PhysvalError(f"--suggest proposes cantilever lengths; not available for "
+                               f"{protocol}")
+        from physval_data.diagnosis.suggest import suggest_measurements
+
+        result.suggested_measurements = suggest_measurements(result)
     if args.plot:
         result.plot(Path(args.plot))
     print(result.to_json() if args.json else result.format())
@@ -444,6 +451,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="variant parameters of --solver")
     p.add_argument("--json", action="store_true")
     p.add_argument("--plot", help="before/after figure (PNG path)")
+    p.add_argument("--suggest", action="store_true",
+                   help="propose the next readings that best separate rival explanations "
+                        "(cantilever; when the answer is degenerate or unexplained)")
     p.set_defaults(func=cmd_diagnose)
 
     p = sub.add_parser("benchmark-diagnosis", help="blinded benchmark of the diagnosis")

@@ -44,7 +44,7 @@ def test_blinded_synth_and_diagnose_json_contract(tmp_path, capsys):
     assert set(out) >= {"protocol", "mismatch", "effect", "parameters", "located",
                         "fit_before", "fit_after", "candidates"}
     assert isinstance(out["mismatch"], bool)
-    assert set(out["fit_before"]) == {"chi2_per_dof"}
+    assert set(out["fit_before"]) == {"chi2_per_dof", "p_value", "adequate"}
     for name, parameter in out["parameters"].items():
         assert set(parameter) == {"value", "sd", "units"}, name
     assert out["candidates"][0]["delta_bic"] >= out["candidates"][-1]["delta_bic"]

@@ -31,7 +31,7 @@ def _diagnose_case(tmp_path, seed, effect, signal=None):
 
 @pytest.mark.parametrize("effect", list(CANTILEVER_EFFECTS))
 def test_each_effect_is_recovered_with_its_parameter(tmp_path, effect):
-    seed = 12 if effect == "clamp_angle" else 11  # designs where the effect can be large
+    seed = {"clamp_angle": 12, "frame_tilt": 15}.get(effect, 11)  # designs where it is large
     diagnosis, truth = _diagnose_case(tmp_path, seed, effect, signal=200.0)
     assert truth["expected_delta_chi2"] > 40  # clearly detectable even after the 3 sd cap
     assert diagnosis.mismatch
@@ -109,11 +109,17 @@ def test_json_contract(tmp_path):
         assert loc["variable"] in ("H_over_L", "W_over_L", "rigidity_nuisance")
         assert loc["from"] <= loc["to"]
     for key in ("fit_before", "fit_after"):
-        assert set(out[key]) == {"chi2_per_dof"} and isinstance(out[key]["chi2_per_dof"], float)
+        assert set(out[key]) == {"chi2_per_dof", "p_value", "adequate"}
+        assert isinstance(out[key]["chi2_per_dof"], float)
+        assert 0.0 <= out[key]["p_value"] <= 1.0 and isinstance(out[key]["adequate"], bool)
+        assert out[key]["adequate"] == (out[key]["p_value"] >= 0.01)
     deltas = [c["delta_bic"] for c in out["candidates"]]
     assert deltas == sorted(deltas, reverse=True)
     assert out["candidates"][0]["effect"] == out["effect"]
-    assert {c["effect"] for c in out["candidates"]} == {"none", *CANTILEVER_EFFECTS}
+    singles = {c["effect"] for c in out["candidates"] if "+" not in c["effect"]}
+    assert singles == {"none", *CANTILEVER_EFFECTS}
+    for c in out["candidates"]:
+        assert c["partial"] == (not c["adequate"])
     extended = json.loads(diagnosis.to_json(extras=True))
     assert {"degenerate_with", "criterion", "notes"} <= set(extended)
 

@@ -94,7 +94,9 @@ def test_json_contract(hidden_friction):
     for entry in payload["located"]:
         assert {"sample", "variable", "from", "to"} <= set(entry)
         assert entry["variable"] == VARIABLE
-    assert set(payload["fit_before"]) == {"chi2_per_dof"} == set(payload["fit_after"])
+    assert (set(payload["fit_before"]) == {"chi2_per_dof", "p_value", "adequate"}
+            == set(payload["fit_after"]))
+    assert payload["fit_after"]["adequate"] is True  # the hidden μ explains the data
     extras = json.loads(result.to_json(extras=True))
     assert extras["degenerate_with"] == []
     assert "friction_coefficient" in extras["nuisances"]["none"]

@@ -86,6 +86,11 @@ from scipy.special import log_ndtr, ndtr
 
 from physval_data.diagnosis.contract import ContractJson, NamedEffect, contract
 from physval_data.diagnosis.fit import FitResult
+from physval_data.diagnosis.selection import (
+    Adequacy,
+    bootstrap_adequacy,
+    settle_open_world,
+)
 from physval_data.errors import ConvergenceError
 
 if TYPE_CHECKING:
@@ -135,17 +140,22 @@ BEND_TWIST_EFFECTS: dict[str, NamedEffect] = {
         "intrinsic_torsion", "1/m",
         "natural torsion tau0 common to the campaign's rods (replacing the stated torsion the "
         "reference ignores); positive for a right-handed helix, but only |tau0| is fitted",
-        TORSION_BOUNDS, 0.0, TORSION_NOTE),
+        TORSION_BOUNDS, 0.0, TORSION_NOTE, protocols=("bend_twist",), order=0),
     "natural_curvature_scale": NamedEffect(
         "natural_curvature_scale", "1",
         "campaign-wide factor on the stated natural curvatures (kappa = c kappa_stated)",
-        CURVATURE_BOUNDS, 1.0),
+        CURVATURE_BOUNDS, 1.0, protocols=("bend_twist",), order=1),
     "rigidity_scale": NamedEffect(
         "rigidity_scale", "1",
         "campaign-wide factor on the bending rigidity B (l_g and kappa l_g scale as B^(1/3))",
-        RIGIDITY_BOUNDS, 1.0),
+        RIGIDITY_BOUNDS, 1.0, protocols=("bend_twist",), order=2),
 }
 """The bend-twist catalogue, by name."""
+
+INTRINSIC_TORSION = BEND_TWIST_EFFECTS["intrinsic_torsion"]
+NATURAL_CURVATURE_SCALE = BEND_TWIST_EFFECTS["natural_curvature_scale"]
+RIGIDITY_SCALE = BEND_TWIST_EFFECTS["rigidity_scale"]
+# the three above are registered in the ``physval.effects`` entry-point group
 
 
 @dataclass(frozen=True)
@@ -611,6 +621,10 @@ class BendTwistDiagnosis(ContractJson):
     notes: list[str] = field(default_factory=list)
     criterion: str = ""
 
+    adequacy_before: Adequacy | None = None
+    adequacy_after: Adequacy | None = None
+    candidate_adequacy: dict[str, Adequacy] = field(default_factory=dict)
+
     def to_dict(self, extras: bool = False) -> dict:
         """The JSON contract as a dict (``extras`` adds degeneracy, criterion, notes, timing,
         transitions)."""
@@ -726,10 +740,41 @@ def diagnose_bend_twist(measured: xr.Dataset, solver=None, variant: dict | None 
     if data.n_points < 4 or len(data.samples) == 1:
         notes.append("few observations: a bracket per sample at most; the reference is tested "
                      "only against its material band")
-    return BendTwistDiagnosis(
+    adequacy = {name: deviance_adequacy(data, fits[name]) for name in ("none", effect)}
+    result = BendTwistDiagnosis(
         protocol="bend_twist", mismatch=bool(mismatch), effect=effect, parameters=parameters,
         located=locate_bend_twist(data, tables, none), fit_before=none,
         fit_after=fits[effect], fits=fits, transitions=transitions, predicted=predicted,
         candidates=candidates, profiles=profiles, data=data, tables=tables,
         seconds=time.perf_counter() - start, degenerate_with=degenerate, notes=notes,
-        criterion=CRITERION)
+        criterion=CRITERION, candidate_adequacy=adequacy)
+    return settle_open_world(result, adequacy["none"], adequacy[effect])
+
+
+def deviance_adequacy(data: BendTwistData, fit: FitResult, replicates: int = 400) -> Adequacy:
+    """Goodness of fit of binary observations: a parametric bootstrap of the deviance.
+
+    Replicate shapes are drawn from the fitted probabilities ``P(3D)`` and scored by the same
+    fitted model without refitting, so the replicate deviances are, if anything, too large
+    and the test errs toward "adequate" (a refit would only lower them).
+
+    Parameters
+    ----------
+    data : BendTwistData
+        The observations.
+    fit : FitResult
+        A fitted candidate (``model`` holds P(3D) per observation, ``chi2_data`` the deviance).
+    replicates : int
+        Bootstrap replicates. [-]
+
+    Returns
+    -------
+    Adequacy
+    """
+    p3d = np.clip(np.asarray(fit.model, dtype=float), 1e-300, 1 - 1e-16)
+
+    def draw(rng: np.random.Generator) -> float:
+        shapes = rng.random(p3d.size) < p3d
+        return float(-2.0 * np.sum(np.where(shapes, np.log(p3d), np.log1p(-p3d))))
+
+    return bootstrap_adequacy(float(fit.chi2_data), draw, replicates)

@@ -28,8 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from physval_data.diagnosis.effects import CANTILEVER_EFFECTS, CantileverData
-from physval_data.diagnosis.fit import fit_candidate, whitener
-from physval_data.reference.elastica import solve_cantilever
+from physval_data.diagnosis.fit import fit_candidate, predict, whitener
 from physval_data.synth import CANTILEVER_SAMPLES, SyntheticStrip
 from physval_data.units import STANDARD_GRAVITY
 
@@ -89,7 +88,8 @@ def _vary(strip: SyntheticStrip, rng: np.random.Generator) -> SyntheticStrip:
         strip.gamma_range)
 
 
-def _mechanics(strip: SyntheticStrip, size, density, modulus, nu) -> tuple[float, float, float]:
+def strip_mechanics(strip: SyntheticStrip, size, density, modulus,
+                    nu) -> tuple[float, float, float]:
     """Bending rigidity B [N m²], mass per length [kg/m], B per width (diameter) [N m]."""
     if strip.cross_section == "circle":
         (d,) = size
@@ -100,7 +100,7 @@ def _mechanics(strip: SyntheticStrip, size, density, modulus, nu) -> tuple[float
     return plate * w, density * h * w, plate
 
 
-def _design(rng: np.random.Generator) -> list[DesignSample]:
+def draw_design(rng: np.random.Generator) -> list[DesignSample]:
     count = int(rng.integers(2, 5))
     chosen = rng.choice(len(CANTILEVER_SAMPLES), size=count, replace=False)
     samples = []
@@ -110,29 +110,37 @@ def _design(rng: np.random.Generator) -> list[DesignSample]:
         width = float(rng.uniform(min(np.log(10.0), hi - lo), hi - lo))
         start = float(rng.uniform(lo, hi - width))
         targets = np.exp(np.linspace(start, start + width, int(rng.integers(6, 15))))
-        bending, weight, _ = _mechanics(strip, strip.size, strip.density, strip.young_modulus,
-                                        strip.poisson_ratio)
+        bending, weight, _ = strip_mechanics(strip, strip.size, strip.density,
+                                             strip.young_modulus, strip.poisson_ratio)
         lengths = np.unique(np.round((targets * bending / (weight * STANDARD_GRAVITY)) ** (1 / 3),
                                      3))
         samples.append(DesignSample(strip, lengths[lengths > 0]))
     return samples
 
 
-def _response(effect: str, value: float, gamma, length, rigidity_per_width):
-    """Reference H/L, W/L over the given lengths with the effect at its physical value."""
-    kwargs = {"gamma": gamma}
-    if effect == "natural_curvature":
-        kwargs["rest_curvature"] = value * length
-    elif effect == "clamp_angle":
-        kwargs["clamp_angle"] = value
-    elif effect == "clamp_compliance":
-        kwargs["compliance"] = rigidity_per_width / (value * length)
-    elif effect == "rigidity_scale":
-        kwargs["gamma"] = gamma / value
-    elif effect == "length_offset":
-        kwargs["length_offset"] = value / length
-    solution = solve_cantilever(**kwargs)
-    return solution.H_over_L, solution.W_over_L
+def _response(effect: str, value: float, gamma, length, rigidity_per_width,
+              linear_density=np.nan):
+    """Reference H/L, W/L over the given lengths with the effect at its physical value.
+
+    The effect enters through its own ``apply`` (:func:`~physval_data.diagnosis.fit.predict`),
+    the same physics the fit uses: this generator tests identifiability, not robustness (for
+    that, :mod:`physval_data.diagnosis.bvp_generator` makes data with another code).
+    """
+    length = np.atleast_1d(np.asarray(length, dtype=float))
+    gamma = np.broadcast_to(np.asarray(gamma, dtype=float), length.shape)
+    n = length.size
+    single = CantileverData(
+        samples=("s",), sample_index=np.zeros(n, dtype=int), length=length, gamma=gamma,
+        rest_curvature=np.zeros(n), y=np.zeros((n, 2)), y_sd=np.ones((n, 2)),
+        rel_length_sd=np.zeros(n), eta_sd=np.zeros(1),
+        rigidity_per_width=np.atleast_1d(np.asarray(rigidity_per_width, float))[:1],
+        width_label=("width",), linear_density=np.array([float(linear_density)]))
+    spec = CANTILEVER_EFFECTS.get(effect)
+    if spec is None:
+        out = predict(single, np.zeros(1), None, 0.0)
+    else:
+        out = predict(single, np.zeros(1), spec, spec.from_physical(value))
+    return out[:, 0], out[:, 1]
 
 
 def design_data(samples: list[DesignSample], reading_sd: float, length_sd: float,
@@ -154,10 +162,12 @@ def design_data(samples: list[DesignSample], reading_sd: float, length_sd: float
     -------
     CantileverData
     """
-    gamma, length, index, per_width, eta_sd = [], [], [], [], []
+    gamma, length, index, per_width, eta_sd, density = [], [], [], [], [], []
     for k, sample in enumerate(samples):
         s = sample.strip
-        bending, weight, bw = _mechanics(s, s.size, s.density, s.young_modulus, s.poisson_ratio)
+        bending, weight, bw = strip_mechanics(s, s.size, s.density, s.young_modulus,
+                                              s.poisson_ratio)
+        density.append(weight)
         gamma.append(weight * STANDARD_GRAVITY * sample.lengths**3 / bending)
         length.append(sample.lengths)
         index.append(np.full(sample.lengths.size, k))
@@ -171,17 +181,19 @@ def design_data(samples: list[DesignSample], reading_sd: float, length_sd: float
         eta_sd.append(float(np.sqrt(np.sum(np.square(rel)))))
     g, L, idx = np.concatenate(gamma), np.concatenate(length), np.concatenate(index)
     bw = np.array(per_width)
-    if value is None:
-        h_l, w_l = _response("none", 0.0, g, L, bw[idx])
-    else:
-        h_l, w_l = _response(effect, value, g, L, bw[idx])
+    h_l, w_l = np.empty_like(L), np.empty_like(L)
+    for k in range(len(samples)):
+        mine = idx == k
+        h_l[mine], w_l[mine] = _response("none" if value is None else effect,
+                                         0.0 if value is None else value, g[mine], L[mine],
+                                         bw[k], density[k])
     return CantileverData(
         samples=tuple(s.strip.sample_id for s in samples), sample_index=idx, length=L, gamma=g,
         rest_curvature=np.zeros_like(L), y=np.column_stack([h_l, w_l]),
         y_sd=np.column_stack([reading_sd / L, reading_sd / L]), rel_length_sd=length_sd / L,
         eta_sd=np.array(eta_sd), rigidity_per_width=bw,
         width_label=tuple("diameter" if s.strip.cross_section == "circle" else "width"
-                          for s in samples))
+                          for s in samples), linear_density=np.array(density))
 
 
 def _signal(samples, reading_sd, length_sd, effect, value) -> tuple[float, float]:
@@ -200,7 +212,7 @@ def _size_effect(samples, reading_sd, length_sd, effect: str, rng: np.random.Gen
     target = float(np.exp(rng.uniform(*np.log(_TARGET_RANGE))))
     if signal is not None:
         target = float(signal)
-    if effect == "clamp_compliance":  # ψ = 1/k ≥ 0 only
+    if lo >= 0:  # one-sided effects (ψ = 1/k ≥ 0, a mass ≥ 0)
         internal = 1e-2 * hi
     else:
         internal = (1.0 if rng.random() < 0.5 else -1.0) * spec.scale
@@ -240,7 +252,7 @@ def draw_case(seed: int, hidden_effect: str = "random",
         hidden_effect = HIDDEN_EFFECTS[int(rng.integers(len(HIDDEN_EFFECTS)))]
     if hidden_effect not in HIDDEN_EFFECTS:
         raise ValueError(f"hidden_effect must be 'random' or one of {', '.join(HIDDEN_EFFECTS)}")
-    samples = _design(rng)
+    samples = draw_design(rng)
     reading_sd = float(f"{rng.uniform(0.5e-3, 2e-3):.2g}")
     length_sd = float(f"{rng.uniform(0.2e-3, 1e-3):.2g}")
     if hidden_effect == "none":
@@ -249,7 +261,18 @@ def draw_case(seed: int, hidden_effect: str = "random",
     else:
         value, chi2, zmax, target = _size_effect(samples, reading_sd, length_sd,
                                                  hidden_effect, rng, signal)
-    files = _campaign_files(samples, reading_sd, length_sd, hidden_effect, value, seed, rng)
+    def respond(strip, size, density, modulus, nu, true_length):
+        bending, weight, per_width = strip_mechanics(strip, size, density, modulus, nu)
+        gamma = weight * STANDARD_GRAVITY * true_length**3 / bending
+        h_l, w_l = _response(hidden_effect, 0.0 if value is None else value, gamma,
+                             true_length, per_width, weight)
+        return h_l * true_length, w_l * true_length
+
+    files = campaign_files(
+        samples, reading_sd, length_sd, respond, seed, rng,
+        f"{GENERATOR}: elastica at true material values drawn within the stated sds, "
+        "Gaussian length and reading noise, possibly one concealed effect",
+        f"Blinded cantilever case (seed {seed})")
     spec = CANTILEVER_EFFECTS.get(hidden_effect)
     truth = {
         "effect": hidden_effect,
@@ -268,8 +291,32 @@ def draw_case(seed: int, hidden_effect: str = "random",
     return BlindedCase(files, truth)
 
 
-def _campaign_files(samples: list[DesignSample], reading_sd: float, length_sd: float, effect: str,
-                    value: float | None, seed: int, rng: np.random.Generator) -> dict[str, str]:
+def campaign_files(samples: list[DesignSample], reading_sd: float, length_sd: float,
+                   respond, seed: int, rng: np.random.Generator, generator: str,
+                   title: str) -> dict[str, str]:
+    """The three files of a campaign whose true readings come from ``respond``.
+
+    Parameters
+    ----------
+    samples : list of DesignSample
+        Stated samples and lengths.
+    reading_sd, length_sd : float
+        Stated (and applied) sds of the H, W readings and of the lengths. [m]
+    respond : callable
+        ``respond(strip, size, density, modulus, nu, true_length) -> (H, W)`` in metres: the
+        noise-free readings at the sample's true values (drawn here within the stated sds).
+    seed : int
+        Recorded in ``campaign.toml``.
+    rng : numpy.random.Generator
+        Draws the true values and the noise.
+    generator, title : str
+        Recorded in ``campaign.toml``.
+
+    Returns
+    -------
+    dict
+        File name -> text.
+    """
     sample_lines = ["sample_id,material,cross_section,thickness [mm],width [mm],diameter [mm],"
                     "density [kg/m^3],young_modulus [GPa],poisson_ratio,thickness_sd [mm],"
                     "width_sd [mm],diameter_sd [mm],density_sd [kg/m^3],young_modulus_sd [GPa],"
@@ -281,14 +328,11 @@ def _campaign_files(samples: list[DesignSample], reading_sd: float, length_sd: f
         density = s.density + s.density_sd * rng.standard_normal()
         modulus = s.young_modulus + s.young_modulus_sd * rng.standard_normal()
         nu = s.poisson_ratio + s.poisson_ratio_sd * rng.standard_normal()
-        bending, weight, per_width = _mechanics(s, size, density, modulus, nu)
         stated = sample.lengths
         true_length = stated + length_sd * rng.standard_normal(stated.size)
-        gamma = weight * STANDARD_GRAVITY * true_length**3 / bending
-        h_l, w_l = _response(effect, 0.0 if value is None else value, gamma, true_length,
-                             per_width)
-        H = h_l * true_length + reading_sd * rng.standard_normal(stated.size)
-        W = w_l * true_length + reading_sd * rng.standard_normal(stated.size)
+        h_true, w_true = respond(s, size, density, modulus, nu, true_length)
+        H = h_true + reading_sd * rng.standard_normal(stated.size)
+        W = w_true + reading_sd * rng.standard_normal(stated.size)
         rows += [f"{s.sample_id},{L * 100:.1f},{h * 100:.3f},{w * 100:.3f}"
                  for L, h, w in zip(stated, H, W, strict=True)]
         mm = lambda v: f"{v * 1e3:.4g}"  # noqa: E731
@@ -303,10 +347,9 @@ def _campaign_files(samples: list[DesignSample], reading_sd: float, length_sd: f
             f"{s.young_modulus_sd / 1e9:.6g},{s.poisson_ratio_sd:g}")
     toml = (
         'protocol = "cantilever"\n'
-        f'title = "Blinded cantilever case (seed {seed})"\n'
+        f'title = "{title}"\n'
         "synthetic = true\n"
-        f'generator = "{GENERATOR}: elastica at true material values drawn within the stated '
-        'sds, Gaussian length and reading noise, possibly one concealed effect"\n'
+        f'generator = "{generator}"\n'
         f"seed = {seed}\n\n[uncertainty]\n"
         f'length = "{length_sd * 1e3:g} mm"\nH = "{reading_sd * 1e3:g} mm"\n'
         f'W = "{reading_sd * 1e3:g} mm"\n'

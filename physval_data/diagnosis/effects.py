@@ -14,11 +14,27 @@ effect                 reported [units]     internal coordinate, model change
                                             circular rods)
 ``rigidity_scale``     s [-]                ln s; Γ → Γ / s (B_true = s B_nominal)
 ``length_offset``      ΔL [m]               ΔL; δ = ΔL / L, W still read from the clamp edge
+``tip_mass``           m [kg]               m; a weight m g at the free end (a tracking marker,
+                                            a clip): tip load m / (λ L), λ the mass per length
+``frame_tilt``         φ [rad]              φ; the reading frame (camera, ruler) is rotated by φ
+                                            from gravity: H' = H cos φ + W sin φ,
+                                            W' = W cos φ − H sin φ (positive: the end reads low)
+``height_offset``      δH [m]               δH; H is read from a datum δH above the clamped
+                                            mid-plane (the top of the clamp jaw): H' = H + δH
 =====================  ===================  ====================================================
 
+The last three are how these experiments go wrong in a lab beyond the clamp: a marker glued to
+the tip to track it, a camera or ruler not plumb, and H read from the jaw's face rather than
+from the strip. The first is mechanics (it enters the elastica's shear); the other two are
+the observation model (they act on the computed H/L and W/L).
+
 All effects are shared by every sample of a campaign (one clamp, one sheet, one stated modulus
-scale). New effects (other protocols: ``imperfection``, ``intrinsic_torsion``,
-``friction_coefficient``) are added as further entries of a protocol's catalogue.
+scale, one marker type, one camera). Several effects can be switched on together (a
+combination): each keeps its own parameter, and their ``apply`` functions compose.
+
+The catalogue is pluggable: :mod:`physval_data.diagnosis.catalogue` loads every effect of the
+entry-point group ``physval.effects`` (physval's own are registered there too), so an
+:class:`Effect` defined in another package takes part in the diagnosis like a built-in one.
 
 The data model, :class:`CantileverData`, is what the fit sees: per point the observed H/L and
 W/L with reading sds, the length sd, the nominal Γ, and per sample the prior sd of a free log-Γ
@@ -27,11 +43,13 @@ factor (the material nuisance) and the bending rigidity per unit width.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import xarray as xr
+
+from physval_data.diagnosis.contract import PhysicalEffect
 
 __all__ = [
     "CANTILEVER_EFFECTS",
@@ -42,6 +60,7 @@ __all__ = [
     "data_from_measured",
     "data_from_simulated",
     "model_inputs",
+    "observe",
 ]
 
 
@@ -81,6 +100,9 @@ class CantileverData:
     points : numpy.ndarray or None
         Index, into the dataset's ``point`` dimension, of each point kept (those with finite
         H, W, L and Γ). [-]
+    linear_density : numpy.ndarray or None
+        Nominal mass per length of each sample (NaN or None when unknown; needed only by
+        ``tip_mass``). [kg/m]
     model_offset : callable or None
         Added to the reference's H/L and W/L at every evaluation: called with the Γ each
         point is solved at (shape (m N,), m stacked parameter sets) it returns shape
@@ -103,6 +125,7 @@ class CantileverData:
     notes: list[str] = field(default_factory=list)
     points: np.ndarray | None = None
     model_offset: Callable[[np.ndarray], np.ndarray] | None = None
+    linear_density: np.ndarray | None = None
 
     @property
     def n_points(self) -> int:
@@ -111,7 +134,7 @@ class CantileverData:
 
 
 @dataclass(frozen=True)
-class Effect:
+class Effect(PhysicalEffect):
     """One named physical effect: a one-parameter extension of the reference model.
 
     Attributes
@@ -139,8 +162,14 @@ class Effect:
         What the fit cannot tell apart, printed with the diagnosis.
     apply : callable
         ``apply(data, inputs, value, eta_per_point)`` switches the effect on in the solver
-        inputs of :func:`model_inputs` (a dict of per-point arrays, modified in place). A new
+        inputs of :func:`model_inputs` (a dict of per-point arrays, modified in place: the
+        arguments of :func:`~physval_data.reference.elastica.solve_cantilever` plus the
+        observation terms ``frame_tilt`` [rad] and ``height_offset`` [-, over L]). A new
         entry of a catalogue is a new :class:`Effect` with its own ``apply``.
+    protocols : tuple of str
+        ``("cantilever",)``.
+    order : int
+        Rank in the catalogue (combinations are named in this order).
     """
 
     name: str
@@ -154,6 +183,8 @@ class Effect:
     start: float | Callable[[CantileverData], float] = 0.0
     note: str = ""
     apply: Callable[[CantileverData, dict, float, np.ndarray], None] | None = None
+    protocols: tuple[str, ...] = ("cantilever",)
+    order: int = 1000
 
     def start_value(self, data: CantileverData) -> float:
         """Starting internal value for this campaign."""
@@ -222,14 +253,43 @@ def _apply_length(data: CantileverData, inputs: dict, value: float, e: np.ndarra
     inputs["length_offset"] = inputs["length_offset"] + value / data.length
 
 
+def _tip_mass_bounds(data: CantileverData) -> tuple[float, float]:
+    # Prior: a marker or clip of at most 10 g, and at most the weight of the lightest sample.
+    density = data.linear_density
+    if density is None or not np.all(np.isfinite(density)):
+        return 0.0, 0.0
+    lightest = float(np.min(density[data.sample_index] * data.length))
+    return 0.0, min(0.010, lightest)
+
+
+def _apply_tip_mass(data: CantileverData, inputs: dict, value: float, e: np.ndarray) -> None:
+    strip_mass = data.linear_density[data.sample_index] * data.length
+    inputs["tip_load"] = inputs["tip_load"] + max(value, 0.0) / strip_mass
+
+
+def _apply_frame_tilt(data: CantileverData, inputs: dict, value: float, e: np.ndarray) -> None:
+    inputs["frame_tilt"] = inputs["frame_tilt"] + value
+
+
+def _height_bounds(data: CantileverData) -> tuple[float, float]:
+    # Prior: a datum within ±5 mm of the mid-plane (a clamp jaw is a few mm thick).
+    limit = min(0.005, 0.3 * float(np.min(data.length)))
+    return -limit, limit
+
+
+def _apply_height_offset(data: CantileverData, inputs: dict, value: float,
+                         e: np.ndarray) -> None:
+    inputs["height_offset"] = inputs["height_offset"] + value / data.length
+
+
 def _apply_relative_length(data: CantileverData, inputs: dict, value: float,
                            e: np.ndarray) -> None:
     inputs["length_offset"] = inputs["length_offset"] + value
 
 
 CANTILEVER_EFFECTS: dict[str, Effect] = {
-    effect.name: effect
-    for effect in (
+    effect.name: replace(effect, order=rank)
+    for rank, effect in enumerate((
         Effect(
             "natural_curvature", "1/m",
             "uniform rest curvature shared by the samples; positive curls the free end upward",
@@ -271,9 +331,45 @@ CANTILEVER_EFFECTS: dict[str, Effect] = {
             note="a lip lengthens every sample by the same ΔL: on one length it mimics a "
                  "rigidity change",
         ),
-    )
+        Effect(
+            "tip_mass", "kg",
+            "a mass at the free end of every sample (a tracking marker, a clip), the same "
+            "for each; ≥ 0", (0.0, 0.010), 1e-4, _tip_mass_bounds, _identity, float,
+            apply=_apply_tip_mass,
+            note="a tip mass weighs most on short, light samples; on a single sample it can "
+                 "mimic a lower rigidity",
+        ),
+        Effect(
+            "frame_tilt", "rad",
+            "rotation of the reading frame (camera, ruler) from the vertical of gravity; "
+            "positive makes the free end read lower (H' = H cos φ + W sin φ)",
+            (-0.1, 0.1), 0.005, lambda data: (-0.1, 0.1), _identity, float,
+            apply=_apply_frame_tilt,
+            note="a tilted frame moves H by about φ W and W by about −φ H: at small Γ it mimics "
+                 "a clamp angle, at large Γ it shifts W instead",
+        ),
+        Effect(
+            "height_offset", "m",
+            "H read from a datum δH above the strip's mid-plane at the clamp (the top of the "
+            "jaw, a ruler's zero); positive adds to every H",
+            (-0.005, 0.005), 1e-4, _height_bounds, _identity, float,
+            apply=_apply_height_offset,
+            note="a datum offset adds the same δH to every reading: its weight on H/L falls as "
+                 "1/L, unlike a clamp angle",
+        ),
+    ))
 }
 """The cantilever catalogue, by name."""
+
+NATURAL_CURVATURE = CANTILEVER_EFFECTS["natural_curvature"]
+CLAMP_ANGLE = CANTILEVER_EFFECTS["clamp_angle"]
+CLAMP_COMPLIANCE = CANTILEVER_EFFECTS["clamp_compliance"]
+RIGIDITY_SCALE = CANTILEVER_EFFECTS["rigidity_scale"]
+LENGTH_OFFSET = CANTILEVER_EFFECTS["length_offset"]
+TIP_MASS = CANTILEVER_EFFECTS["tip_mass"]
+FRAME_TILT = CANTILEVER_EFFECTS["frame_tilt"]
+HEIGHT_OFFSET = CANTILEVER_EFFECTS["height_offset"]
+# the eight above are registered in the ``physval.effects`` entry-point group
 
 RELATIVE_LENGTH_OFFSET = Effect(
     "length_offset_relative", "1",
@@ -290,9 +386,11 @@ SIMULATOR_EFFECTS: dict[str, Effect] = {**CANTILEVER_EFFECTS,
                                         RELATIVE_LENGTH_OFFSET.name: RELATIVE_LENGTH_OFFSET}
 """Catalogue used by :func:`~physval_data.diagnosis.report.diagnose_simulated`."""
 
-def model_inputs(data: CantileverData, eta: np.ndarray, effect: Effect | None,
-                 value: float) -> dict[str, np.ndarray]:
-    """Arguments of :func:`solve_cantilever` per point for given nuisances and effect.
+def model_inputs(data: CantileverData, eta: np.ndarray,
+                 effect: Effect | Sequence[Effect] | None,
+                 value: float | Sequence[float]) -> dict[str, np.ndarray]:
+    """Arguments of :func:`solve_cantilever` per point, and the observation terms, for given
+    nuisances and effects.
 
     Parameters
     ----------
@@ -300,25 +398,69 @@ def model_inputs(data: CantileverData, eta: np.ndarray, effect: Effect | None,
         The campaign.
     eta : numpy.ndarray
         Log-Γ factor per sample (material nuisance): Γ_true = Γ_nominal e^η. [-]
-    effect : Effect or None
-        The effect switched on, or None for the reference.
-    value : float
-        The effect's internal coordinate (see the module docstring).
+    effect : Effect, sequence of Effect, or None
+        The effect(s) switched on, or None for the reference.
+    value : float or sequence of float
+        The internal coordinate of each effect (see the module docstring).
 
     Returns
     -------
     dict
-        ``gamma``, ``rest_curvature``, ``clamp_angle``, ``compliance``, ``length_offset``
-        arrays of shape (N,). [-]
+        ``gamma``, ``rest_curvature``, ``clamp_angle``, ``compliance``, ``length_offset``,
+        ``tip_load`` (solver arguments) and ``frame_tilt``, ``height_offset`` (observation
+        terms, see :func:`observe`), arrays of shape (N,). [-]
     """
     e = np.asarray(eta, dtype=float)[data.sample_index]
     zero = np.zeros(data.n_points)
     inputs = {"gamma": data.gamma * np.exp(e), "rest_curvature": data.rest_curvature.copy(),
-              "clamp_angle": zero.copy(), "compliance": zero.copy(),
-              "length_offset": zero.copy()}
-    if effect is not None:
-        effect.apply(data, inputs, value, e)
+              **{key: zero.copy() for key in (*SOLVER_TERMS, *OBSERVATION_TERMS)}}
+    effects, values = as_effects(effect, value)
+    for spec, v in zip(effects, values, strict=True):
+        spec.apply(data, inputs, v, e)
     return inputs
+
+
+SOLVER_TERMS = ("clamp_angle", "compliance", "length_offset", "tip_load")
+"""Per-point arguments of the elastica that effects may set besides Γ and the rest curvature."""
+
+OBSERVATION_TERMS = ("frame_tilt", "height_offset")
+"""Per-point observation terms that effects may set (applied by :func:`observe`)."""
+
+
+def as_effects(effect: Effect | Sequence[Effect] | None,
+               value: float | Sequence[float]) -> tuple[tuple[Effect, ...], tuple[float, ...]]:
+    """Normalise one effect, several or none, and their values, to two tuples."""
+    if effect is None:
+        return (), ()
+    if isinstance(effect, Effect):
+        return (effect,), (float(value),)
+    values = tuple(float(v) for v in np.atleast_1d(value))
+    return tuple(effect), values
+
+
+def observe(h_over_l: np.ndarray, w_over_l: np.ndarray, frame_tilt: np.ndarray,
+            height_offset: np.ndarray) -> np.ndarray:
+    """What the readings show of a computed end point: frame rotation, then datum offset.
+
+    Parameters
+    ----------
+    h_over_l, w_over_l : numpy.ndarray
+        Computed drop and reach of the free end over L. [-]
+    frame_tilt : numpy.ndarray
+        Rotation φ of the reading frame; positive makes the end read lower. [rad]
+    height_offset : numpy.ndarray
+        Datum offset δH over L added to H/L. [-]
+
+    Returns
+    -------
+    numpy.ndarray
+        Read H/L and W/L, shape (N, 2). [-]
+    """
+    if not (np.any(frame_tilt) or np.any(height_offset)):
+        return np.column_stack([h_over_l, w_over_l])
+    c, s = np.cos(frame_tilt), np.sin(frame_tilt)
+    return np.column_stack([h_over_l * c + w_over_l * s + height_offset,
+                            w_over_l * c - h_over_l * s])
 
 
 def _log_gamma_sd(ds: xr.Dataset, sample: str, circle: bool) -> tuple[float, float]:
@@ -346,6 +488,19 @@ def _log_gamma_sd(ds: xr.Dataset, sample: str, circle: bool) -> tuple[float, flo
         terms += [(2 * h_sd / h) ** 2, (2 * nu * nu_sd / (1 - nu**2)) ** 2]
         rigidity = modulus * h**3 / (12 * (1 - nu**2))
     return float(np.sqrt(np.nansum(terms))), float(rigidity)
+
+
+def _linear_density(ds: xr.Dataset, sample: str, circle: bool) -> float:
+    """Nominal mass per length of one sample, NaN when a value is missing. [kg/m]"""
+
+    def get(name: str) -> float:
+        if name not in ds or "sample" not in ds[name].dims:
+            return float("nan")
+        return float(ds[name].sel(sample=sample))
+
+    if circle:
+        return get("density") * np.pi * get("diameter") ** 2 / 4
+    return get("density") * get("thickness") * get("width")
 
 
 def data_from_measured(measured: xr.Dataset) -> CantileverData:
@@ -390,10 +545,12 @@ def data_from_measured(measured: xr.Dataset) -> CantileverData:
                 if "cross_section" in measured else np.array(["rectangle"] * len(samples)))
     eta_sd = np.zeros(len(samples))
     rigidity = np.full(len(samples), np.nan)
+    density = np.full(len(samples), np.nan)
     labels = []
     for k, sample in enumerate(samples):
         circle = sections[k] == "circle"
         labels.append("diameter" if circle else "width")
+        density[k] = _linear_density(measured, sample, circle)
         sd, b = _log_gamma_sd(measured, sample, circle)
         if not np.isfinite(sd) or sd == 0:
             mine = index == k
@@ -419,7 +576,7 @@ def data_from_measured(measured: xr.Dataset) -> CantileverData:
         rest_curvature=np.nan_to_num(rest)[keep], y=y[keep], y_sd=y_sd[keep],
         rel_length_sd=rel_length_sd[keep], eta_sd=eta_sd,
         rigidity_per_width=rigidity, width_label=tuple(labels), kind="measured", notes=notes,
-        points=np.flatnonzero(keep),
+        points=np.flatnonzero(keep), linear_density=density,
     )
 
 

@@ -23,11 +23,18 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from physval_data.diagnosis.effects import CantileverData, Effect, model_inputs
+from physval_data.diagnosis.effects import (
+    OBSERVATION_TERMS,
+    CantileverData,
+    Effect,
+    as_effects,
+    model_inputs,
+    observe,
+)
 from physval_data.errors import ConvergenceError
 from physval_data.reference.elastica import solve_cantilever
 
-__all__ = ["FitResult", "Whitener", "fit_candidate", "predict", "whitener"]
+__all__ = ["FitResult", "Whitener", "fit_candidate", "predict", "solve_inputs", "whitener"]
 
 _STEP = 1e-6
 """Relative (η) and scale-relative (effect) finite-difference step of the Jacobian."""
@@ -58,8 +65,26 @@ class Whitener:
         return np.stack([z1, z2], axis=1)
 
 
-def predict(data: CantileverData, eta: np.ndarray, effect: Effect | None,
-            value: float) -> np.ndarray:
+def solve_inputs(data: CantileverData, inputs: dict[str, np.ndarray]) -> np.ndarray:
+    """Read H/L and W/L for per-point model inputs (:func:`model_inputs`, possibly several
+    parameter sets stacked), shape (M, 2): the elastica, a solver's offset, the observation.
+
+    Raises
+    ------
+    ConvergenceError
+        If the elastica cannot be solved at these parameters.
+    """
+    solver_args = {key: value for key, value in inputs.items() if key not in OBSERVATION_TERMS}
+    solution = solve_cantilever(**solver_args)
+    h_l, w_l = solution.H_over_L, solution.W_over_L
+    if data.model_offset is not None:
+        offset = data.model_offset(inputs["gamma"])
+        h_l, w_l = h_l + offset[:, 0], w_l + offset[:, 1]
+    return observe(h_l, w_l, *(inputs[key] for key in OBSERVATION_TERMS))
+
+
+def predict(data: CantileverData, eta: np.ndarray, effect: Effect | tuple[Effect, ...] | None,
+            value: float | tuple[float, ...]) -> np.ndarray:
     """Model H/L and W/L per point, shape (N, 2).
 
     Raises
@@ -67,10 +92,7 @@ def predict(data: CantileverData, eta: np.ndarray, effect: Effect | None,
     ConvergenceError
         If the elastica cannot be solved at these parameters.
     """
-    inputs = model_inputs(data, eta, effect, value)
-    solution = solve_cantilever(**inputs)
-    values = np.column_stack([solution.H_over_L, solution.W_over_L])
-    return values if data.model_offset is None else values + data.model_offset(inputs["gamma"])
+    return solve_inputs(data, model_inputs(data, eta, effect, value))
 
 
 def whitener(data: CantileverData) -> Whitener:
@@ -94,9 +116,10 @@ class FitResult:
     Attributes
     ----------
     effect : str
-        Effect name, or ``"none"`` for the reference with nuisances only.
+        Effect name, ``"none"`` for the reference with nuisances only, or the names of a
+        combination joined by ``+``.
     value, sd : float
-        Fitted internal coordinate of the effect and its sd (NaN for ``none``).
+        Fitted internal coordinate of the (first) effect and its sd (NaN for ``none``).
     eta, eta_sd : numpy.ndarray
         Fitted log-Γ factor per sample and its sd. [-]
     chi2 : float
@@ -115,6 +138,8 @@ class FitResult:
         Whether the optimiser reported convergence and the model could be solved.
     evaluations : int
         Model evaluations used. [-]
+    values, sds : tuple of float
+        Internal coordinate and sd of every effect of a combination (in its order). [-]
     """
 
     effect: str
@@ -130,6 +155,8 @@ class FitResult:
     model: np.ndarray
     success: bool
     evaluations: int
+    values: tuple[float, ...] = ()
+    sds: tuple[float, ...] = ()
 
     @property
     def bic(self) -> float:
@@ -137,15 +164,21 @@ class FitResult:
         return self.chi2 + self.n_params * np.log(self.n_data)
 
     @property
+    def dof(self) -> int:
+        """Degrees of freedom n − k (each nuisance's prior term balances its parameter)."""
+        return max(1, self.n_data - self.n_params)
+
+    @property
     def chi2_per_dof(self) -> float:
         """χ² / (n − k) (the prior terms balance the nuisance parameters)."""
-        return self.chi2 / max(1, self.n_data - self.n_params)
+        return self.chi2 / self.dof
 
 
-def fit_candidate(data: CantileverData, white: Whitener, effect: Effect | None,
+def fit_candidate(data: CantileverData, white: Whitener,
+                  effect: Effect | tuple[Effect, ...] | None,
                   eta_start: np.ndarray | None = None,
-                  value_start: float | None = None) -> FitResult:
-    """Fit the reference plus one effect (or none) by nonlinear least squares.
+                  value_start: float | tuple[float, ...] | None = None) -> FitResult:
+    """Fit the reference plus one effect, several at once, or none, by nonlinear least squares.
 
     Parameters
     ----------
@@ -153,12 +186,13 @@ def fit_candidate(data: CantileverData, white: Whitener, effect: Effect | None,
         The campaign.
     white : Whitener
         Its noise model (:func:`whitener`).
-    effect : Effect or None
-        The candidate effect; None fits the nuisances only.
+    effect : Effect, tuple of Effect, or None
+        The candidate effect, a combination (each with its own parameter), or None (the
+        nuisances only). An effect not applicable to this campaign (empty bounds) is dropped.
     eta_start : numpy.ndarray, optional
         Starting log-Γ factors (default 0). [-]
-    value_start : float, optional
-        Starting internal coordinate of the effect (default ``effect.start_value(data)``).
+    value_start : float or tuple of float, optional
+        Starting internal coordinates (default each effect's ``start_value``).
 
     Returns
     -------
@@ -173,55 +207,67 @@ def fit_candidate(data: CantileverData, white: Whitener, effect: Effect | None,
     free = np.flatnonzero(data.eta_sd > 0)
     prior_sd = data.eta_sd[free]
     eta0 = np.zeros(n_samples) if eta_start is None else np.asarray(eta_start, float).copy()
-    has_effect = effect is not None
-    lo, hi = effect.bounds(data) if has_effect else (0.0, 0.0)
-    if has_effect and hi <= lo:
-        effect, has_effect = None, False  # not applicable to this campaign (no geometry)
-    if has_effect:
-        start = effect.start_value(data) if value_start is None else value_start
-        start = float(np.clip(start, lo + 1e-12 * (hi - lo), hi - 1e-12 * (hi - lo)))
-        step = _STEP * effect.scale
+    requested, _ = as_effects(effect, 0.0 if isinstance(effect, Effect) else
+                              [0.0] * (0 if effect is None else len(effect)))
+    if value_start is None:
+        starts_given = [None] * len(requested)
+    else:
+        starts_given = list(np.atleast_1d(value_start).astype(float))
+    effects, bounds, starts = [], [], []
+    for spec, given in zip(requested, starts_given, strict=True):
+        lo, hi = spec.bounds(data)
+        if hi <= lo:
+            continue  # not applicable to this campaign (no geometry)
+        start = spec.start_value(data) if given is None else given
+        effects.append(spec)
+        bounds.append((lo, hi))
+        starts.append(float(np.clip(start, lo + 1e-12 * (hi - lo), hi - 1e-12 * (hi - lo))))
+    effects = tuple(effects)
+    n_fx = len(effects)
+    steps = [_STEP * spec.scale for spec in effects]
     n_eta = free.size
     counter = {"n": 0}
 
-    def unpack(x: np.ndarray) -> tuple[np.ndarray, float]:
+    def unpack(x: np.ndarray) -> tuple[np.ndarray, tuple[float, ...]]:
         eta = eta0.copy()
         eta[free] = x[:n_eta]
-        return eta, (float(x[n_eta]) if has_effect else 0.0)
+        return eta, tuple(float(v) for v in x[n_eta:])
 
     cache: dict[str, np.ndarray] = {}
 
-    def evaluate(x: np.ndarray, with_jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        eta, value = unpack(x)
+    def evaluate(x: np.ndarray, with_jacobian: bool):
+        eta, values = unpack(x)
         reuse = with_jacobian and "x" in cache and np.array_equal(cache["x"], x)
-        sets = [] if reuse else [model_inputs(data, eta, effect, value)]
+        sets = [] if reuse else [model_inputs(data, eta, effects, values)]
+        signed_steps = []
         if with_jacobian:
             if n_eta:
-                sets.append(model_inputs(data, eta + _STEP, effect, value))
-            if has_effect:
+                sets.append(model_inputs(data, eta + _STEP, effects, values))
+            for j, (step, (_, hi)) in enumerate(zip(steps, bounds, strict=True)):
                 # Step towards the inside of the bounds.
-                h = step if value + step <= hi else -step
-                sets.append(model_inputs(data, eta, effect, value + h))
+                h = step if values[j] + step <= hi else -step
+                moved = list(values)
+                moved[j] += h
+                sets.append(model_inputs(data, eta, effects, moved))
+                signed_steps.append(h)
         stacked = {key: np.concatenate([s[key] for s in sets]) for key in sets[0]}
         counter["n"] += len(sets)
-        solution = solve_cantilever(**stacked)
-        out = np.column_stack([solution.H_over_L, solution.W_over_L]).reshape(len(sets), -1, 2)
-        if data.model_offset is not None:
-            out = out + data.model_offset(stacked["gamma"]).reshape(len(sets), -1, 2)
+        out = solve_inputs(data, stacked).reshape(len(sets), -1, 2)
         if reuse:  # least_squares asks for the Jacobian where it has just evaluated
             out = np.concatenate([cache["model"][None], out])
         if not with_jacobian:
             cache["x"], cache["model"] = x.copy(), out[0]
             return out[0], None
         n = data.n_points
-        columns = np.zeros((n, 2, n_eta + int(has_effect)))
+        columns = np.zeros((n, 2, n_eta + n_fx))
         if n_eta:
             d_eta = -white((out[1] - out[0])[:, :, None])[:, :, 0] / _STEP
             for j, k in enumerate(free):
                 mine = data.sample_index == k
                 columns[mine, :, j] = d_eta[mine]
-        if has_effect:
-            columns[:, :, -1] = -white((out[-1] - out[0])[:, :, None])[:, :, 0] / h
+        first = 1 + int(n_eta > 0)
+        for j, h in enumerate(signed_steps):
+            columns[:, :, n_eta + j] = -white((out[first + j] - out[0])[:, :, None])[:, :, 0] / h
         return out[0], columns
 
     def residuals(x: np.ndarray) -> np.ndarray:
@@ -237,22 +283,17 @@ def fit_candidate(data: CantileverData, white: Whitener, effect: Effect | None,
         try:
             _, columns = evaluate(x, True)
         except ConvergenceError:
-            return np.zeros((2 * data.n_points + n_eta, n_eta + int(has_effect)))
+            return np.zeros((2 * data.n_points + n_eta, n_eta + n_fx))
         jac = columns.reshape(2 * data.n_points, -1)
         prior = np.zeros((n_eta, jac.shape[1]))
         prior[np.arange(n_eta), np.arange(n_eta)] = 1.0 / prior_sd
         return np.vstack([jac, prior])
 
-    x0 = list(eta0[free])
-    lower = [-np.inf] * n_eta
-    upper = [np.inf] * n_eta
-    scales = list(np.clip(prior_sd, 1e-3, 1.0))
-    if has_effect:
-        x0.append(start)
-        lower.append(lo)
-        upper.append(hi)
-        scales.append(effect.scale)
-    name = effect.name if has_effect else "none"
+    x0 = [*eta0[free], *starts]
+    lower = [-np.inf] * n_eta + [lo for lo, _ in bounds]
+    upper = [np.inf] * n_eta + [hi for _, hi in bounds]
+    scales = [*np.clip(prior_sd, 1e-3, 1.0), *(spec.scale for spec in effects)]
+    name = "+".join(spec.name for spec in effects) if effects else "none"
     if not x0:  # nothing to fit: a simulated dataset against the plain reference
         model, _ = evaluate(np.zeros(0), False)
         z = white(data.y - model)
@@ -261,8 +302,8 @@ def fit_candidate(data: CantileverData, white: Whitener, effect: Effect | None,
                          chi2, 2 * data.n_points, 0, z, model, True, counter["n"])
     result = least_squares(residuals, np.array(x0), jac=jacobian, bounds=(lower, upper),
                            x_scale=np.array(scales), method="trf", ftol=1e-7, xtol=1e-7,
-                           gtol=1e-7, max_nfev=60)
-    eta, value = unpack(result.x)
+                           gtol=1e-7, max_nfev=60 + 20 * max(0, n_fx - 1))
+    eta, values = unpack(result.x)
     try:
         model, _ = evaluate(result.x, False)
         solved = True
@@ -279,10 +320,12 @@ def fit_candidate(data: CantileverData, white: Whitener, effect: Effect | None,
     sds = np.sqrt(np.clip(np.diag(cov), 0, None))
     eta_sd = np.zeros(n_samples)
     eta_sd[free] = sds[:n_eta]
-    value_sd = float(sds[-1]) if has_effect else float("nan")
+    effect_sds = tuple(float(v) for v in sds[n_eta:])
     return FitResult(
-        effect=name, value=value if has_effect else float("nan"), sd=value_sd, eta=eta,
+        effect=name, value=values[0] if n_fx else float("nan"),
+        sd=effect_sds[0] if n_fx else float("nan"), eta=eta,
         eta_sd=eta_sd, chi2=chi2, chi2_data=chi2_data, n_data=2 * data.n_points,
-        n_params=int(has_effect), z=z, model=model,
+        n_params=n_fx, z=z, model=model,
         success=bool(result.status > 0 and solved), evaluations=counter["n"],
+        values=values, sds=effect_sds,
     )

@@ -51,6 +51,7 @@ from scipy.special import ndtri
 from physval_data.diagnosis.contract import ContractJson, NamedEffect, contract
 from physval_data.diagnosis.fit import FitResult
 from physval_data.diagnosis.locate import best_segment, runs_test
+from physval_data.diagnosis.selection import Adequacy, chi2_adequacy, settle_open_world
 from physval_data.errors import ConvergenceError
 
 __all__ = ["IMPERFECTION_BOUNDS", "LATERAL_EFFECTS", "LateralData", "LateralDiagnosis",
@@ -75,9 +76,13 @@ LATERAL_EFFECTS: dict[str, NamedEffect] = {
         "imperfection", "deg",
         "clamp misalignment about the clamp axis, common to the campaign (the readings are "
         "solved at tilt alpha + m); positive leans the strip toward positive lateral "
-        "displacement", IMPERFECTION_BOUNDS, note=IMPERFECTION_NOTE),
+        "displacement", IMPERFECTION_BOUNDS, note=IMPERFECTION_NOTE,
+        protocols=("lateral_buckling",), order=0),
 }
 """The lateral-buckling catalogue, by name (``physval_data.diagnosis.CATALOGUES``)."""
+
+IMPERFECTION = LATERAL_EFFECTS["imperfection"]
+"""Registered in the ``physval.effects`` entry-point group."""
 
 
 @dataclass(frozen=True)
@@ -656,6 +661,9 @@ class LateralDiagnosis(ContractJson):
     degenerate_with: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     criterion: str = ""
+    adequacy_before: Adequacy | None = None
+    adequacy_after: Adequacy | None = None
+    candidate_adequacy: dict[str, Adequacy] = field(default_factory=dict)
 
     def to_dict(self, extras: bool = False) -> dict:
         """The JSON contract as a dict (``extras`` adds criterion, notes, profile, timing)."""
@@ -739,7 +747,6 @@ def diagnose_lateral(measured: xr.Dataset, solver=None, variant: dict | None = N
         DEGENERACY_THRESHOLD,
         DETECTION_THRESHOLD,
     )
-
     start = time.perf_counter()
     data = lateral_data(measured)
     model = (model_factory(data) if model_factory is not None
@@ -766,7 +773,8 @@ def diagnose_lateral(measured: xr.Dataset, solver=None, variant: dict | None = N
         parameters["imperfection"] = {"value": imperfect.value, "sd": imperfect.sd * scale,
                                       "units": "deg"}
         notes.append(f"imperfection: {IMPERFECTION_NOTE}")
-    return LateralDiagnosis(
+    adequacy = {name: chi2_adequacy(fit) for name, fit in fits.items()}
+    result = LateralDiagnosis(
         protocol="lateral_buckling", mismatch=bool(mismatch), effect=effect,
         parameters=parameters, located=locate_lateral(data, none.z), fit_before=none,
         fit_after=fits[effect], fits=fits, candidates=candidates, profile=profile, data=data,
@@ -774,4 +782,6 @@ def diagnose_lateral(measured: xr.Dataset, solver=None, variant: dict | None = N
         notes=notes, criterion=CRITERION.replace(f"{DEGENERACY_THRESHOLD:g} of the best are "
                                                  "reported as degenerate",
                                                  f"{DEGENERACY_THRESHOLD:g} of the best are "
-                                                 "reported as degenerate (one effect here)"))
+                                                 "reported as degenerate (one effect here)"),
+        candidate_adequacy=adequacy)
+    return settle_open_world(result, adequacy["none"], adequacy[effect])

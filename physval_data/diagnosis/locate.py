@@ -24,7 +24,7 @@ from scipy.stats import norm
 
 from physval_data.diagnosis.effects import CantileverData
 
-__all__ = ["Located", "best_segment", "locate", "runs_test"]
+__all__ = ["Located", "best_segment", "locate", "runs_test", "scan_p_value"]
 
 VARIABLES = ("H_over_L", "W_over_L")
 """Names of the two observables, in the column order of the residuals."""
@@ -135,6 +135,55 @@ def _segments(m: int, min_length: int) -> int:
     return max(0, k * (k + 1) // 2)
 
 
+def _series(data: CantileverData, z: np.ndarray) -> list:
+    """(sample, variable, order, values) per sample and pooled, each ordered by Γ."""
+    groups = [(name, np.flatnonzero(data.sample_index == k))
+              for k, name in enumerate(data.samples)]
+    groups = [(name, members) for name, members in groups if members.size]
+    if len(data.samples) > 1:
+        groups.append((ALL_SAMPLES, np.arange(data.n_points)))
+    series = []
+    for name, members in groups:
+        order = members[np.argsort(data.gamma[members], kind="stable")]
+        for column, variable in enumerate(VARIABLES):
+            series.append((name, variable, order, z[order, column]))
+    return series
+
+
+def scan_p_value(data: CantileverData, z: np.ndarray, eta: np.ndarray | None = None) -> float:
+    """Familywise p-value of the strongest systematic range (the scan of :func:`locate`).
+
+    The Bonferroni bound over every segment of every series, and over the samples' nuisance
+    pulls: a fit whose residuals hold a coherent drift, or whose nuisances are pulled beyond
+    their priors, has a small value even where its χ² alone looks acceptable.
+
+    Parameters
+    ----------
+    data : CantileverData
+        The campaign.
+    z : numpy.ndarray
+        Standardized residuals of the fit, shape (N, 2). [sd]
+    eta : numpy.ndarray, optional
+        Its fitted log-Γ factors per sample. [-]
+
+    Returns
+    -------
+    float
+        p-value in [0, 1]. [-]
+    """
+    series = _series(data, z)
+    total = sum(_segments(len(s[3]), min(3, len(s[3]))) for s in series)
+    p_values = [1.0]
+    if total:
+        best = max(best_segment(values, min(3, values.size))[2] for *_, values in series)
+        p_values.append(min(1.0, 2 * total * float(norm.sf(best))))
+    free = np.flatnonzero(data.eta_sd > 0)
+    if eta is not None and free.size:
+        pull = float(np.max(np.abs(np.asarray(eta)[free] / data.eta_sd[free])))
+        p_values.append(min(1.0, 2 * free.size * float(norm.sf(pull))))
+    return min(1.0, (len(p_values) - 1) * min(p_values)) if len(p_values) > 1 else 1.0
+
+
 def locate(data: CantileverData, z: np.ndarray, level: float = 0.01,
            eta: np.ndarray | None = None) -> list[Located]:
     """Ranges of Γ, per sample and pooled, where the residuals are systematic.
@@ -155,16 +204,7 @@ def locate(data: CantileverData, z: np.ndarray, level: float = 0.01,
     list of Located
         Strongest first.
     """
-    groups = [(name, np.flatnonzero(data.sample_index == k))
-              for k, name in enumerate(data.samples)]
-    groups = [(name, members) for name, members in groups if members.size]
-    if len(data.samples) > 1:
-        groups.append((ALL_SAMPLES, np.arange(data.n_points)))
-    series = []
-    for name, members in groups:
-        order = members[np.argsort(data.gamma[members], kind="stable")]
-        for column, variable in enumerate(VARIABLES):
-            series.append((name, variable, order, z[order, column]))
+    series = _series(data, z)
     total = sum(_segments(len(s[3]), min(3, len(s[3]))) for s in series)
     if total == 0:
         return []

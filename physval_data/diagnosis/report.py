@@ -29,18 +29,26 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from physval_data.diagnosis.catalogue import effects_for
+from physval_data.diagnosis.combinations import fit_combinations, safe_fit
 from physval_data.diagnosis.contract import ContractJson, contract
 from physval_data.diagnosis.effects import (
-    CANTILEVER_EFFECTS,
     RELATIVE_LENGTH_OFFSET,
-    SIMULATOR_EFFECTS,
     CantileverData,
     Effect,
     data_from_measured,
     data_from_simulated,
 )
 from physval_data.diagnosis.fit import FitResult, fit_candidate, whitener
-from physval_data.diagnosis.locate import VARIABLES, Located, locate
+from physval_data.diagnosis.locate import VARIABLES, Located, locate, scan_p_value
+from physval_data.diagnosis.selection import (
+    ADEQUACY_LEVEL,
+    UNEXPLAINED,
+    Adequacy,
+    chi2_adequacy,
+    combined_adequacy,
+    settle_open_world,
+)
 
 __all__ = ["DEGENERACY_THRESHOLD", "DETECTION_THRESHOLD", "DIAGNOSABLE", "Diagnosis",
            "diagnose",
@@ -52,9 +60,20 @@ DETECTION_THRESHOLD = 6.0
 DEGENERACY_THRESHOLD = 2.0
 """Candidates within this ΔBIC of the best are reported as degenerate with it. [-]"""
 
+MARGINAL_LEVEL = 0.05
+"""A declared answer whose goodness-of-fit p-value is below this (but above the adequacy
+level) is reported degenerate with :data:`OUTSIDE_CATALOGUE`: measured on the open-world
+benchmark, such marginal fits are where effects outside the catalogue get a wrong name. [-]"""
+
+OUTSIDE_CATALOGUE = "outside_catalogue"
+"""Degeneracy entry: the data fit an effect outside the catalogue as well."""
+
 CRITERION = (f"BIC = chi2 + k ln n (n readings, nuisances common to all candidates); an effect "
              f"is declared when BIC(none) - BIC(effect) > {DETECTION_THRESHOLD:g}; candidates "
-             f"within {DEGENERACY_THRESHOLD:g} of the best are reported as degenerate")
+             f"within {DEGENERACY_THRESHOLD:g} of the best are reported as degenerate; the "
+             f"settled model must be adequate (chi2 goodness of fit p >= {ADEQUACY_LEVEL:g}), "
+             "else pairs of effects are tried (declared when they beat it by the same "
+             f"{DETECTION_THRESHOLD:g} and are adequate), else the verdict is 'unexplained'")
 
 
 @dataclass
@@ -104,6 +123,16 @@ class Diagnosis(ContractJson):
     data: CantileverData
     notes: list[str] = field(default_factory=list)
     criterion: str = CRITERION
+    adequacy_before: Adequacy | None = None
+    adequacy_after: Adequacy | None = None
+    candidate_adequacy: dict[str, Adequacy] = field(default_factory=dict)
+    members: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    suggested_measurements: list[dict] | None = None
+
+    @property
+    def unexplained(self) -> bool:
+        """Whether no catalogued effect or combination fits the data adequately."""
+        return self.effect == UNEXPLAINED
 
     def to_dict(self, extras: bool = False) -> dict:
         """The JSON contract as a dict (``extras`` adds degeneracy, criterion and notes).
@@ -120,6 +149,8 @@ class Diagnosis(ContractJson):
             ``fit_before``, ``fit_after``, ``candidates`` (and the extras).
         """
         out = contract(self)
+        if self.suggested_measurements is not None:
+            out["suggested_measurements"] = list(self.suggested_measurements)
         if extras:
             out["degenerate_with"] = list(self.degenerate_with)
             out["criterion"] = self.criterion
@@ -132,18 +163,31 @@ class Diagnosis(ContractJson):
         lines = [f"cantilever diagnosis ({self.data.kind} data, {self.data.n_points} points, "
                  f"{len(self.data.samples)} samples)"]
         lines.append(f"  reference + material nuisances: chi2/dof = "
-                     f"{self.fit_before.chi2_per_dof:.3g}")
+                     f"{self.fit_before.chi2_per_dof:.3g}" + _adequacy_text(self.adequacy_before))
         if not self.mismatch:
             lines.append("  no missing physics declared")
+        if self.unexplained:
+            lines.append("  UNEXPLAINED: no catalogued effect or combination fits adequately; "
+                         f"best partial explanation {self.fit_after.effect}")
         for name, p in self.parameters.items():
             lines.append(f"  {name} = {p['value']:.4g} ± {p['sd']:.2g} {p['units']}")
         if self.degenerate_with:
             lines.append(f"  DEGENERATE: {self.effect} and {', '.join(self.degenerate_with)} fit "
                          f"equally well (ΔBIC within {DEGENERACY_THRESHOLD:g}); not told apart")
         if self.mismatch:
-            lines.append(f"  after: chi2/dof = {self.fit_after.chi2_per_dof:.3g}")
+            lines.append(f"  after: chi2/dof = {self.fit_after.chi2_per_dof:.3g}"
+                         + _adequacy_text(self.adequacy_after))
         lines.append("  candidates (ΔBIC over none): " + ", ".join(
-            f"{name} {d:+.1f}" for name, d in self.candidates))
+            f"{name} {d:+.1f}" + ("" if self.candidate_adequacy.get(name) is None
+                                  or self.candidate_adequacy[name].adequate else " (partial)")
+            for name, d in self.candidates[:8]))
+        if self.suggested_measurements:
+            lines.append("  suggested measurements (expected Δχ² between the rivals):")
+            for row in self.suggested_measurements:
+                lines.append(f"    {row['sample']}: L = {row['length'] * 100:.1f} cm  "
+                             f"Δχ² {row['expected_delta_chi2']:.1f}  ({row['rivals']})")
+        elif self.suggested_measurements is not None:
+            lines.append("  suggested measurements: none needed (the answer is clear-cut)")
         for loc in self.located:
             lines.append(f"  located: {loc.sample} {loc.variable} Γ {loc.start:.3g}–"
                          f"{loc.stop:.3g} ({loc.points} points, mean z {loc.mean_z:+.2f})")
@@ -215,6 +259,13 @@ class Diagnosis(ContractJson):
         return path
 
 
+def _adequacy_text(adequacy: Adequacy | None) -> str:
+    if adequacy is None:
+        return ""
+    verdict = "adequate" if adequacy.adequate else "NOT adequate"
+    return f" ({verdict}, p = {adequacy.p_value:.2g})"
+
+
 def _parameter(fit: FitResult, spec: Effect, data: CantileverData) -> dict:
     scale = max(1.0, np.sqrt(fit.chi2_per_dof))  # inflate for misfit, never shrink
     value, sd = spec.to_physical(fit.value, fit.sd * scale)
@@ -245,9 +296,52 @@ def _material_outlier(data: CantileverData, white, none: FitResult,
     return best if best is not None and scale_delta - best_delta < DEGENERACY_THRESHOLD else None
 
 
+def _member_parameter(fit: FitResult, position: int, spec: Effect,
+                      data: CantileverData) -> dict:
+    """The reported parameter of one member of a fitted combination."""
+    single = dataclasses.replace(fit, value=fit.values[position], sd=fit.sds[position])
+    return _parameter(single, spec, data)
+
+
+def _fit_singles(data: CantileverData, white, none: FitResult, catalogue: dict,
+                 names: list[str], notes: list[str]) -> tuple[dict, dict]:
+    """Fit each applicable, fittable single effect; (fits, specs) by name."""
+    fits: dict[str, FitResult] = {}
+    specs: dict[str, Effect] = {}
+    for name in names:
+        effect = catalogue[name]
+        if not isinstance(effect, Effect) or effect.apply is None:
+            notes.append(f"{name} not tried: not a cantilever Effect with an apply")
+            continue
+        try:
+            lo, hi = effect.bounds(data)
+        except Exception as exc:  # outside code
+            notes.append(f"{name} left out: {type(exc).__name__}: {exc}".split("\n")[0])
+            continue
+        if not hi > lo:
+            notes.append(f"{name} not tried: not applicable to this campaign (the samples' "
+                         "geometry it needs is unknown)")
+            continue
+        fit = safe_fit(data, white, (effect,), none.eta, None, notes)
+        if fit is not None and fit.chi2 > none.chi2:  # nested: restart at η = 0
+            retry = safe_fit(data, white, (effect,), None, None, [])
+            fit = retry if retry is not None and retry.chi2 < fit.chi2 else fit
+        if fit is not None:
+            fits[name] = fit
+            specs[name] = effect
+    return fits, specs
+
+
 def diagnose_data(data: CantileverData, effects: list[str] | None = None,
                   catalogue: dict[str, Effect] | None = None) -> Diagnosis:
     """Diagnose a campaign already read into the fit's data model.
+
+    Every single effect is fitted; the best is declared when its ΔBIC over ``none`` exceeds
+    :data:`DETECTION_THRESHOLD`. The settled model is then tested for adequacy
+    (:func:`~physval_data.diagnosis.selection.chi2_adequacy`). If it is not adequate, pairs
+    (and triples) of effects are fitted (:mod:`physval_data.diagnosis.combinations`); a
+    combination is declared when it beats the settled single by the same threshold and is
+    itself adequate. If nothing is adequate the verdict is ``unexplained``.
 
     Parameters
     ----------
@@ -257,7 +351,8 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None,
     effects : list of str, optional
         Catalogue entries to try (default: all that apply to the data).
     catalogue : dict, optional
-        Effects by name (default :data:`CANTILEVER_EFFECTS`). A
+        Effects by name (default: the registered cantilever effects,
+        :func:`~physval_data.diagnosis.catalogue.effects_for`). A
         ``length_offset_relative`` entry is fitted beside ``length_offset`` and the better
         of the two is reported as ``length_offset``.
 
@@ -267,52 +362,72 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None,
     """
     white = whitener(data)
     none = fit_candidate(data, white, None)
-    fits = {"none": none}
-    catalogue = CANTILEVER_EFFECTS if catalogue is None else catalogue
+    catalogue = effects_for("cantilever") if catalogue is None else catalogue
     names = list(catalogue) if effects is None else list(effects)
     notes = list(data.notes)
-    specs: dict[str, Effect] = {}
-    for name in names:
-        effect = catalogue[name]
-        lo, hi = effect.bounds(data)
-        if hi <= lo:
-            notes.append(f"{name} not tried: the samples' rigidity per width is unknown")
-            continue
-        fit = fit_candidate(data, white, effect, eta_start=none.eta)
-        if fit.chi2 > none.chi2:  # nested: cannot fit worse; restart at η = 0
-            fit = fit_candidate(data, white, effect)
-        fits[name] = fit
-        specs[name] = effect
+    singles, specs = _fit_singles(data, white, none, catalogue, names, notes)
     relative = RELATIVE_LENGTH_OFFSET.name
-    if relative in fits:  # report the better length-offset model as length_offset
-        if "length_offset" not in fits or fits[relative].chi2 < fits["length_offset"].chi2:
-            fits["length_offset"] = fits[relative]
+    if relative in singles:  # report the better length-offset model as length_offset
+        if "length_offset" not in singles or (singles[relative].chi2
+                                              < singles["length_offset"].chi2):
+            singles["length_offset"] = singles[relative]
             specs["length_offset"] = specs[relative]
             notes.append("length_offset: the relative model (ΔL = δ L, the same δ for every "
-                         f"length) fits better; δ = {fits[relative].value:.4g}, reported at "
+                         f"length) fits better; δ = {singles[relative].value:.4g}, reported at "
                          f"the median length {np.median(data.length):.4g} m")
-        del fits[relative], specs[relative]
+        del singles[relative], specs[relative]
+    fits = {"none": none, **singles}
+
+    def adequate(fit: FitResult) -> Adequacy:
+        return combined_adequacy(chi2_adequacy(fit), scan_p_value(data, fit.z, fit.eta))
+
+    adequacy = {name: adequate(fit) for name, fit in fits.items()}
     delta = {name: none.bic - fit.bic for name, fit in fits.items()}
-    candidates = sorted(delta.items(), key=lambda item: -item[1])
-    best, best_delta = candidates[0]
+    ranked = sorted(delta.items(), key=lambda item: -item[1])
+    best, best_delta = ranked[0]
     mismatch = best != "none" and best_delta > DETECTION_THRESHOLD
     effect = best if mismatch else "none"
-    degenerate = []
-    parameters = {}
+    members: dict[str, tuple[str, ...]] = {name: (name,) for name in singles}
+    if not adequacy[effect].adequate:
+        ordered = {name: specs[name] for name in catalogue if name in specs}
+        search = fit_combinations(data, white, ordered, singles, none)
+        notes += search.notes
+        for key, fit in search.fits.items():
+            fits[key], members[key] = fit, search.members[key]
+            adequacy[key] = adequate(fit)
+            delta[key] = none.bic - fit.bic
+        combos = sorted(search.fits, key=lambda k: search.fits[k].bic)
+        if combos:
+            top = combos[0]
+            if (adequacy[top].adequate
+                    and fits[effect].bic - fits[top].bic > DETECTION_THRESHOLD):
+                effect, mismatch = top, True
+    candidates = sorted(delta.items(), key=lambda item: -item[1])
+    degenerate: list[str] = []
+    parameters: dict = {}
     if mismatch:
-        degenerate = [name for name, d in candidates[1:]
-                      if name != "none" and best_delta - d < DEGENERACY_THRESHOLD]
-        for name in [effect, *degenerate]:
-            parameters[name] = _parameter(fits[name], specs[name], data)
-        notes.append(f"{effect}: {specs[effect].note}")
-        lo, hi = specs[effect].bounds(data)
-        if min(fits[effect].value - lo, hi - fits[effect].value) < 1e-3 * (hi - lo):
-            notes.append(f"{effect} sits at the edge of its physical prior range: the mismatch "
-                         "is larger than this effect can physically be, so its value is a bound "
-                         "on the size and the residual misfit (chi2/dof after) is real; the "
-                         "physics left out may be another, or several")
+        chosen = delta[effect]
+        size = len(members[effect])
+        degenerate = [name for name, d in candidates
+                      if name not in ("none", effect) and len(members[name]) == size
+                      and chosen - d < DEGENERACY_THRESHOLD]
+        if size == 1:
+            for name in [effect, *degenerate]:
+                parameters[name] = _parameter(fits[name], specs[name], data)
+        else:
+            for j, name in enumerate(members[effect]):
+                parameters[name] = _member_parameter(fits[effect], j, specs[name], data)
+        for name in members[effect]:
+            notes.append(f"{name}: {specs[name].note}")
+            lo, hi = specs[name].bounds(data)
+            value = fits[effect].values[members[effect].index(name)]
+            if min(value - lo, hi - value) < 1e-3 * (hi - lo):
+                notes.append(f"{name} sits at the edge of its physical prior range: the "
+                             "mismatch is larger than this effect can physically be, so its "
+                             "value is a bound on the size and the residual misfit (chi2/dof "
+                             "after) is real; the physics left out may be another, or several")
         if effect == "rigidity_scale":
-            outlier = _material_outlier(data, white, none, best_delta)
+            outlier = _material_outlier(data, white, none, delta[effect])
             if outlier is not None:
                 degenerate.append(f"material_nuisance({outlier})")
                 notes.append(f"rigidity_scale: one sample ({outlier}) with its stated material "
@@ -323,12 +438,24 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None,
         if "clamp_compliance" in parameters and rods:
             notes.append("clamp_compliance: for the circular rods (" + ", ".join(rods) + ") the "
                          "stiffness is per unit diameter (the diameter is used as the width)")
+    if mismatch and adequacy[effect].adequate and adequacy[effect].p_value < MARGINAL_LEVEL:
+        degenerate.append(OUTSIDE_CATALOGUE)
+        notes.append(f"{effect}: adequate at the {ADEQUACY_LEVEL:g} level but not at "
+                     f"{MARGINAL_LEVEL:g} (p = {adequacy[effect].p_value:.2g}): physics outside "
+                     "the catalogue fits as well as this answer can be told from here")
     after = fits[effect]
-    return Diagnosis(
+    located_fit = none
+    if not adequacy[effect].adequate:
+        # nothing adequate: the best partial explanation, and where its residual sits
+        partial = candidates[0][0]
+        effect, after, located_fit = partial, fits[partial], fits[partial]
+    result = Diagnosis(
         protocol="cantilever", mismatch=bool(mismatch), effect=effect, parameters=parameters,
-        located=locate(data, none.z, eta=none.eta), fit_before=none, fit_after=after, fits=fits,
-        candidates=candidates, degenerate_with=degenerate, data=data, notes=notes,
+        located=locate(data, located_fit.z, eta=located_fit.eta), fit_before=none,
+        fit_after=after, fits=fits, candidates=candidates, degenerate_with=degenerate,
+        data=data, notes=notes, candidate_adequacy=adequacy, members=members,
     )
+    return settle_open_world(result, adequacy["none"], adequacy[effect])
 
 
 DIAGNOSABLE = ("cantilever", "lateral_buckling", "bend_twist", "stick_slip")
@@ -415,8 +542,10 @@ def diagnose_simulated(simulated: xr.Dataset, measured: xr.Dataset | None = None
     -------
     Diagnosis
     """
+    catalogue = {**effects_for("cantilever"),
+                 RELATIVE_LENGTH_OFFSET.name: RELATIVE_LENGTH_OFFSET}
     result = diagnose_data(data_from_simulated(simulated, measured, numerical_sd),
-                           catalogue=SIMULATOR_EFFECTS)
+                           catalogue=catalogue)
     return _gate_consistent_simulation(result)
 
 

@@ -100,6 +100,7 @@ import scipy.optimize
 import xarray as xr
 
 from physval_data.diagnosis.contract import ContractJson, NamedEffect, contract
+from physval_data.diagnosis.selection import Adequacy, chi2_adequacy, settle_open_world
 from physval_data.errors import ConvergenceError
 
 if TYPE_CHECKING:
@@ -140,13 +141,19 @@ STICK_SLIP_EFFECTS: dict[str, NamedEffect] = {
     "friction_coefficient": NamedEffect(
         "friction_coefficient", "1",
         "the true friction coefficient of the tip on the floor differs from the stated one; "
-        "the parameter is the fitted coefficient itself", FRICTION_BOUNDS),
+        "the parameter is the fitted coefficient itself", FRICTION_BOUNDS,
+        protocols=("stick_slip",), order=0),
     "clamp_angle": NamedEffect(
         "clamp_angle", "rad",
         "clamp angle offset: the clamp points at the stated angle plus this below the "
-        "horizontal (positive: further down toward the floor)", CLAMP_ANGLE_BOUNDS),
+        "horizontal (positive: further down toward the floor)", CLAMP_ANGLE_BOUNDS,
+        protocols=("stick_slip",), order=1),
 }
 """The stick-slip catalogue, by name."""
+
+FRICTION_COEFFICIENT = STICK_SLIP_EFFECTS["friction_coefficient"]
+CLAMP_ANGLE = STICK_SLIP_EFFECTS["clamp_angle"]
+# the two above are registered in the ``physval.effects`` entry-point group
 
 
 @dataclass(frozen=True)
@@ -669,6 +676,10 @@ class StickSlipDiagnosis(ContractJson):
     notes: list[str] = field(default_factory=list)
     criterion: str = ""
 
+    adequacy_before: Adequacy | None = None
+    adequacy_after: Adequacy | None = None
+    candidate_adequacy: dict[str, Adequacy] = field(default_factory=dict)
+
     def to_dict(self, extras: bool = False) -> dict:
         """The JSON contract as a dict (``extras`` adds degeneracy, criterion, notes, the
         nuisance values and timing)."""
@@ -767,9 +778,11 @@ def diagnose_stick_slip(measured: xr.Dataset, effects: list[str] | None = None
             parameters[name] = _parameter(fits[name])
         if effect == "friction_coefficient" and not np.isfinite(fits[effect].sd):
             notes.append(LOWER_BOUND_NOTE)
-    return StickSlipDiagnosis(
+    adequacy = {name: chi2_adequacy(fit) for name, fit in fits.items()}
+    result = StickSlipDiagnosis(
         protocol="stick_slip", mismatch=bool(mismatch), effect=effect, parameters=parameters,
         located=locate_stick_slip(model, none), fit_before=none, fit_after=fits[effect],
         fits=fits, candidates=candidates, data=data, seconds=time.perf_counter() - start,
         evaluations=model.evaluations, degenerate_with=degenerate, notes=notes,
-        criterion=CRITERION)
+        criterion=CRITERION, candidate_adequacy=adequacy)
+    return settle_open_world(result, adequacy["none"], adequacy[effect])

@@ -4,7 +4,7 @@ A rod of bending rigidity ``B`` and weight per length ``w_lin g`` is clamped at 
 under its own weight. With ``σ ∈ [0, 1]`` the arclength over the *effective* free length
 ``L_e = L (1 + δ)`` and ``θ(σ)`` the tangent angle below the horizontal, equilibrium reads::
 
-    θ'' = −Γ_e (1 − σ) cos θ,                  Γ_e = Γ (1 + δ)³,
+    θ'' = −Γ_e (1 − σ + m_e) cos θ,            Γ_e = Γ (1 + δ)³,  m_e = m / (1 + δ),
     θ(0) = −α + c (θ'(0) / (1 + δ) + k̄),        (clamp tilt and rotational compliance)
     θ'(1) = −k̄ (1 + δ),                         (zero moment at the free end)
 
@@ -16,6 +16,8 @@ where every parameter is made dimensionless with the *measured* free length ``L`
 * ``α`` the clamp tilt, positive upward;
 * ``c = B / (k_θ L)`` the compliance of a rotational spring ``k_θ`` at the clamp, which turns the
   rod by ``M(0) / k_θ`` in the direction of the moment;
+* ``m`` a weight hanging at the free end (a tracking marker, a clip) over the weight of the
+  measured free length ``w_lin g L``;
 * ``δ = (L_e − L) / L`` a clamp lip: the effective clamp point (where the elastica starts and
   the rotational spring sits) is a fixed point ``δ L`` behind the clamp edge along the clamp's
   geometric direction ``−α``.
@@ -420,6 +422,7 @@ def _solve_at_degree(
     tol: float,
     degree: int,
     theta_start: np.ndarray | None,
+    tip_e: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Solve the collocation system of degree ``degree`` for every point (Γ_e > 0).
 
@@ -436,6 +439,8 @@ def _solve_at_degree(
         Polynomial degree of the collocation. [-]
     theta_start : numpy.ndarray or None
         Starting nodal angles, shape (P, degree + 1), or None for the built-in guess. [rad]
+    tip_e : numpy.ndarray or None
+        Tip weight over the weight of the effective free length, shape (P,), or None. [-]
 
     Returns
     -------
@@ -463,7 +468,7 @@ def _solve_at_degree(
     jac0[:, -1, :] = d1[:, -1, :]
     rhs0 = -alpha + c * kbar  # θ(0) − ce θ'(0) = −α + c k̄
     rhs1 = -kbar_e  # θ'(1) = −k̄ (1 + δ)
-    shape_load = 1.0 - s
+    shape_load = 1.0 - s if tip_e is None else 1.0 - s + tip_e[:, None]
 
     if theta_start is None:
         theta_start = _initial_guess(s, ge, alpha, kbar_e, c, kbar, ce)
@@ -491,6 +496,7 @@ def _newton(
     dp1: np.ndarray,
     tol: float,
     degree: int | None = None,
+    tip_e: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Solve every point with Γ_e > 0, raising the degree until θ is resolved.
 
@@ -506,6 +512,8 @@ def _newton(
         Newton stops when the largest update of θ is below ``tol``. [rad]
     degree : int or None, optional
         A fixed polynomial degree (no adaptivity; for resolution studies), or None. [-]
+    tip_e : numpy.ndarray or None, optional
+        Tip weight over the weight of the effective free length, shape (P,). [-]
 
     Returns
     -------
@@ -536,7 +544,8 @@ def _newton(
             # Interpolate the previous solution onto the new nodes (same map: same x).
             start = start @ _chebyshev_values(deg + 1, previous).T
         theta, ds, sl, conv, it = _solve_at_degree(
-            ge[todo], alpha[todo], kbar[todo], c[todo], dp1[todo], tol, deg, start
+            ge[todo], alpha[todo], kbar[todo], c[todo], dp1[todo], tol, deg, start,
+            None if tip_e is None else tip_e[todo],
         )
         iterations[todo] += it
         if not conv.all():
@@ -579,6 +588,7 @@ def solve_cantilever(
     clamp_angle=0.0,
     compliance=0.0,
     length_offset=0.0,
+    tip_load=0.0,
     *,
     tol: float = 1e-11,
     _degree: int | None = None,
@@ -599,6 +609,10 @@ def solve_cantilever(
         c = B / (k_θ L) ≥ 0, with k_θ the rotational stiffness of the clamp. [-]
     length_offset : array_like, optional
         δ = (L_e − L) / L > −1, the effective free length L_e minus the measured one, over L. [-]
+    tip_load : array_like, optional
+        m ≥ 0, a weight hanging at the free end (a tracking marker, a clip) over the weight
+        ``w_lin g L`` of the measured free length: the shear in the rod becomes
+        ``Γ_e (1 − σ + m / (1 + δ))``. [-]
     tol : float, optional
         Newton tolerance on the nodal angles. [rad]
     _degree : int or None, optional
@@ -620,19 +634,22 @@ def solve_cantilever(
     arrays = np.broadcast_arrays(
         *(
             np.asarray(a, dtype=float)
-            for a in (gamma, rest_curvature, clamp_angle, compliance, length_offset)
+            for a in (gamma, rest_curvature, clamp_angle, compliance, length_offset, tip_load)
         )
     )
     shape = arrays[0].shape
-    g, kbar, alpha, c, delta = (a.ravel() for a in arrays)
-    names = ("gamma", "rest_curvature", "clamp_angle", "compliance", "length_offset")
-    for name, a in zip(names, (g, kbar, alpha, c, delta), strict=True):
+    g, kbar, alpha, c, delta, tip_m = (a.ravel() for a in arrays)
+    names = ("gamma", "rest_curvature", "clamp_angle", "compliance", "length_offset",
+             "tip_load")
+    for name, a in zip(names, (g, kbar, alpha, c, delta, tip_m), strict=True):
         if not np.all(np.isfinite(a)):
             raise ValueError(f"{name} must be finite")
     if np.any(g < 0):
         raise ValueError(f"gamma must be >= 0, got {_format_list(g[g < 0])}")
     if np.any(c < 0):
         raise ValueError(f"compliance must be >= 0, got {_format_list(c[c < 0])}")
+    if np.any(tip_m < 0):
+        raise ValueError(f"tip_load must be >= 0, got {_format_list(tip_m[tip_m < 0])}")
     if np.any(delta <= -1):
         raise ValueError(f"length_offset must be > -1, got {_format_list(delta[delta <= -1])}")
     if np.any(np.abs(alpha) >= np.pi / 2):
@@ -662,7 +679,9 @@ def solve_cantilever(
         int_sin[zero] = np.sin(mid) * sinc
     live = ~zero
     if live.any():
-        solved = _newton(ge[live], alpha[live], kbar[live], c[live], dp1[live], tol, _degree)
+        tip_e = tip_m[live] / dp1[live] if np.any(tip_m[live] > 0) else None
+        solved = _newton(ge[live], alpha[live], kbar[live], c[live], dp1[live], tol, _degree,
+                         tip_e)
         for target, value in zip((int_cos, int_sin, tip, slope0, iterations), solved, strict=True):
             target[live] = value
 

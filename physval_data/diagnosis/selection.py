@@ -1,0 +1,173 @@
+"""The open-world verdict every protocol's diagnosis ends with: is the settled model adequate?
+
+A diagnosis picks the best catalogued explanation by an information criterion (ΔBIC over the
+reference). That answers "which of these fits best", not "does it fit": an effect outside the
+catalogue, or two at once, still has a best single candidate. So the model a diagnosis
+settles on is tested for goodness of fit at :data:`ADEQUACY_LEVEL`:
+
+* Gaussian readings (cantilever, lateral buckling, stick-slip): χ² (the nuisance prior terms
+  included, each balancing its nuisance) against the χ² law with ``n − k`` degrees of freedom,
+  ``n`` the readings and ``k`` the effect parameters; for the cantilever together with the
+  scan for systematic residual ranges of :func:`~physval_data.diagnosis.locate.scan_p_value`
+  (Bonferroni over the two, :func:`combined_adequacy`), since a smooth misfit spread over many
+  readings can hide in a χ² that looks acceptable;
+* binary observations (bend-twist), where the deviance has no χ² law: a parametric bootstrap
+  of the deviance from the fitted probabilities (:func:`bootstrap_adequacy`).
+
+If the settled model is not adequate and nothing better is, the verdict is
+``"unexplained"`` (:data:`UNEXPLAINED`): there is a mismatch, the catalogue does not explain
+it, and the candidates are only partial explanations.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+__all__ = ["ADEQUACY_LEVEL", "UNEXPLAINED", "Adequacy", "bootstrap_adequacy", "chi2_adequacy",
+           "combined_adequacy", "settle_open_world"]
+
+ADEQUACY_LEVEL = 0.01
+"""A model whose goodness-of-fit p-value is below this level is declared inadequate. [-]"""
+
+UNEXPLAINED = "unexplained"
+"""The verdict when no catalogued effect or combination fits the data adequately."""
+
+
+@dataclass(frozen=True)
+class Adequacy:
+    """Goodness of fit of one fitted model.
+
+    Attributes
+    ----------
+    p_value : float
+        Probability of a misfit at least this large if the model were right. [-]
+    adequate : bool
+        ``p_value >= level``.
+    method : str
+        ``"chi2"`` or ``"bootstrap"``.
+    level : float
+        The stated level. [-]
+    """
+
+    p_value: float
+    adequate: bool
+    method: str
+    level: float = ADEQUACY_LEVEL
+
+    def to_dict(self) -> dict:
+        """``{"p_value", "adequate"}`` for the JSON contract."""
+        p = float(self.p_value)
+        return {"p_value": p if np.isfinite(p) else None, "adequate": bool(self.adequate)}
+
+
+def chi2_adequacy(fit: Any, level: float = ADEQUACY_LEVEL) -> Adequacy:
+    """χ² goodness of fit of a fitted model with Gaussian readings.
+
+    Parameters
+    ----------
+    fit : object
+        Has ``chi2`` (data plus nuisance prior terms), ``n_data`` and ``n_params``.
+    level : float
+        Adequacy level. [-]
+
+    Returns
+    -------
+    Adequacy
+    """
+    dof = max(1, int(fit.n_data) - int(fit.n_params))
+    chi2 = float(fit.chi2)
+    p_value = float(stats.chi2.sf(chi2, dof)) if np.isfinite(chi2) else 0.0
+    return Adequacy(p_value, p_value >= level, "chi2", level)
+
+
+def combined_adequacy(chi2: Adequacy, scan_p: float, level: float = ADEQUACY_LEVEL
+                      ) -> Adequacy:
+    """χ² and a residual-structure scan together, Bonferroni over the two.
+
+    Parameters
+    ----------
+    chi2 : Adequacy
+        The χ² test of the fit.
+    scan_p : float
+        Familywise p-value of the strongest systematic range of its residuals. [-]
+    level : float
+        Adequacy level of the pair. [-]
+
+    Returns
+    -------
+    Adequacy
+        ``p = min(1, 2 min(p_χ², p_scan))``, method ``"chi2+scan"``.
+    """
+    p_value = min(1.0, 2.0 * min(chi2.p_value, scan_p))
+    return Adequacy(p_value, p_value >= level, "chi2+scan", level)
+
+
+def bootstrap_adequacy(statistic: float, draw: Callable[[np.random.Generator], float],
+                       replicates: int = 400, seed: int = 20260, level: float = ADEQUACY_LEVEL
+                       ) -> Adequacy:
+    """Parametric-bootstrap goodness of fit: the share of replicates misfitting at least as much.
+
+    Parameters
+    ----------
+    statistic : float
+        The observed misfit (e.g. a deviance plus prior terms). [-]
+    draw : callable
+        ``draw(rng)`` simulates one data set from the fitted model and returns its misfit
+        under the same model.
+    replicates : int
+        Number of simulated data sets. [-]
+    seed : int
+        Seed (a rerun gives the same p-value).
+    level : float
+        Adequacy level. [-]
+
+    Returns
+    -------
+    Adequacy
+        p = (1 + #{replicate ≥ observed}) / (1 + replicates).
+    """
+    rng = np.random.default_rng(seed)
+    values = np.array([draw(rng) for _ in range(replicates)])
+    p_value = float((1 + np.sum(values >= statistic)) / (1 + replicates))
+    return Adequacy(p_value, p_value >= level, "bootstrap", level)
+
+
+def settle_open_world(diagnosis: Any, before: Adequacy, after: Adequacy,
+                      what: str = "catalogue") -> Any:
+    """Attach the adequacy of the reference and settled fits; say ``unexplained`` when the
+    settled fit is inadequate.
+
+    Parameters
+    ----------
+    diagnosis : dataclass instance
+        A protocol's diagnosis with ``effect``, ``mismatch``, ``parameters``, ``notes``,
+        ``adequacy_before`` and ``adequacy_after`` fields.
+    before, after : Adequacy
+        Of the reference (nuisances only) and of the settled fit.
+    what : str
+        What was searched (for the note).
+
+    Returns
+    -------
+    The diagnosis, replaced.
+    """
+    notes = list(diagnosis.notes)
+    changes: dict[str, Any] = {"adequacy_before": before, "adequacy_after": after}
+    if not after.adequate:
+        partial = diagnosis.effect
+        notes.append(
+            f"{UNEXPLAINED}: the best model of the {what} ({partial}) is still inconsistent "
+            f"with the data (goodness-of-fit p = {after.p_value:.2g} < {after.level:g}, "
+            f"{after.method}); no catalogued effect explains the mismatch. The candidates are "
+            "partial explanations only; the physics left out may be outside the catalogue")
+        changes.update(effect=UNEXPLAINED, mismatch=True, parameters={})
+        if hasattr(diagnosis, "degenerate_with"):
+            changes["degenerate_with"] = []
+    changes["notes"] = notes
+    return dataclasses.replace(diagnosis, **changes)

@@ -1,0 +1,262 @@
+"""Open-world cantilever diagnosis: adequacy, combinations, ``unexplained``, pluggable effects,
+suggested measurements — on data made by the independent ``solve_bvp`` generator
+(:mod:`physval_data.diagnosis.bvp_generator`), not by the elastica the diagnosis fits."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from physval_data.cli import main
+from physval_data.diagnosis import catalogue as effect_catalogue
+from physval_data.diagnosis.blinded import DesignSample, campaign_files, strip_mechanics
+from physval_data.diagnosis.bvp_generator import Physics, SampleMechanics, generate_readings
+from physval_data.diagnosis.effects import (
+    CANTILEVER_EFFECTS,
+    CantileverData,
+    data_from_measured,
+    observe,
+)
+from physval_data.diagnosis.fit import predict
+from physval_data.diagnosis.report import diagnose_data
+from physval_data.diagnosis.selection import UNEXPLAINED
+from physval_data.diagnosis.suggest import suggest_measurements
+from physval_data.errors import PhysvalError
+from physval_data.io.campaign import read_campaign
+from physval_data.protocols import reduce_campaign
+from physval_data.reference.elastica import solve_cantilever
+from physval_data.synth import CANTILEVER_SAMPLES
+
+PLUGINS = Path(__file__).parent / "plugins"
+
+MECH = SampleMechanics(bending=1.0e-4, linear_density=0.01, width=0.03, thickness=2.5e-4,
+                       poisson_ratio=0.4)
+
+
+@pytest.mark.parametrize("physics, kwargs", [
+    (Physics(), {}),
+    (Physics(natural_curvature=2.0), {"rest_curvature": 2.0}),
+    (Physics(clamp_angle=0.05), {"clamp_angle": 0.05}),
+    (Physics(length_offset=0.003), {"length_offset": 0.003}),
+    (Physics(clamp_stiffness_per_width=0.5), {"compliance": 1e-4 / 0.03 / 0.5}),
+    (Physics(rigidity_scale=1.3), {"rigidity_scale": 1.3}),
+    (Physics(tip_mass=1e-3), {"tip_load": 1e-3 / 0.01}),
+])
+def test_independent_generator_agrees_with_the_reference(physics, kwargs):
+    # Two codes (scipy solve_bvp on the moment form; Chebyshev collocation on θ) agree.
+    L = np.array([0.05, 0.15, 0.3, 0.45])
+    gamma = MECH.linear_density * 9.80665 * L**3 / MECH.bending
+    args = {"gamma": gamma / kwargs.pop("rigidity_scale", 1.0)}
+    for key, value in kwargs.items():
+        args[key] = {"rest_curvature": value * L, "length_offset": value / L,
+                     "compliance": value / L, "tip_load": value / L}.get(key, value)
+    H, W = generate_readings(physics, MECH, L)
+    ref = solve_cantilever(**args)
+    assert np.max(np.abs(H / L - ref.H_over_L)) < 1e-7
+    assert np.max(np.abs(W / L - ref.W_over_L)) < 1e-7
+
+
+def test_tip_load_small_gamma_closed_form():
+    # Linear theory: self-weight gives Γ/8, a tip weight m (over the strip's) gives m Γ/3.
+    gamma, m = 1e-4, np.array([0.0, 0.5, 2.0])
+    solution = solve_cantilever(gamma, tip_load=m)
+    assert np.allclose(solution.H_over_L / gamma, 1 / 8 + m / 3, rtol=1e-4)
+
+
+def test_observation_effects_are_a_rotation_and_a_shift():
+    ref = solve_cantilever(np.array([1.0, 10.0, 100.0]))
+    phi, offset = 0.03, 0.004
+    seen = observe(ref.H_over_L, ref.W_over_L, np.full(3, phi), np.full(3, offset))
+    c, s = np.cos(phi), np.sin(phi)
+    assert np.allclose(seen[:, 0], c * ref.H_over_L + s * ref.W_over_L + offset)
+    assert np.allclose(seen[:, 1], c * ref.W_over_L - s * ref.H_over_L)
+    # rotation preserves the distance of the free end from the clamp
+    assert np.allclose(np.hypot(seen[:, 0] - offset, seen[:, 1]),
+                       np.hypot(ref.H_over_L, ref.W_over_L))
+
+
+def _write_campaign(tmp_path: Path, physics: Physics, lengths: dict[str, np.ndarray],
+                    seed: int = 5, reading_sd: float = 1e-3, length_sd: float = 5e-4) -> Path:
+    """A campaign whose true readings come from the independent generator."""
+    strips = {s.sample_id: s for s in CANTILEVER_SAMPLES}
+    samples = [DesignSample(strips[name], np.asarray(ls)) for name, ls in lengths.items()]
+
+    def respond(strip, size, density, modulus, nu, true_length):
+        bending, weight, _ = strip_mechanics(strip, size, density, modulus, nu)
+        mech = (SampleMechanics(bending, weight, float(size[0])) if strip.cross_section
+                == "circle" else SampleMechanics(bending, weight, float(size[1]),
+                                                 float(size[0]), float(nu)))
+        return generate_readings(physics, mech, true_length)
+
+    files = campaign_files(samples, reading_sd, length_sd, respond, seed,
+                           np.random.default_rng(seed), "tests: independent solve_bvp", "test")
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    return tmp_path
+
+
+def _data(folder: Path) -> CantileverData:
+    return data_from_measured(reduce_campaign(read_campaign(folder)))
+
+
+WIDE = {"PET-250": np.round(np.geomspace(0.05, 0.30, 9), 3),
+        "ACE-200": np.round(np.geomspace(0.05, 0.30, 9), 3),
+        "PET-100": np.round(np.geomspace(0.04, 0.20, 9), 3)}
+
+
+def test_two_effects_at_once_are_named_together(tmp_path):
+    # (a tilt down beside an upward curl: with the curl and tilt of opposite signs the curl
+    # alone can absorb the pair on this design — an identifiability limit, not a test case)
+    physics = Physics(natural_curvature=-2.0, clamp_angle=0.05)
+    diagnosis = diagnose_data(_data(_write_campaign(tmp_path, physics, WIDE)))
+    assert diagnosis.effect == "natural_curvature+clamp_angle"
+    assert diagnosis.mismatch and diagnosis.adequacy_after.adequate
+    assert not diagnosis.adequacy_before.adequate
+    # the best single alone is not adequate; each member's parameter is reported
+    best_single = max((c for c in diagnosis.candidates if "+" not in c[0] and c[0] != "none"),
+                      key=lambda c: c[1])[0]
+    assert not diagnosis.candidate_adequacy[best_single].adequate
+    curvature = diagnosis.parameters["natural_curvature"]
+    angle = diagnosis.parameters["clamp_angle"]
+    assert abs(curvature["value"] + 2.0) < 3 * curvature["sd"]
+    assert abs(angle["value"] - 0.05) < 3 * angle["sd"]
+    out = json.loads(diagnosis.to_json())
+    assert out["effect"] == "natural_curvature+clamp_angle"
+    assert set(out["parameters"]) == {"natural_curvature", "clamp_angle"}
+
+
+def test_physics_outside_the_catalogue_is_unexplained(tmp_path):
+    # A 2 g clip at mid-length is in no catalogue (a tip mass is; it explains part of it).
+    physics = Physics(point_mass=0.002, point_position=0.5)
+    diagnosis = diagnose_data(_data(_write_campaign(tmp_path, physics, WIDE)))
+    assert diagnosis.effect == UNEXPLAINED and diagnosis.mismatch
+    assert diagnosis.parameters == {}
+    assert not diagnosis.adequacy_after.adequate and diagnosis.adequacy_after.p_value < 0.01
+    assert diagnosis.located, "the residual of the best partial explanation is located"
+    out = json.loads(diagnosis.to_json())
+    assert out["effect"] == UNEXPLAINED and out["fit_after"]["adequate"] is False
+    assert all(c["partial"] for c in out["candidates"])
+    assert "unexplained" in diagnosis.format().lower()
+
+
+def test_leaving_the_true_effect_out_gives_no_confident_wrong_name(tmp_path):
+    # A compliant clamp, named with the full catalogue; without clamp_compliance in the
+    # catalogue nothing else fits (some left-out effects are mimicked adequately by others,
+    # e.g. a height datum offset by a clamp angle: see the README's benchmark numbers).
+    folder = _write_campaign(tmp_path, Physics(clamp_stiffness_per_width=0.3), WIDE)
+    full = diagnose_data(_data(folder))
+    assert full.effect == "clamp_compliance"
+    catalogue = {k: v for k, v in CANTILEVER_EFFECTS.items() if k != "clamp_compliance"}
+    without = diagnose_data(_data(folder), catalogue=catalogue)
+    assert without.effect == UNEXPLAINED or without.degenerate_with
+
+
+def test_effect_free_campaign_stays_none_and_adequate(tmp_path):
+    diagnosis = diagnose_data(_data(_write_campaign(tmp_path, Physics(), WIDE, seed=8)))
+    assert diagnosis.effect == "none" and not diagnosis.mismatch
+    assert diagnosis.adequacy_before.adequate and diagnosis.adequacy_after.adequate
+
+
+def test_too_few_points_for_a_combination_is_a_note(tmp_path):
+    # 3 samples × 2 lengths: 12 readings, too few for two effects and three nuisances
+    lengths = {"PET-250": np.array([0.10, 0.25]), "ACE-200": np.array([0.10, 0.25]),
+               "PET-100": np.array([0.06, 0.15])}
+    diagnosis = diagnose_data(_data(_write_campaign(
+        tmp_path, Physics(point_mass=0.003, point_position=0.5), lengths, reading_sd=5e-4)))
+    assert not diagnosis.candidate_adequacy[diagnosis.candidates[0][0]].adequate
+    assert any("too few" in note for note in diagnosis.notes)
+    assert not any("+" in name for name in diagnosis.fits)
+
+
+def test_suggested_readings_resolve_a_degeneracy(tmp_path):
+    # One stiff sample over a narrow range of short lengths: a tilted clamp, a tilted camera
+    # and a height datum offset all shift H/L alike and cannot be told apart. Each round takes
+    # the two best suggested lengths, read from the truth (a clamp tilt, made by the
+    # independent generator), until the answer is clear.
+    lengths = np.array([0.08, 0.085, 0.09, 0.095, 0.10])
+    physics = Physics(clamp_angle=0.04)
+    first = diagnose_data(_data(_write_campaign(tmp_path / "r0", physics,
+                                                {"PET-250": lengths})))
+    assert first.mismatch and first.degenerate_with
+    assert "clamp_angle" in {first.effect, *first.degenerate_with}
+    diagnosis = first
+    for round_ in range(1, 4):
+        suggested = suggest_measurements(diagnosis)
+        if not suggested:
+            break
+        ranked = [row["expected_delta_chi2"] for row in suggested]
+        assert ranked == sorted(ranked, reverse=True) and ranked[0] > 9
+        assert all(row["length"] > lengths.max() for row in suggested[:2])
+        lengths = np.array(sorted({*lengths, *(round(r["length"], 3) for r in suggested[:2])}))
+        diagnosis = diagnose_data(_data(_write_campaign(tmp_path / f"r{round_}", physics,
+                                                        {"PET-250": lengths})))
+    assert diagnosis.effect == "clamp_angle" and not diagnosis.degenerate_with
+    assert suggest_measurements(diagnosis) == []
+
+
+def test_suggest_on_a_clear_answer_says_none_needed(tmp_path, capsys):
+    folder = _write_campaign(tmp_path / "c", Physics(), WIDE, seed=8)
+    assert main(["--store", str(tmp_path / "s"), "diagnose", str(folder), "--suggest"]) == 0
+    assert "none needed" in capsys.readouterr().out
+    assert main(["--store", str(tmp_path / "s"), "diagnose", str(folder), "--suggest",
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["suggested_measurements"] == []
+
+
+@pytest.fixture()
+def plugged(tmp_path, monkeypatch):
+    """Install the test effects as an outside distribution (a .dist-info on sys.path)."""
+    dist = tmp_path / "site" / "physval_test_effects-1.0.dist-info"
+    dist.mkdir(parents=True)
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: physval-test-effects\n"
+                                   "Version: 1.0\n")
+    (dist / "entry_points.txt").write_text(
+        "[physval.effects]\n"
+        "drop_bias = physval_test_effects:DROP_BIAS\n"
+        "broken = physval_test_effects:BROKEN\n"
+        "not_finite = physval_test_effects:NOT_FINITE\n"
+        "missing = physval_test_effects_missing:NOTHING\n")
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+    monkeypatch.syspath_prepend(str(PLUGINS))
+    effect_catalogue.reload()
+    yield effect_catalogue.catalogue()
+    sys.modules.pop("physval_test_effects", None)
+    monkeypatch.undo()
+    effect_catalogue.reload()
+
+
+def test_an_effect_from_another_package_takes_part(plugged, tmp_path):
+    cantilever = plugged.for_protocol("cantilever")
+    assert {"drop_bias", "broken_effect", "nan_effect"} <= set(cantilever)
+    assert set(CANTILEVER_EFFECTS) <= set(cantilever)
+    assert "missing" in plugged.errors and "ModuleNotFoundError" in plugged.errors["missing"]
+    # data with the plugged-in effect (its own apply), diagnosed with the whole catalogue
+    folder = _write_campaign(tmp_path, Physics(), WIDE, seed=8)
+    data = _data(folder)
+    drop_bias = cantilever["drop_bias"]
+    shifted = predict(data, np.zeros(len(data.samples)), drop_bias, 0.02)
+    noisy = data.y + (shifted - predict(data, np.zeros(len(data.samples)), None, 0.0))
+    from dataclasses import replace
+
+    diagnosis = diagnose_data(replace(data, y=noisy))
+    assert diagnosis.effect == "drop_bias" or "drop_bias" in diagnosis.degenerate_with
+    broken = [n for n in diagnosis.notes if n.startswith("broken_effect left out")]
+    assert len(broken) == 1 and "\n" not in broken[0] and "RuntimeError" in broken[0]
+    assert any(n.startswith("nan_effect left out") for n in diagnosis.notes)
+    assert "broken_effect" not in diagnosis.fits and "nan_effect" not in diagnosis.fits
+
+
+def test_two_effects_under_one_name_is_an_error(tmp_path, monkeypatch):
+    dist = tmp_path / "site" / "dup-1.0.dist-info"
+    dist.mkdir(parents=True)
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: dup\nVersion: 1.0\n")
+    (dist / "entry_points.txt").write_text(
+        "[physval.effects]\nmine = physval_data.diagnosis.effects:CLAMP_ANGLE\n")
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+    with pytest.raises(PhysvalError, match="registered twice.*cantilever.clamp_angle.*mine"):
+        effect_catalogue.EffectCatalogue.load()
