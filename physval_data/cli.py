@@ -31,7 +31,7 @@ def cmd_ingest(args: argparse.Namespace) -> int:
     results = []
     for folder in args.folders:
         try:
-            result = ingest_campaign(folder, store)
+            result = ingest_campaign(folder, store, keep_outliers=args.keep_outliers)
         except CampaignError as exc:
             failed += 1
             for problem in exc.problems:
@@ -358,6 +358,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("ingest", help="ingest campaign folders into the store")
     p.add_argument("folders", nargs="+")
+    p.add_argument("--keep-outliers", action="store_true",
+                   help="keep readings beyond a physical bound by more than 10 sd (recorded in"
+                   " the dataset's attributes) instead of refusing the campaign")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_ingest)
 

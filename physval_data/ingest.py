@@ -20,7 +20,7 @@ class IngestResult:
     warnings: list[str] = field(default_factory=list)
 
 
-def ingest_campaign(path: str | Path, store: Store) -> IngestResult:
+def ingest_campaign(path: str | Path, store: Store, keep_outliers: bool = False) -> IngestResult:
     """Read, validate, reduce and store one campaign.
 
     Parameters
@@ -29,6 +29,10 @@ def ingest_campaign(path: str | Path, store: Store) -> IngestResult:
         The campaign folder.
     store : Store
         Where the measured dataset goes.
+    keep_outliers : bool
+        Keep readings beyond a physical bound by more than
+        :data:`~physval_data.protocols.base.REFUSE_SD` sds (recorded in the dataset's
+        ``keep_outliers`` and ``outliers_kept`` attributes) instead of refusing the campaign.
 
     Returns
     -------
@@ -38,10 +42,11 @@ def ingest_campaign(path: str | Path, store: Store) -> IngestResult:
     Raises
     ------
     CampaignError
-        When the campaign has problems; nothing is written.
+        When the campaign has problems (a reduced value that is not finite, a refused
+        outlier, ...); nothing is written.
     """
     campaign = read_campaign(path)
-    dataset = reduce_campaign(campaign)
+    dataset = reduce_campaign(campaign, keep_outliers=keep_outliers)
     samples = [
         (str(row.sample_id), str(row.material), str(row.cross_section))
         for row in campaign.samples.itertuples(index=False)

@@ -29,7 +29,8 @@ class ColumnSpec:
     positive : bool
         Whether values must be strictly positive.
     bounds : tuple of float, optional
-        Closed physical bounds ``(low, high)`` in SI.
+        Closed physical bounds ``(low, high)`` in SI (otherwise those of
+        :data:`PHYSICAL_LIMITS` for its dimension apply).
     choices : tuple of str
         Allowed values of a text column (empty: any).
     has_sd : bool
@@ -49,6 +50,49 @@ class ColumnSpec:
     def is_text(self) -> bool:
         """Whether the column holds text rather than numbers."""
         return self.dimension == "text"
+
+
+PHYSICAL_LIMITS: dict[str, tuple[float, float]] = {
+    "length": (1e-9, 1e3),
+    "density": (1e-3, 1e5),
+    "pressure": (1.0, 1e13),
+    "inverse_length": (1e-3, 1e9),
+    "force": (1e-9, 1e6),
+    "time": (1e-9, 1e10),
+    "angle": (1e-9, 6.283185307179586),
+}
+"""Physical bounds of every input of a dimension, SI: dimension -> ``(floor, ceiling)``.
+
+Any value (and any standard deviation) of that dimension must satisfy |value| ≤ ceiling
+(1 km, 1e5 kg/m^3, 1e13 Pa, 1e9 1/m, 1 MN, 1e10 s, one turn); a strictly positive column must
+also be ≥ floor (1 nm, 1e-3 kg/m^3, 1 Pa). Beyond them a reading is a typing or unit mistake,
+and the reductions (Γ ∝ ρ L³ / (E h²)) would overflow. Dimensionless columns have no default
+bound (Poisson's ratio and angles with a column ``bounds`` use those instead)."""
+
+
+def value_limits(dimension: str, positive: bool) -> tuple[float, float] | None:
+    """Closed bounds ``(low, high)`` [SI] of a value of ``dimension`` (None: unbounded).
+
+    ``low`` is the floor of :data:`PHYSICAL_LIMITS` for strictly positive quantities and
+    ``-ceiling`` otherwise.
+    """
+    if dimension not in PHYSICAL_LIMITS:
+        return None
+    floor, ceiling = PHYSICAL_LIMITS[dimension]
+    return (floor if positive else -ceiling), ceiling
+
+
+def sd_ceiling(spec: ColumnSpec | SettingSpec) -> float | None:
+    """Largest standard deviation [SI] a value of this column or setting may carry.
+
+    The dimension's ceiling of :data:`PHYSICAL_LIMITS`, or the width of a column's own
+    ``bounds``; None when unbounded.
+    """
+    bounds = getattr(spec, "bounds", None)
+    if bounds is not None:
+        return float(bounds[1] - bounds[0])
+    limits = PHYSICAL_LIMITS.get(spec.dimension)
+    return None if limits is None else limits[1]
 
 
 SAMPLE_COLUMNS: tuple[ColumnSpec, ...] = (
@@ -111,13 +155,19 @@ MEASUREMENT_COLUMNS: dict[str, tuple[ColumnSpec, ...]] = {
 
 @dataclass(frozen=True)
 class SettingSpec:
-    """One protocol setting of ``campaign.toml`` (a quantity string)."""
+    """One protocol setting of ``campaign.toml`` (a quantity string).
+
+    ``positive`` and ``bounds`` are checked as for a :class:`ColumnSpec`, with the
+    :data:`PHYSICAL_LIMITS` of its dimension where no ``bounds`` are given.
+    """
 
     name: str
     dimension: str
     long_name: str
     required: bool = True
     has_sd: bool = False
+    bounds: tuple[float, float] | None = None
+    positive: bool = False
 
 
 PROTOCOL_SETTINGS: dict[str, tuple[SettingSpec, ...]] = {
@@ -126,10 +176,10 @@ PROTOCOL_SETTINGS: dict[str, tuple[SettingSpec, ...]] = {
     "lateral_buckling": (),
     "stick_slip": (
         SettingSpec("clamp_angle", "angle", "clamp angle from the floor"),
-        SettingSpec("clamp_height", "length", "clamp height above the floor"),
+        SettingSpec("clamp_height", "length", "clamp height above the floor", positive=True),
         SettingSpec("friction_coefficient", "dimensionless", "sample/floor friction mu",
-                    has_sd=True),
-        SettingSpec("length", "length", "free length L", required=False),
+                    has_sd=True, bounds=(0.0, 10.0)),
+        SettingSpec("length", "length", "free length L", required=False, positive=True),
     ),
 }
 """Protocol settings read from ``campaign.toml`` (top level or a ``[settings]`` table)."""
@@ -147,6 +197,24 @@ REDUCED_VARIABLES: dict[str, tuple[str, str]] = {
     "Q_over_P": ("1", "tangential over normal contact force Q/P"),
 }
 """Dimensionless variables produced by the reductions: name -> (units, long name)."""
+
+
+_GAMMA_INPUTS = ("length", "density", "young_modulus", "poisson_ratio", "thickness", "diameter")
+
+REDUCED_INPUTS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "gamma": ("Γ", _GAMMA_INPUTS),
+    "gamma_star": ("Γ*", ("length", "density", "young_modulus", "poisson_ratio", "thickness")),
+    "H_over_L": ("H/L", ("H", "length")),
+    "W_over_L": ("W/L", ("W", "length")),
+    "H_over_W": ("H/W", ("H", "W")),
+    "w_over_L": ("w/L", ("width", "length")),
+    "lateral_displacement_over_L": ("lateral displacement/L", ("lateral_displacement", "length")),
+    "kappa_lg": ("κ·ℓ_g", ("natural_curvature",) + _GAMMA_INPUTS),
+    "clamp_displacement_over_L": ("Δy/L", ("clamp_displacement", "length")),
+    "Q_over_P": ("Q/P", ("Q", "P")),
+}
+"""Reduced variable -> (symbol in messages, the readings and sample values it is computed
+from), for naming the input behind a value that is not finite."""
 
 
 def measurement_columns(protocol: str) -> dict[str, ColumnSpec]:

@@ -125,13 +125,15 @@ def test_all_problems_of_a_campaign_are_reported_at_once(tmp_path):
 
 
 def test_reading_within_uncertainty_of_a_bound_is_accepted_beyond_3sd_warned(tmp_path):
-    # W slightly over L (within 1 sd): accepted silently; far over: warning naming the row.
+    # W slightly over L (within 1 sd): accepted silently; 5 sd over: kept, with a warning
+    # naming the row (beyond 10 sd it is refused: tests/test_ingest_bounds.py).
     measurements = "sample_id,length [cm],H [cm],W [cm]\nPET-1,13.316,0.05,13.35\n" \
-                   "PET-1,22.415,0.1,25.0\n"
+                   "PET-1,22.415,0.1,23.0\n"
     campaign = read_campaign(write_campaign(tmp_path / "c", measurements=measurements))
-    reduce_campaign(campaign)
+    ds = reduce_campaign(campaign)
     bound = [w for w in campaign.warnings if "farther than L" in w]
-    assert len(bound) == 1 and "row 3" in bound[0]
+    assert len(bound) == 1 and "row 3" in bound[0] and "kept" in bound[0]
+    assert ds.sizes["point"] == 2 and ds.attrs["outliers_kept"] == "none"
 
 
 def test_missing_files_are_problems(tmp_path):

@@ -21,8 +21,10 @@ from physval_data.io.tables import (
     SD_SUFFIX,
     ParsedTable,
     check_values,
+    limit_problem,
     parse_table,
     read_csv_text,
+    unit_label,
 )
 from physval_data.schema import (
     PROTOCOL_SETTINGS,
@@ -30,6 +32,7 @@ from physval_data.schema import (
     SECTION_COLUMNS,
     measurement_columns,
     sample_columns,
+    sd_ceiling,
 )
 from physval_data.units import UnitProblem, parse_quantity
 
@@ -65,6 +68,12 @@ class Campaign:
         Non-fatal remarks, each naming its file (and row where it applies).
     sources : dict
         File name -> sha256 hex digest of the file's bytes.
+    headers : dict
+        File name -> canonical column name -> the header exactly as written (for messages).
+    outliers : list of Problem
+        Readings a reduction found beyond a physical bound by more than
+        :data:`~physval_data.protocols.base.REFUSE_SD` sds (filled by the reduction; ingest
+        refuses them unless told to keep them).
     """
 
     path: Path
@@ -77,6 +86,8 @@ class Campaign:
     extra_columns: dict[str, list[str]] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     sources: dict[str, str] = field(default_factory=dict)
+    headers: dict[str, dict[str, str]] = field(default_factory=dict)
+    outliers: list[Problem] = field(default_factory=list)
 
     @property
     def synthetic(self) -> bool:
@@ -136,13 +147,14 @@ def read_campaign(path: str | Path) -> Campaign:
     settings = _read_settings(config, protocol, _label(folder, CAMPAIGN_FILE), problems)
     warnings: list[str] = []
     extra: dict[str, list[str]] = {}
+    headers: dict[str, dict[str, str]] = {}
     samples = _read_samples(raw.get(SAMPLES_FILE), _label(folder, SAMPLES_FILE), uncertainty,
-                            problems, warnings, extra)
+                            problems, warnings, extra, headers)
     measurements = None
     if protocol is not None:
         measurements = _read_measurements(
             raw.get(MEASUREMENTS_FILE), _label(folder, MEASUREMENTS_FILE), protocol, uncertainty,
-            samples, problems, warnings, extra,
+            samples, problems, warnings, extra, headers,
         )
     if problems or config is None or protocol is None or samples is None or measurements is None:
         raise CampaignError(problems or [Problem(str(folder), None, None, "unreadable campaign")])
@@ -158,6 +170,7 @@ def read_campaign(path: str | Path) -> Campaign:
         extra_columns=extra,
         warnings=warnings,
         sources={name: hashlib.sha256(data).hexdigest() for name, data in raw.items()},
+        headers=headers,
     )
 
 
@@ -211,6 +224,12 @@ def _read_uncertainty(
         if value < 0:
             problems.append(Problem(label, None, f"uncertainty.{name}", "must be >= 0"))
             continue
+        ceiling = sd_ceiling(spec)
+        if ceiling is not None and value > ceiling:
+            problems.append(Problem(label, None, f"uncertainty.{name}",
+                                    f"beyond the physical bound {name}_sd <= {ceiling:g}"
+                                    f" {unit_label(spec.dimension)}".rstrip()))
+            continue
         out[name] = value
     return out
 
@@ -232,9 +251,23 @@ def _read_settings(
                     problems.append(Problem(label, None, name, "missing protocol setting"))
                 continue
             try:
-                out[name] = parse_quantity(table[name], spec.dimension)
+                value = parse_quantity(table[name], spec.dimension)
             except UnitProblem as exc:
                 problems.append(Problem(label, None, name, str(exc)))
+                continue
+            if name == spec.name:
+                reason = ("must be strictly positive" if spec.positive and value <= 0 else
+                          limit_problem(value, spec.dimension, spec.positive, spec.bounds))
+            else:
+                ceiling = sd_ceiling(spec)
+                reason = "must be >= 0" if value < 0 else (
+                    f"beyond the physical bound {name} <= {ceiling:g}"
+                    f" {unit_label(spec.dimension)}".rstrip()
+                    if ceiling is not None and value > ceiling else None)
+            if reason is not None:
+                problems.append(Problem(label, None, name, reason))
+                continue
+            out[name] = value
     return out
 
 
@@ -265,7 +298,7 @@ def _attach_sds(
 
 def _parse_file(
     data: bytes | None, label: str, specs: dict, name: str, problems: list[Problem],
-    warnings: list[str], extra: dict[str, list[str]],
+    warnings: list[str], extra: dict[str, list[str]], headers: dict[str, dict[str, str]],
 ) -> ParsedTable | None:
     """Split and convert one CSV file, recording its warnings and extra columns."""
     if data is None:
@@ -275,6 +308,7 @@ def _parse_file(
         return None
     parsed = parse_table(frame, specs, label, problems)
     warnings.extend(parsed.warnings)
+    headers[name] = dict(parsed.headers)
     if parsed.extra:
         extra[name] = parsed.extra
     return parsed
@@ -282,11 +316,11 @@ def _parse_file(
 
 def _read_samples(
     data: bytes | None, label: str, uncertainty: dict[str, float], problems: list[Problem],
-    warnings: list[str], extra: dict[str, list[str]],
+    warnings: list[str], extra: dict[str, list[str]], headers: dict[str, dict[str, str]],
 ) -> pd.DataFrame | None:
     """Parse samples.csv into SI with per-cross-section required columns."""
     specs = sample_columns()
-    parsed = _parse_file(data, label, specs, SAMPLES_FILE, problems, warnings, extra)
+    parsed = _parse_file(data, label, specs, SAMPLES_FILE, problems, warnings, extra, headers)
     if parsed is None:
         return None
     table = parsed.data
@@ -309,11 +343,12 @@ def _read_samples(
 def _read_measurements(
     data: bytes | None, label: str, protocol: str, uncertainty: dict[str, float],
     samples: pd.DataFrame | None, problems: list[Problem], warnings: list[str],
-    extra: dict[str, list[str]],
+    extra: dict[str, list[str]], headers: dict[str, dict[str, str]],
 ) -> pd.DataFrame | None:
     """Parse measurements.csv for a protocol; sample ids must be known."""
     specs = measurement_columns(protocol)
-    parsed = _parse_file(data, label, specs, MEASUREMENTS_FILE, problems, warnings, extra)
+    parsed = _parse_file(data, label, specs, MEASUREMENTS_FILE, problems, warnings, extra,
+                         headers)
     if parsed is None:
         return None
     table = parsed.data

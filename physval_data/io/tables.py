@@ -18,8 +18,8 @@ import pandas as pd
 import pandera.pandas as pa
 
 from physval_data.errors import Problem
-from physval_data.schema import ColumnSpec
-from physval_data.units import UnitProblem, parse_header, si_factor
+from physval_data.schema import ColumnSpec, sd_ceiling, value_limits
+from physval_data.units import SI_UNITS, UnitProblem, parse_header, si_factor
 
 SD_SUFFIX = "_sd"
 
@@ -205,14 +205,18 @@ def _numeric_column(
     numbers[bad] = np.nan
     if factor is None:
         return pd.Series(np.nan, index=column.index)
-    return numbers * factor
+    with np.errstate(over="ignore", under="ignore"):
+        # A product beyond the float range is inf: the physical bounds refuse it.
+        return numbers * factor
 
 
 def _extra_column(column: pd.Series, unit: str | None) -> pd.Series:
     """An unknown column: numbers where every cell is a number, else text."""
     numbers = column.map(lambda c: _to_number(str(c)) if str(c).strip() else np.nan)
-    if numbers.notna().sum() == (column.astype(str).str.strip() != "").sum():
+    finite = np.isfinite(numbers.astype(float))
+    if finite.sum() == (column.astype(str).str.strip() != "").sum():
         return numbers.astype(float)
+    # Text, or a number beyond the float range: kept as written, never stored as inf or NaN.
     return column.astype(str)
 
 
@@ -285,10 +289,19 @@ def check_values(
                             error=f"outside the physical range [{low:g}, {high:g}] (SI)",
                         )
                     )
+                else:
+                    checks.extend(_limit_checks(spec))
             else:
                 checks.append(
                     pa.Check(lambda s: (s >= 0) | s.isna(), error="a standard deviation is >= 0")
                 )
+                ceiling = sd_ceiling(spec)
+                if ceiling is not None:
+                    checks.append(pa.Check(
+                        lambda s, c=ceiling: (s <= c) | s.isna(),
+                        error=f"beyond the physical bound {name}_sd <= {ceiling:g}"
+                              f" {unit_label(spec.dimension)}".rstrip(),
+                    ))
             columns[col] = pa.Column(
                 None, checks=checks, nullable=True, unique=col in unique, required=False
             )
@@ -297,6 +310,61 @@ def check_values(
         schema.validate(data, lazy=True)
     except pa.errors.SchemaErrors as exc:
         _collect_failures(exc.failure_cases, parsed, filename, problems)
+
+
+def unit_label(dimension: str) -> str:
+    """The SI unit of a dimension as messages write it (nothing for dimensionless)."""
+    unit = SI_UNITS.get(dimension, "")
+    return "" if unit == "1" else unit
+
+
+def _limit_checks(spec: ColumnSpec) -> list[pa.Check]:
+    """Checks of the physical bounds of :data:`~physval_data.schema.PHYSICAL_LIMITS`."""
+    limits = value_limits(spec.dimension, spec.positive)
+    if limits is None:
+        return []
+    low, high = limits
+    unit = unit_label(spec.dimension)
+    checks = [pa.Check(lambda s, hi=high: (s.abs() <= hi) | s.isna(),
+                       error=f"beyond the physical bound |{spec.name}| <= {high:g} {unit}")]
+    if spec.positive:
+        # Zero and negative values are the positivity check's.
+        checks.append(pa.Check(lambda s, lo=low: (s >= lo) | (s <= 0) | s.isna(),
+                               error=f"below the physical bound {spec.name} >= {low:g} {unit}"))
+    return checks
+
+
+def limit_problem(value: float, dimension: str, positive: bool = False,
+                  bounds: tuple[float, float] | None = None) -> str | None:
+    """Why a single SI value (a setting, an [uncertainty] entry) is beyond its physical
+    bound, or None when it is within.
+
+    Parameters
+    ----------
+    value : float
+        The value in SI.
+    dimension : str
+        Its dimension (key of :data:`~physval_data.schema.PHYSICAL_LIMITS`).
+    positive : bool
+        Whether it must be strictly positive (the floor applies).
+    bounds : tuple of float, optional
+        Explicit bounds ``(low, high)`` [SI] replacing the dimension's.
+    """
+    unit = unit_label(dimension)
+    if bounds is not None:
+        low, high = bounds
+        if not low <= value <= high:
+            return f"outside the physical range [{low:g}, {high:g}] {unit}".rstrip()
+        return None
+    limits = value_limits(dimension, positive)
+    if limits is None:
+        return None
+    low, high = limits
+    if abs(value) > high:
+        return f"beyond the physical bound |value| <= {high:g} {unit}".rstrip()
+    if positive and 0 < value < low:
+        return f"below the physical bound value >= {low:g} {unit}".rstrip()
+    return None
 
 
 def _collect_failures(

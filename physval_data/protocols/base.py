@@ -7,6 +7,7 @@ uncertainty has a sibling ``X_sd`` linked through the CF ``ancillary_variables``
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from datetime import UTC, datetime
 
 import numpy as np
@@ -14,8 +15,16 @@ import pandas as pd
 import xarray as xr
 
 import physval_data
+from physval_data.errors import Problem
 from physval_data.io.campaign import Campaign
-from physval_data.schema import REDUCED_VARIABLES, measurement_columns, sample_columns
+from physval_data.schema import (
+    PHYSICAL_LIMITS,
+    PROTOCOLS,
+    REDUCED_INPUTS,
+    REDUCED_VARIABLES,
+    measurement_columns,
+    sample_columns,
+)
 from physval_data.uncertainty import FIRST_ORDER_METHOD
 from physval_data.units import SI_UNITS, STANDARD_GRAVITY
 
@@ -167,18 +176,164 @@ def provenance_attrs(campaign: Campaign) -> dict[str, str | int]:
     return attrs
 
 
-def out_of_bounds_warnings(
-    campaign: Campaign, excess: np.ndarray, excess_sd: np.ndarray, what: str
-) -> list[str]:
-    """Warnings for readings beyond a physical bound by more than 3 sd (never dropped)."""
-    rows = campaign.measurements["row"].to_numpy()
-    with np.errstate(invalid="ignore", divide="ignore"):
+WARN_SD = 3.0
+"""A reading beyond a physical bound by more than this many sds is warned about, and kept."""
+
+REFUSE_SD = 10.0
+"""Beyond a physical bound by more than this many sds a reading is refused (a typing mistake:
+columns swapped, a wrong unit), unless ingest is told to keep it (``--keep-outliers``)."""
+
+KEEP_OUTLIERS_HINT = "refused: correct it, or keep it with 'physval ingest --keep-outliers'"
+"""How a refused outlier's message ends."""
+
+
+def check_physical_bound(
+    campaign: Campaign, rows: np.ndarray, excess: np.ndarray, excess_sd: np.ndarray,
+    what: str, bound: str, cause: str | np.ndarray, unit: str = "m",
+) -> None:
+    """Sort the readings beyond a physical bound into the three bands.
+
+    Within :data:`WARN_SD` sds of the bound a reading is accepted silently; from there to
+    :data:`REFUSE_SD` sds it is kept with a warning naming its row (``campaign.warnings``);
+    beyond, it is an outlier (``campaign.outliers``) naming the row, the bound and the likely
+    cause, which ingest refuses unless told to keep it.
+
+    Parameters
+    ----------
+    campaign : Campaign
+        The campaign being reduced; its ``warnings`` and ``outliers`` grow.
+    rows : array of int
+        Spreadsheet row of ``measurements.csv`` of each point.
+    excess : array
+        How far each point is beyond the bound (≤ 0: within it). [unit]
+    excess_sd : array
+        Standard deviation of ``excess``. [unit]
+    what : str
+        The violation in words ("free end farther than L from the clamp").
+    bound : str
+        The bound as a formula ("sqrt(H^2 + W^2) <= L").
+    cause : str or array of str
+        The likely cause, per point or for all.
+    unit : str
+        Unit of ``excess`` in messages.
+    """
+    excess = np.asarray(excess, dtype=float)
+    excess_sd = np.asarray(excess_sd, dtype=float)
+    causes = np.broadcast_to(np.asarray(cause, dtype=object), excess.shape)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         z = np.where(excess_sd > 0, excess / excess_sd, np.where(excess > 0, np.inf, 0.0))
-    return [
-        f"measurements.csv, row {int(r)}: {what} by {e:.3g} m ({zz:.1f} sd); kept"
-        for r, e, zz in zip(rows, excess, z, strict=True)
-        if e > 0 and zz > 3
-    ]
+    label = str(campaign.path / "measurements.csv")
+    for row, e, zz, why in zip(rows, excess, z, causes, strict=True):
+        if not (e > 0 and zz > WARN_SD):
+            continue
+        text = f"{what} by {e:.3g} {unit}".rstrip() + f", {zz:.1f} sd beyond the bound {bound}"
+        if zz > REFUSE_SD:
+            campaign.outliers.append(Problem(label, int(row), None,
+                                             f"{text} (over {REFUSE_SD:g} sd): {why}"))
+        else:
+            campaign.warnings.append(f"measurements.csv, row {int(row)}: {text}; kept")
+
+
+@dataclass(frozen=True)
+class _Input:
+    """One input of a point's reduction, located for a message."""
+
+    name: str
+    value: float  # SI
+    unit: str
+    file: str
+    row: int | None
+    header: str
+
+
+def _column_specs() -> dict:
+    """Every column spec of samples.csv and of every protocol's measurements.csv, by name."""
+    specs = dict(sample_columns())
+    for protocol in PROTOCOLS:
+        specs.update(measurement_columns(protocol))
+    return specs
+
+
+def _input_of(ds: xr.Dataset, campaign: Campaign, name: str, point: int) -> _Input | None:
+    """The input ``name`` of point ``point``, located in its file, or None if absent."""
+    if name not in ds.data_vars:
+        return None
+    var = ds[name]
+    spec = _column_specs().get(name)
+    unit = SI_UNITS[spec.dimension] if spec is not None else ""
+    if var.dims == ("point",):
+        headers = campaign.headers.get("measurements.csv", {})
+        if name not in headers and name in campaign.settings:
+            return _Input(name, float(campaign.settings[name]), unit, "campaign.toml", None, name)
+        return _Input(name, float(var.values[point]), unit, "measurements.csv",
+                      int(ds["source_row"].values[point]), headers.get(name, name))
+    if var.dims == ("sample",):
+        sample = str(ds["sample_id"].values[point])
+        position = int(np.flatnonzero(ds["sample"].values.astype(str) == sample)[0])
+        return _Input(name, float(var.values[position]), unit, "samples.csv", position + 2,
+                      campaign.headers.get("samples.csv", {}).get(name, name))
+    return None
+
+
+def _extremeness(item: _Input) -> float:
+    """How far an input is from anything a reduction handles: decades from the middle of its
+    dimension's physical range (Poisson's ratio through 1 - ν²); inf for 0 or non-finite."""
+    value = 1.0 - item.value**2 if item.name == "poisson_ratio" else item.value
+    if not np.isfinite(value) or value == 0.0:
+        return np.inf
+    spec = _column_specs().get(item.name)
+    limits = PHYSICAL_LIMITS.get(spec.dimension) if spec is not None else None
+    middle = 0.5 * (np.log10(limits[0]) + np.log10(limits[1])) if limits else 0.0
+    return abs(float(np.log10(abs(value))) - middle)
+
+
+def non_finite_problems(campaign: Campaign, ds: xr.Dataset) -> list[Problem]:
+    """One problem per point where a reduced quantity or its sd is not a finite number.
+
+    Each names the file, spreadsheet row and column of the input most likely behind it (a zero
+    divisor, Poisson's ratio ±1, or else the value farthest from its physical range), that
+    input's value and the quantities that are not finite (Γ, its sd, ...). Any other float
+    that is not finite (which no valid input should give) is named by its variable.
+    """
+    found: dict[tuple, list[str]] = {}
+    checked: set[str] = set()
+    for name, (symbol, inputs) in REDUCED_INPUTS.items():
+        if name not in ds:
+            continue
+        checked.update((name, f"{name}_sd"))
+        value = ds[name].values.astype(float)
+        sd = ds[f"{name}_sd"].values.astype(float) if f"{name}_sd" in ds else 0.0 * value
+        for point in np.flatnonzero(~np.isfinite(value) | ~np.isfinite(sd)):
+            located = [i for i in (_input_of(ds, campaign, n, point) for n in inputs) if i]
+            culprit = max(located, key=_extremeness, default=None)
+            labels = found.setdefault((int(ds["source_row"].values[point]), culprit), [])
+            if not np.isfinite(value[point]):
+                labels.append(f"{symbol} ({value[point]})")
+            if not np.isfinite(sd[point]):
+                labels.append(f"the sd of {symbol} ({sd[point]})")
+    meas_label = str(campaign.path / "measurements.csv")
+    problems = []
+    for (row, culprit), labels in found.items():
+        text = f"not a finite number: {' and '.join(labels)}"
+        if culprit is None:
+            problems.append(Problem(meas_label, row, None, text))
+            continue
+        if culprit.file != "measurements.csv":
+            text += f" at measurements.csv row {row}"
+        text += (f", from {culprit.name} = {culprit.value:.3g} {culprit.unit}".rstrip()
+                 + " (overflow or division by zero)")
+        problems.append(Problem(str(campaign.path / culprit.file), culprit.row, culprit.header,
+                                text))
+    for name, var in ds.data_vars.items():
+        if name in checked or var.dtype.kind != "f":
+            continue
+        values = var.values
+        bad = np.isinf(values) | (np.isnan(values) if var.dims == ("point",) else False)
+        if bad.any():
+            problems.append(Problem(meas_label, None, None,
+                                    f"variable {name} would hold {int(bad.sum())} value(s) that"
+                                    " are not finite numbers"))
+    return problems
 
 
 def as_frame(ds: xr.Dataset) -> pd.DataFrame:

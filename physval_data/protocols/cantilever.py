@@ -13,9 +13,9 @@ import xarray as xr
 from physval_data.io.campaign import Campaign
 from physval_data.protocols.base import (
     add_reduced,
+    check_physical_bound,
     gravito_bending,
     new_dataset,
-    out_of_bounds_warnings,
     per_point,
 )
 from physval_data.uncertainty import propagate
@@ -45,6 +45,14 @@ def _gamma(length, density, young_modulus, poisson_ratio, thickness, diameter, i
                            is_circle > 0.5)
 
 
+def _chord_causes(values: dict) -> np.ndarray:
+    """The likely cause of a free end farther than L from the clamp, per point."""
+    length, H, W = values["length"], np.abs(values["H"]), np.abs(values["W"])
+    return np.where(H > length, "H larger than L: L and H typed in each other's columns?",
+                    np.where(W > length, "W larger than L: L and W typed in each other's columns?",
+                             "a typing or unit mistake in L, H or W?"))
+
+
 def reduce(campaign: Campaign) -> xr.Dataset:
     """Reduce a cantilever campaign to Γ, H/L, W/L, H/W with propagated sds.
 
@@ -72,10 +80,9 @@ def reduce(campaign: Campaign) -> xr.Dataset:
         add_reduced(ds, name, *propagate(function, values, sds))
     chord = lambda H, W, length, **_: np.hypot(H, W) - length  # noqa: E731
     excess, excess_sd = propagate(chord, values, sds)
-    campaign.warnings.extend(
-        out_of_bounds_warnings(campaign, excess, excess_sd,
-                               "free end farther than L from the clamp")
-    )
+    check_physical_bound(campaign, campaign.measurements["row"].to_numpy(), excess, excess_sd,
+                         "free end farther than L from the clamp", "sqrt(H^2 + W^2) <= L",
+                         _chord_causes(values))
     natural, natural_sd = per_point(campaign, "natural_curvature", default=0.0)
     ds["natural_curvature_L"] = ("point", natural * values["length"], {
         "units": "1", "long_name": "natural curvature times free length (positive curls up)"})

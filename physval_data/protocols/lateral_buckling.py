@@ -10,8 +10,15 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from physval_data.errors import CampaignError, Problem
 from physval_data.io.campaign import Campaign
-from physval_data.protocols.base import add_reduced, gravito_bending, new_dataset, per_point
+from physval_data.protocols.base import (
+    add_reduced,
+    check_physical_bound,
+    gravito_bending,
+    new_dataset,
+    per_point,
+)
 from physval_data.protocols.bend_twist import sample_table, threshold_grade
 from physval_data.protocols.bend_twist import simulated_dataset as bend_twist_dataset
 from physval_data.uncertainty import propagate
@@ -35,6 +42,11 @@ def reduce(campaign: Campaign) -> xr.Dataset:
         (each with ``_sd``) and the readings in SI (``tilt`` in rad).
     """
     meas = campaign.measurements
+    circles = campaign.samples.index[campaign.samples["cross_section"] == "circle"]
+    if len(circles):
+        raise CampaignError([Problem(str(campaign.path / "samples.csv"), None, "cross_section",
+                                     "the lateral-buckling protocol needs rectangular strips,"
+                                     f" not circles ({', '.join(map(str, circles))})")])
     values = {n: meas[n].to_numpy(dtype=float) for n in ("length", "lateral_displacement")}
     sds = {n: meas[n + "_sd"].to_numpy(dtype=float) for n in values}
     for name in ("density", "young_modulus", "poisson_ratio", "thickness", "width"):
@@ -49,6 +61,14 @@ def reduce(campaign: Campaign) -> xr.Dataset:
     add_reduced(ds, "w_over_L", *propagate(lambda width, length, **_: width / length, values, sds))
     add_reduced(ds, "lateral_displacement_over_L", *propagate(
         lambda lateral_displacement, length, **_: lateral_displacement / length, values, sds))
+    def reach(lateral_displacement, length, **_):
+        return np.abs(lateral_displacement) - length
+
+    check_physical_bound(campaign, meas["row"].to_numpy(), *propagate(reach, values, sds),
+                         "free end moved sideways farther than L",
+                         "|lateral displacement| <= L",
+                         "L and the lateral displacement typed in each other's columns, or a"
+                         " unit mistake?")
     ds.attrs["observables"] = ",".join(OBSERVABLES)
     ds.attrs["control"] = "gamma_star"
     return ds

@@ -25,7 +25,12 @@ import xarray as xr
 
 from physval_data.errors import CampaignError, Problem
 from physval_data.io.campaign import Campaign
-from physval_data.protocols.base import add_reduced, add_with_sd, provenance_attrs
+from physval_data.protocols.base import (
+    add_reduced,
+    add_with_sd,
+    check_physical_bound,
+    provenance_attrs,
+)
 from physval_data.schema import sample_columns
 from physval_data.uncertainty import propagate
 from physval_data.units import SI_UNITS
@@ -120,6 +125,7 @@ def reduce(campaign: Campaign) -> xr.Dataset:
     add_reduced(ds, "clamp_displacement_over_L", *propagate(
         lambda clamp_displacement, length, **_: clamp_displacement / length, values, sds))
     add_reduced(ds, "Q_over_P", *propagate(lambda Q, P, **_: Q / P, values, sds))
+    _check_bounds(campaign, meas["row"].to_numpy(), values, sds)
     ds.attrs.update(provenance_attrs(campaign))
     slid = []
     for sample, group in meas.groupby("sample_id", sort=False):
@@ -136,6 +142,23 @@ def reduce(campaign: Campaign) -> xr.Dataset:
     ds.attrs["control"] = "clamp_displacement_over_L"
     _add_samples(ds, campaign)
     return ds
+
+
+def _check_bounds(campaign: Campaign, rows: np.ndarray, values: dict, sds: dict) -> None:
+    """The physical bounds of a step: the floor only pushes (P ≥ 0) and the clamp stays above
+    it (Δy ≤ clamp height at first contact). |Q| ≤ μ P is not one of them: the stated μ is
+    an uncertain input that the diagnosis tests, not a bound."""
+    P, Q = values["P"], values["Q"]
+    check_physical_bound(
+        campaign, rows, -P, sds["P"], "normal force pulling on the strip", "P >= 0",
+        np.where(np.abs(Q) > np.abs(P), "Q and P typed in each other's columns?",
+                 "P's sign reversed (positive pressing down)?"), unit="N")
+    height = campaign.settings.get("clamp_height")
+    if height is not None:
+        check_physical_bound(
+            campaign, rows, values["clamp_displacement"] - height, sds["clamp_displacement"],
+            "clamp moved below the floor", "clamp_displacement <= clamp_height",
+            "a unit mistake in clamp_displacement or clamp_height?")
 
 
 def _add_samples(ds: xr.Dataset, campaign: Campaign) -> None:
