@@ -226,3 +226,15 @@ def test_stick_slip_bounds(tmp_path, row, bound, cause):
         reduce_campaign(campaign)
     problem, = info.value.problems
     assert problem.row == 3 and f"the bound {bound} (over 10 sd): {cause}" in problem.reason
+
+
+def test_exact_readings_beyond_a_bound_ask_for_their_uncertainty(tmp_path):
+    # Without an uncertainty the readings are exact: 0.5 mm beyond L is then beyond any sd.
+    toml = 'protocol = "cantilever"\ntitle = "no uncertainty"\n'
+    campaign = read_campaign(write_campaign(tmp_path / "c", toml=toml))
+    with pytest.raises(CampaignError) as info:
+        reduce_campaign(campaign)
+    problem, = info.value.problems
+    assert problem.row == 2
+    assert "readings without uncertainty (over 10 sd): state the readings' uncertainty" \
+        in problem.reason

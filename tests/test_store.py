@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import EXAMPLE_MEASUREMENTS, EXAMPLE_SAMPLES, write_campaign
+from conftest import EXAMPLE_MEASUREMENTS, EXAMPLE_SAMPLES, EXAMPLE_TOML, write_campaign
 
 from physval_data.cli import main
 from physval_data.errors import StoreError
@@ -49,7 +49,7 @@ def test_reingest_identical_is_a_noop_and_changes_make_a_new_version(tmp_path, c
 
 def test_titles_and_sample_ids_never_become_paths(tmp_path):
     store = Store(tmp_path / "store")
-    toml = 'protocol = "cantilever"\ntitle = "../../../etc/evil"\n'
+    toml = EXAMPLE_TOML.replace('"PET strips, clamp A"', '"../../../etc/evil"')
     samples = EXAMPLE_SAMPLES.replace("PET-1,PET", "../../x,PET")
     folder = write_campaign(tmp_path / "c", toml=toml, samples=samples,
                             measurements=EXAMPLE_MEASUREMENTS.replace("PET-1", "../../x"))

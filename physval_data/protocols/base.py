@@ -183,6 +183,10 @@ REFUSE_SD = 10.0
 """Beyond a physical bound by more than this many sds a reading is refused (a typing mistake:
 columns swapped, a wrong unit), unless ingest is told to keep it (``--keep-outliers``)."""
 
+EXACT_CAUSE = ("state the readings' uncertainty ([uncertainty] or a _sd column), or check"
+               " them?")
+"""The likely cause of an exact reading (sd 0) beyond a physical bound."""
+
 KEEP_OUTLIERS_HINT = "refused: correct it, or keep it with 'physval ingest --keep-outliers'"
 """How a refused outlier's message ends."""
 
@@ -226,7 +230,12 @@ def check_physical_bound(
     for row, e, zz, why in zip(rows, excess, z, causes, strict=True):
         if not (e > 0 and zz > WARN_SD):
             continue
-        text = f"{what} by {e:.3g} {unit}".rstrip() + f", {zz:.1f} sd beyond the bound {bound}"
+        text = f"{what} by {e:.3g} {unit}".rstrip()
+        if np.isfinite(zz):
+            text += f", {zz:.1f} sd beyond the bound {bound}"
+        else:
+            text += f" beyond the bound {bound}, readings without uncertainty"
+            why = EXACT_CAUSE
         if zz > REFUSE_SD:
             campaign.outliers.append(Problem(label, int(row), None,
                                              f"{text} (over {REFUSE_SD:g} sd): {why}"))
