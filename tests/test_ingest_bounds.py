@@ -238,3 +238,14 @@ def test_exact_readings_beyond_a_bound_ask_for_their_uncertainty(tmp_path):
     assert problem.row == 2
     assert "readings without uncertainty (over 10 sd): state the readings' uncertainty" \
         in problem.reason
+
+
+def test_extra_columns_keep_empty_cells_and_never_store_infinity(tmp_path, capsys):
+    measurements = (HEADER.strip() + ",temperature [degC],note\n"
+                    "PET-1,13.316,1.42,13.29,21.5,1e999\nPET-1,22.415,9.78,19.88,,2\n")
+    folder = write_campaign(tmp_path / "c", measurements=measurements)
+    status, err, stored = _ingest(tmp_path, capsys, folder)
+    assert status == 0
+    ds = Store(tmp_path / "store").get(stored[0].id)
+    assert np.isnan(ds["extra_temperature"].values[1])  # an empty cell stays missing
+    assert ds["extra_note"].values.tolist() == ["1e999", "2"]  # kept as text, not inf

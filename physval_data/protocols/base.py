@@ -17,6 +17,7 @@ import xarray as xr
 import physval_data
 from physval_data.errors import Problem
 from physval_data.io.campaign import Campaign
+from physval_data.io.tables import unit_label
 from physval_data.schema import (
     PHYSICAL_LIMITS,
     PROTOCOLS,
@@ -269,7 +270,7 @@ def _input_of(ds: xr.Dataset, campaign: Campaign, name: str, point: int) -> _Inp
         return None
     var = ds[name]
     spec = _column_specs().get(name)
-    unit = SI_UNITS[spec.dimension] if spec is not None else ""
+    unit = unit_label(spec.dimension) if spec is not None else ""
     if var.dims == ("point",):
         headers = campaign.headers.get("measurements.csv", {})
         if name not in headers and name in campaign.settings:
@@ -337,7 +338,9 @@ def non_finite_problems(campaign: Campaign, ds: xr.Dataset) -> list[Problem]:
         if name in checked or var.dtype.kind != "f":
             continue
         values = var.values
-        bad = np.isinf(values) | (np.isnan(values) if var.dims == ("point",) else False)
+        # NaN is a missing cell of a sample value or of an extra column; never an infinity.
+        missing_allowed = var.dims != ("point",) or name.startswith("extra_")
+        bad = np.isinf(values) | (False if missing_allowed else np.isnan(values))
         if bad.any():
             problems.append(Problem(meas_label, None, None,
                                     f"variable {name} would hold {int(bad.sum())} value(s) that"

@@ -145,20 +145,18 @@ def reduce(campaign: Campaign) -> xr.Dataset:
 
 
 def _check_bounds(campaign: Campaign, rows: np.ndarray, values: dict, sds: dict) -> None:
-    """The physical bounds of a step: the floor only pushes (P ≥ 0) and the clamp stays above
-    it (Δy ≤ clamp height at first contact). |Q| ≤ μ P is not one of them: the stated μ is
-    an uncertain input that the diagnosis tests, not a bound."""
+    """Physical bounds of a step: the floor only pushes (P ≥ 0), the clamp stays above it (Δy ≤
+    clamp height). Not |Q| ≤ μ P: the stated μ is an input the diagnosis tests, not a bound."""
     P, Q = values["P"], values["Q"]
     check_physical_bound(
         campaign, rows, -P, sds["P"], "normal force pulling on the strip", "P >= 0",
         np.where(np.abs(Q) > np.abs(P), "Q and P typed in each other's columns?",
                  "P's sign reversed (positive pressing down)?"), unit="N")
-    height = campaign.settings.get("clamp_height")
-    if height is not None:
-        check_physical_bound(
-            campaign, rows, values["clamp_displacement"] - height, sds["clamp_displacement"],
-            "clamp moved below the floor", "clamp_displacement <= clamp_height",
-            "a unit mistake in clamp_displacement or clamp_height?")
+    check_physical_bound(
+        campaign, rows, values["clamp_displacement"] - campaign.settings["clamp_height"],
+        sds["clamp_displacement"], "clamp moved below the floor",
+        "clamp_displacement <= clamp_height", "a unit mistake in clamp_displacement or"
+        " clamp_height?")
 
 
 def _add_samples(ds: xr.Dataset, campaign: Campaign) -> None:
