@@ -20,17 +20,18 @@ from physval_data.store import Store
 
 
 def write_series(folder: Path, rows: int, seed: int = 0) -> None:
-    """A synthetic raw series: 2000 samples per 2 mm step, descending then ascending."""
+    """A synthetic raw series: 2000 samples per 0.2 mm step, descending then ascending (to
+    50 mm at a million rows: above the floor, clamp_height = 15 cm, as ingest requires)."""
     rng = np.random.default_rng(seed)
     per_step = 2000
     steps = rows // per_step
-    descent = np.arange(steps // 2 + 1) * 2.0
+    descent = np.arange(steps // 2 + 1) * 0.2
     displacement_steps = np.concatenate([descent, descent[-2::-1]])[:steps]
     step = np.repeat(np.arange(steps), per_step)
     displacement = np.repeat(displacement_steps, per_step)
     time_s = np.arange(steps * per_step) / 1000.0
-    Q = 0.004 * displacement + 0.002 * rng.standard_normal(len(step))
-    P = 0.05 + 0.01 * displacement + 0.002 * rng.standard_normal(len(step))
+    Q = 0.04 * displacement + 0.002 * rng.standard_normal(len(step))
+    P = 0.05 + 0.1 * displacement + 0.002 * rng.standard_normal(len(step))
     folder.mkdir(parents=True)
     (folder / "campaign.toml").write_text(
         'protocol = "stick_slip"\ntitle = "benchmark series"\nsynthetic = true\n'
@@ -45,7 +46,7 @@ def write_series(folder: Path, rows: int, seed: int = 0) -> None:
         handle.write("sample_id,step,time [s],clamp_displacement [mm],Q [N],P [N]\n")
         for k in range(0, len(step), 100000):
             block = slice(k, k + 100000)
-            lines = [f"S1,{s},{t:.3f},{d:.1f},{q:.6f},{p:.6f}" for s, t, d, q, p in zip(
+            lines = [f"S1,{s},{t:.3f},{d:.2f},{q:.6f},{p:.6f}" for s, t, d, q, p in zip(
                 step[block], time_s[block], displacement[block], Q[block], P[block],
                 strict=True)]
             handle.write("\n".join(lines) + "\n")
