@@ -67,7 +67,8 @@ Any value (and any standard deviation) of that dimension must satisfy |value| �
 (1 km, 1e5 kg/m^3, 1e13 Pa, 1e9 1/m, 1 MN, 1e10 s, one turn); a strictly positive column must
 also be ≥ floor (1 nm, 1e-3 kg/m^3, 1 Pa). Beyond them a reading is a typing or unit mistake,
 and the reductions (Γ ∝ ρ L³ / (E h²)) would overflow. Dimensionless columns have no default
-bound (Poisson's ratio and angles with a column ``bounds`` use those instead)."""
+bound; a column or setting with its own ``bounds`` (Poisson's ratio, the tilt, the friction
+coefficient) uses those instead."""
 
 
 def value_limits(dimension: str, positive: bool) -> tuple[float, float] | None:
