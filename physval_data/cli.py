@@ -129,10 +129,14 @@ def cmd_reference(args: argparse.Namespace) -> int:
     from physval_data.reference.elastica import master_curve
 
     if args.protocol == "lateral_buckling":
+        from physval_data.reference import fe_plate
         from physval_data.reference.buckling import reference_rows
 
         ratios = [float(v) for v in args.w_over_l.split(",") if v.strip()]
+        for ratio in ratios:
+            fe_plate.check_inputs(ratio, args.poisson_ratio)
         rows = reference_rows(ratios, args.poisson_ratio)
+        rows += fe_plate.reference_rows(ratios, args.poisson_ratio)
         if args.json:
             _print_json(rows)
         else:

@@ -28,8 +28,23 @@ def test_reference_lateral_buckling_json(capsys):
     assert all(set(r) == {"model", "w_over_L", "gamma_star_c"} for r in rows)
     rod = [r for r in rows if r["model"] == "rod"]
     assert rod[0]["gamma_star_c"] == pytest.approx(14.66, abs=0.01)
-    wide = {r["w_over_L"]: r["gamma_star_c"] for r in rows if r["model"] != "rod"}
+    wide = {r["w_over_L"]: r["gamma_star_c"] for r in rows if r["model"] == "plate-strip"}
     assert wide[0.4] > wide[0.2] > wide[0.05] > rod[0]["gamma_star_c"]  # width raises it
+    fe = {r["w_over_L"]: r["gamma_star_c"] for r in rows if r["model"] == "fe-plate"}
+    assert sorted(fe) == [0.05, 0.2, 0.4]
+    # the plate lies below the rigid-cross-section bound and rises with width
+    assert all(fe[r] < wide[r] for r in fe) and fe[0.4] > fe[0.2] > fe[0.05]
+
+
+def test_reference_lateral_buckling_out_of_range_is_one_line(capsys):
+    assert main(["reference", "lateral_buckling", "--w-over-l", "0.001",
+                 "--poisson-ratio", "0.35", "--json"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--w-over-l" in err[0]
+    assert main(["reference", "lateral_buckling", "--w-over-l", "0.2",
+                 "--poisson-ratio", "0.6"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--poisson-ratio" in err[0]
 
 
 def test_blinded_synth_and_diagnose_json_contract(tmp_path, capsys):

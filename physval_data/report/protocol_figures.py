@@ -461,7 +461,9 @@ def lateral_phase_figure(measured: xr.Dataset, runs: Sequence[Run], path: Path,
     Notes
     -----
     Curves from :func:`physval_data.reference.buckling.gamma_star_c` at the first sample's ν,
-    bands at ν ± its sd. Observations are the tilt-0 readings, 2D / 3D by
+    bands at ν ± its sd, and the fe-plate points of
+    :func:`physval_data.reference.fe_plate.tabulated_curve` (no band). Observations are the
+    tilt-0 readings, 2D / 3D by
     :func:`physval_data.protocols.lateral_buckling.observed_shape`. The solver's own threshold
     (its ``gamma_star_c`` at each observed w/L) is drawn per distinct variant.
     """
@@ -485,6 +487,10 @@ def lateral_phase_figure(measured: xr.Dataset, runs: Sequence[Run], path: Path,
         ax.fill_between(x, np.minimum(lo, hi), np.maximum(lo, hi), color=colour, alpha=0.3, lw=0,
                         label=f"{model}: band ν = {nu:.2f} ± {nu_sd:.2f}")
         ax.plot(x, centre, color=colour, ls=ls, lw=1.4, label=f"{model} model: Γ*_c (reference)")
+    fe_x, fe_y = fe_plate_curve(nu, top)
+    if len(fe_x):
+        ax.plot(fe_x, fe_y, "s-", color="C0", ms=3.5, lw=1.2,
+                label="fe-plate (Kirchhoff plate FE, Morley): Γ*_c")
     for value, marker, name in ((0, "o", "observed 2D (α = 0)"), (1, "^", "observed 3D (α = 0)")):
         sel = flat & (shape == value)
         ax.errorbar(wl[sel], gs[sel], xerr=measured["w_over_L_sd"].to_numpy()[sel],
@@ -513,6 +519,28 @@ def lateral_phase_figure(measured: xr.Dataset, runs: Sequence[Run], path: Path,
     fig.tight_layout()
     _legend_below(fig, [ax], ncol=2)
     return _save(fig, path)
+
+
+def fe_plate_curve(poisson_ratio: float, top: float) -> tuple[np.ndarray, np.ndarray]:
+    """fe-plate Γ*_c at its tabulated w/L up to ``top``, cached per ν; empty when ν is out of range.
+
+    Parameters
+    ----------
+    poisson_ratio : float
+        Poisson's ratio. [-]
+    top : float
+        Largest w/L drawn. [-]
+    """
+    from physval_data.reference import fe_plate
+
+    points = tuple(r for r in fe_plate.FIGURE_W_OVER_L if r <= top)
+    try:
+        fe_plate.check_inputs(points[0] if points else 0.1, poisson_ratio)
+    except fe_plate.FEPlateInputError:
+        return np.empty(0), np.empty(0)
+    if not points:
+        return np.empty(0), np.empty(0)
+    return fe_plate.tabulated_curve(round(float(poisson_ratio), 6), points)
 
 
 def tilted_lengths(measured: xr.Dataset) -> list[float]:
