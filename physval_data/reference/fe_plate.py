@@ -341,7 +341,7 @@ def convergence_study(w_over_L: float, poisson_ratio: float,
     return ConvergenceStudy(levels, tuple(sizes), tuple(values), orders, float(extrapolated))
 
 
-FIGURE_W_OVER_L = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8)
+FIGURE_W_OVER_L = (0.1, 0.2, 0.3, 0.45, 0.6, 0.8)
 """w/L points of :func:`tabulated_curve` by default. [-]"""
 
 
