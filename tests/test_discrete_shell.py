@@ -20,6 +20,7 @@ from solvers.discrete_shell.bending import (
     bending_hessian,
     hinge_model,
 )
+from solvers.discrete_shell.lattice import cylinder_factor, relaxed_factor
 from solvers.discrete_shell.membrane import (
     membrane_energy,
     membrane_gradient,
@@ -147,9 +148,47 @@ def test_hinge_models_are_twelve_apart(small_mesh):
     x[:, 2] = 0.02 * np.sin(30 * m.rest[:, 0]) + 1e-3 * rng.standard_normal(len(x))
     mods = {k: hinge_model(m.rest, m.triangles, m.hinges, k, 1.0) for k in BENDING_MODELS}
     e = {k: bending_energy(v, x) for k, v in mods.items()}
-    # arcsim and arcsim-fixed share the current edge length: exactly 12 apart
-    assert e["arcsim-fixed"] / e["arcsim"] == pytest.approx(12.0, rel=1e-12)
+    # the current edge length (arcsim-fixed) differs from the rest one (grinspun) by the strain
     assert e["arcsim-fixed"] == pytest.approx(e["grinspun"], rel=1e-2)
+
+
+def test_arcsim_twelve_times_softer_in_the_solved_linear_response():
+    """The 12x on solved responses: at small load (linear plate theory, bending decoupled from
+    the membrane) the tip deflection is inversely proportional to the bending stiffness, so
+    arcsim's H is 12x grinspun's, and grinspun-heights' is 3x (its coefficient L^2/A)."""
+    h = {b: solve(0.01, mesh_x=8, bending=b).H for b in ("grinspun", "arcsim", "grinspun-heights")}
+    assert h["arcsim"] / h["grinspun"] == pytest.approx(12.0, rel=2e-3)
+    assert h["grinspun-heights"] / h["grinspun"] == pytest.approx(3.0, rel=2e-3)
+
+
+@pytest.mark.parametrize("angle", np.linspace(0.0, np.pi, 7))
+def test_eq1_imposed_cylinder_is_3x_on_equilateral_lattices_in_every_orientation(angle):
+    assert cylinder_factor("equilateral", "grinspun", angle) == pytest.approx(3.0, rel=1e-6)
+
+
+def test_eq1_imposed_cylinder_on_right_triangle_lattices():
+    # 3x along the cell axes and the diagonals; anisotropic in between (2.25x to 9x)
+    for angle in (0.0, np.pi / 4, np.pi / 2, 3 * np.pi / 4):
+        expected = 9.0 if angle == 3 * np.pi / 4 else 3.0  # curvature across the diagonals
+        assert cylinder_factor("right", "grinspun", angle) == pytest.approx(expected, rel=1e-6)
+    scan = [cylinder_factor("right", "grinspun", a) for a in np.linspace(0, np.pi, 181)]
+    assert min(scan) == pytest.approx(2.25, rel=1e-6)
+    assert max(scan) == pytest.approx(9.0, rel=1e-6)
+
+
+@pytest.mark.parametrize("lattice, factor, kxy, kyy", [("right", 2.4, -0.2, 0.2),
+                                                      ("equilateral", 8 / 3, 0.0, 1 / 3)])
+def test_eq1_relaxed_strip_factors(lattice, factor, kxy, kyy):
+    value, at_kxy, at_kyy = relaxed_factor(lattice, "grinspun")
+    assert value == pytest.approx(factor, rel=1e-6)
+    assert (at_kxy, at_kyy) == pytest.approx((kxy, kyy), abs=1e-4)
+
+
+@pytest.mark.parametrize("lattice, relaxed", [("right", 0.8), ("equilateral", 8 / 9)])
+def test_heights_form_factors(lattice, relaxed):
+    """The seed's L/((h1 + h2)/2) form (bending=grinspun-heights): 1x imposed, ~0.8x relaxed."""
+    assert cylinder_factor(lattice, "grinspun-heights") == pytest.approx(1.0, rel=1e-6)
+    assert relaxed_factor(lattice, "grinspun-heights")[0] == pytest.approx(relaxed, rel=1e-6)
 
 
 def test_grinspun_stiffness_factor_regular_mesh():
