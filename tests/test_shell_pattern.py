@@ -2,7 +2,8 @@
 
 What physval finds (see the closing notes of the cantilever issue): with the supplementary's
 eq. (1), k_B (3 L²/A)(θ − θ̄)² and k_B = D/2, the discrete shell is stiffer than the plate
-(a regular mesh carries 3x the continuum cylinder energy); Arcsim's form is exactly 12x softer
+(a regular mesh carries 3x the continuum energy of an imposed cylinder, 2.4x or 8/3x relaxed:
+solvers/discrete_shell/lattice.py); Arcsim's form is exactly 12x softer
 than it, so it lands far too soft; "arcsim-fixed" equals grinspun. None passes on these
 synthetic data. The test pins that pattern and the factor 12 (Arcsim at g equals Grinspun at
 12 g, within the edge-layer effects the helper measured at ~5%).

@@ -14,6 +14,9 @@ Models (``D = E h³ / (12 (1 − ν²))``, bars = rest values, ``A = A1 + A2``):
 ``grinspun``
     Σ k_B (3 |ē|²/Ā)(θ − θ̄)² with k_B = D/2 (Grinspun et al. 2003, k_B after Tamstorf &
     Grinspun 2013).
+``grinspun-heights``
+    The supplementary's "equivalent" form Σ k_B (|ē| / ((h1 + h2)/2))(θ − θ̄)² = Σ k_B
+    (|ē|²/Ā)(θ − θ̄)²: ⅓ of ``grinspun``.
 ``arcsim``
     Σ (k_E/2)(l²/(4Ā))(θ − θ̄)² with the Arcsim input k_E = D ("D·diag(1,1,1)" in its material
     file), ``l = |x1 − x0|`` the *current* edge length as in Arcsim's ``bending_force``. This is
@@ -189,8 +192,9 @@ def hinge_model(
         return HingeModel(hinges, k_b * 3.0 * le2 / area, theta_rest, False)
     if kind == "grinspun-heights":
         # The supplementary's "equivalent" coefficient L / ((h1 + h2) / 2) = L^2 / A, which is
-        # in fact 3x smaller than eq. (1)'s 3 L^2 / A; on a regular mesh it matches the
-        # continuum cylinder energy 1/2 D kappa^2 exactly with k_B = D / 2.
+        # in fact 3x smaller than eq. (1)'s 3 L^2 / A; on regular meshes it matches the
+        # continuum cylinder energy 1/2 D kappa^2 exactly with k_B = D / 2 (imposed cylinder),
+        # 0.8x (right triangles) and 8/9x (equilateral) relaxed (see lattice.py).
         return HingeModel(hinges, k_b * le2 / area, theta_rest, False)
     if kind == "arcsim":
         k_e = rigidity  # Arcsim material input "D diag(1, 1, 1)"
