@@ -54,6 +54,14 @@ def test_convergence_order_near_two():
     assert study.values[-1] < default < study.extrapolated * 1.002
 
 
+def test_morley_default_agrees_with_conforming_argyris():
+    # an independent discretisation (C1 quintic, converged to 1e-3 on this coarse mesh);
+    # measured: Morley's Richardson pair reads 0.2-0.4 % low (pre-asymptotic order 1.6-1.8)
+    argyris = fe_plate.critical_load(0.3, 0.35, 3, 8, element="argyris")
+    morley = float(fe_plate.gamma_star_c(0.3, 0.35))
+    assert morley == pytest.approx(argyris, rel=0.006)
+
+
 @pytest.mark.parametrize("args, name", [((0.001, 0.35), "--w-over-l"), ((1.5, 0.35), "--w-over-l"),
                                         ((0.2, 0.5), "--poisson-ratio"),
                                         ((0.2, -0.1), "--poisson-ratio"),

@@ -21,7 +21,8 @@ Numerics
 --------
 - Both bases use one quadrature on one mesh, so N_ij enters the geometric form at the exact
   quadrature points.
-- Meshes are structured with square cells of size ``min(w / n_across, L / n_along)``.
+- Meshes are structured. Cells are ``min(w / n_across, L / n_along)`` across and at most
+  twice that along the length (:func:`_mesh`).
 - The eigenproblem is solved as ``−G v = μ K v`` for the largest μ = 1/λ. ARPACK is used, with
   K factorised once and K positive definite after the clamp.
 - A solve that does not converge, or whose residual is large, raises
@@ -54,6 +55,7 @@ __all__ = [
     "W_OVER_L_RANGE",
     "FEPlateInputError",
     "FEPlateSolveError",
+    "ELEMENTS",
     "ConvergenceStudy",
     "convergence_study",
     "critical_load",
@@ -72,6 +74,9 @@ DEFAULT_N_ACROSS = 6
 """Elements across the width on the coarse mesh. The fine mesh has twice as many."""
 DEFAULT_N_ALONG = 24
 """Minimum number of elements along the length on the coarse mesh."""
+MAX_ASPECT = 2.0
+"""Largest length/width ratio of a cell (narrow strips). Measured: 2 instead of 1 changes the
+default Γ*_c by −0.03 % at w/L = 0.01 and −0.1 % at w/L = 0.05, and makes the solve 3× faster."""
 _RESIDUAL_TOL = 1e-4
 """Energy-norm residual bound of the eigenpair. For a symmetric-definite pencil the eigenvalue
 error is of the order of its square, 1e-8 relative."""
@@ -106,12 +111,17 @@ def check_inputs(w_over_L: float, poisson_ratio: float) -> None:
 
 
 def _mesh(w_over_L: float, n_across: int, n_along: int):
-    """Structured triangle mesh of [0, 1] × [−w/2, w/2] with nearly square cells."""
+    """Structured triangle mesh of [0, 1] × [−w/2, w/2].
+
+    Cells are ``w / n_across`` across, and along the length at most :data:`MAX_ASPECT` times
+    that and at most ``1 / n_along``. Wide plates therefore get square cells of ``1 / n_along``.
+    """
     from skfem import MeshTri
 
-    size = min(w_over_L / n_across, 1.0 / n_along)
-    nx = max(n_along, int(np.ceil(1.0 / size - 1e-9)))
-    ny = max(n_across, int(np.ceil(w_over_L / size - 1e-9)))
+    across = min(w_over_L / n_across, 1.0 / n_along)
+    along = min(MAX_ASPECT * across, 1.0 / n_along)
+    nx = max(n_along, int(np.ceil(1.0 / along - 1e-9)))
+    ny = max(n_across, int(np.ceil(w_over_L / across - 1e-9)))
     return MeshTri.init_tensor(np.linspace(0.0, 1.0, nx + 1),
                                np.linspace(-0.5 * w_over_L, 0.5 * w_over_L, ny + 1))
 
@@ -157,15 +167,28 @@ def _prestress(mesh, poisson_ratio: float, intorder: int):
     return basis, stress
 
 
-def _matrices(w_over_L: float, poisson_ratio: float, n_across: int, n_along: int):
+ELEMENTS = ("morley", "argyris")
+"""Plate elements: Morley (nonconforming P2, the default) and Argyris (conforming C1 P5, an
+independent check on coarse meshes; ill-conditioned on fine narrow meshes)."""
+
+# Argyris dofs fixed on the clamp x = 0: all but the normal curvature u_xx
+_ARGYRIS_CLAMP = ("u", "u_x", "u_y", "u_xy", "u_yy", "u_n")
+
+
+def _matrices(w_over_L: float, poisson_ratio: float, n_across: int, n_along: int,
+              element: str = "morley"):
     """Clamped bending stiffness K (D = 1) and geometric stiffness G (unit ρ g h)."""
-    from skfem import Basis, BilinearForm, ElementTriMorley, asm
+    from skfem import Basis, BilinearForm, ElementTriArgyris, ElementTriMorley, asm
     from skfem.helpers import dd, ddot, grad, trace
 
     mesh = _mesh(w_over_L, n_across, n_along)
-    intorder = 4
+    if element not in ELEMENTS:
+        raise ValueError(f"element must be one of {ELEMENTS}, got {element!r}")
+    argyris = element == "argyris"
+    intorder = 10 if argyris else 4
     membrane, stress = _prestress(mesh, poisson_ratio, intorder)
-    bending = Basis(mesh, ElementTriMorley(), intorder=intorder)
+    bending = Basis(mesh, ElementTriArgyris() if argyris else ElementTriMorley(),
+                    intorder=intorder)
     if not np.allclose(bending.mapping.F(bending.X), membrane.mapping.F(membrane.X)):
         raise RuntimeError("fe-plate: the two bases do not share their quadrature points")
     nu = poisson_ratio
@@ -183,14 +206,15 @@ def _matrices(w_over_L: float, poisson_ratio: float, n_across: int, n_along: int
 
     stiffness = asm(plate, bending)
     geo = asm(geometric, bending, N=stress)
-    clamp = bending.get_dofs(lambda x: np.isclose(x[0], 0.0)).all()
+    on_clamp = bending.get_dofs(lambda x: np.isclose(x[0], 0.0))
+    clamp = on_clamp.all(list(_ARGYRIS_CLAMP)) if argyris else on_clamp.all()
     free = bending.complement_dofs(clamp)
     return (stiffness[free][:, free].tocsc(), geo[free][:, free].tocsc(), mesh)
 
 
 def critical_load(w_over_L: float, poisson_ratio: float, n_across: int = DEFAULT_N_ACROSS,
                   n_along: int = DEFAULT_N_ALONG, maxiter: int = 5000,
-                  ncv: int | None = None) -> float:
+                  ncv: int | None = None, element: str = "morley") -> float:
     """Γ*_c on one mesh: the smallest positive buckling eigenvalue.
 
     Parameters
@@ -200,14 +224,16 @@ def critical_load(w_over_L: float, poisson_ratio: float, n_across: int = DEFAULT
     poisson_ratio : float
         Poisson's ratio. [-]
     n_across : int
-        Elements across the width, at least. Cells are square, of size
-        ``min(w / n_across, L / n_along)``.
+        Elements across the width, at least. Cells are ``min(w / n_across, L / n_along)``
+        across and at most :data:`MAX_ASPECT` times that along.
     n_along : int
         Elements along the length, at least.
     maxiter : int
         ARPACK restarts allowed.
     ncv : int or None
         Lanczos vectors (ARPACK's default when None).
+    element : str
+        One of :data:`ELEMENTS`.
 
     Returns
     -------
@@ -224,7 +250,7 @@ def critical_load(w_over_L: float, poisson_ratio: float, n_across: int = DEFAULT
     check_inputs(w_over_L, poisson_ratio)
     if n_across < 1 or n_along < 1:
         raise ValueError(f"n_across and n_along must be >= 1, got {n_across}, {n_along}")
-    stiffness, geo, _ = _matrices(w_over_L, poisson_ratio, n_across, n_along)
+    stiffness, geo, _ = _matrices(w_over_L, poisson_ratio, n_across, n_along, element)
     where = f"w/L = {w_over_L:g}, nu = {poisson_ratio:g}, n_across = {n_across}"
     lu = spla.splu(stiffness)
     k_inv = spla.LinearOperator(stiffness.shape, matvec=lu.solve, dtype=float)
@@ -290,7 +316,7 @@ class ConvergenceStudy:
     n_across : tuple of int
         Elements across the width per level.
     cell_size : tuple of float
-        Cell size per level. [L]
+        Cell size across the width per level. [L]
     values : tuple of float
         Γ*_c per level. [-]
     observed_order : tuple of float
