@@ -86,3 +86,12 @@ def test_reference_rows_contract():
 @pytest.mark.slow
 def test_narrow_strip_at_w_over_l_001_within_one_percent():
     assert float(fe_plate.gamma_star_c(0.01, 0.35)) == pytest.approx(13.73, rel=0.01)
+
+
+def test_figure_curve_says_why_it_is_not_drawn():
+    from physval_data.report.protocol_figures import fe_plate_curve
+
+    x, y, note = fe_plate_curve(0.6, 0.7)
+    assert len(x) == len(y) == 0 and "--poisson-ratio" in note
+    x, y, note = fe_plate_curve(0.35, 0.25)
+    assert note == "" and np.allclose(x, [0.1, 0.2]) and np.all(np.diff(y) > 0)

@@ -5,7 +5,9 @@ eq. (1), k_B (3 L²/A)(θ − θ̄)² and k_B = D/2, the discrete shell is stiff
 (a regular mesh carries 3x the continuum energy of an imposed cylinder, 2.4x or 8/3x relaxed:
 solvers/discrete_shell/lattice.py); Arcsim's form is exactly 12x softer
 than it, so it lands far too soft; "arcsim-fixed" equals grinspun. None passes on these
-synthetic data. The test pins that pattern and the factor 12 (Arcsim at g equals Grinspun at
+synthetic data; nor does the seed's "equivalent" heights form L/((h1 + h2)/2)
+(``grinspun-heights``, exact for an imposed cylinder, too soft once the strip relaxes). The test
+pins that pattern and the factor 12 (Arcsim at g equals Grinspun at
 12 g, within the edge-layer effects the helper measured at ~5%).
 """
 
@@ -39,7 +41,7 @@ def runs(campaign):
     measured, inputs = campaign
     shell = registry().get("discrete-shell")
     return {b: shell.run("cantilever", inputs, bending=b, mesh_x=10)
-            for b in ("grinspun", "arcsim", "arcsim-fixed")}
+            for b in ("grinspun", "grinspun-heights", "arcsim", "arcsim-fixed")}
 
 
 def test_hinge_pattern_on_the_bundled_campaign(campaign, runs):
@@ -52,6 +54,8 @@ def test_hinge_pattern_on_the_bundled_campaign(campaign, runs):
         relative[bending] = float(np.median(score["E"] / score["D"]))
     assert relative["arcsim"] > 1.0  # H/W more than twice the data: 12x too soft
     assert relative["grinspun"] < -0.2  # too stiff with eq. (1) and k_B = D/2
+    # the seed's heights form (1x an imposed cylinder, 0.8x relaxed): too soft (measured +0.34)
+    assert relative["grinspun-heights"] > 0.15
     np.testing.assert_allclose(runs["arcsim-fixed"]["H_over_W"], runs["grinspun"]["H_over_W"],
                                rtol=1e-3)
 

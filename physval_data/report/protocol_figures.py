@@ -487,10 +487,12 @@ def lateral_phase_figure(measured: xr.Dataset, runs: Sequence[Run], path: Path,
         ax.fill_between(x, np.minimum(lo, hi), np.maximum(lo, hi), color=colour, alpha=0.3, lw=0,
                         label=f"{model}: band ν = {nu:.2f} ± {nu_sd:.2f}")
         ax.plot(x, centre, color=colour, ls=ls, lw=1.4, label=f"{model} model: Γ*_c (reference)")
-    fe_x, fe_y = fe_plate_curve(nu, top)
+    fe_x, fe_y, fe_note = fe_plate_curve(nu, top)
     if len(fe_x):
         ax.plot(fe_x, fe_y, "s-", color="C0", ms=3.5, lw=1.2,
                 label="fe-plate (Kirchhoff plate FE, Morley): Γ*_c")
+    elif fe_note:
+        ax.text(0.02, 0.97, fe_note, transform=ax.transAxes, va="top", fontsize=7.5, color="C0")
     for value, marker, name in ((0, "o", "observed 2D (α = 0)"), (1, "^", "observed 3D (α = 0)")):
         sel = flat & (shape == value)
         ax.errorbar(wl[sel], gs[sel], xerr=measured["w_over_L_sd"].to_numpy()[sel],
@@ -521,8 +523,8 @@ def lateral_phase_figure(measured: xr.Dataset, runs: Sequence[Run], path: Path,
     return _save(fig, path)
 
 
-def fe_plate_curve(poisson_ratio: float, top: float) -> tuple[np.ndarray, np.ndarray]:
-    """fe-plate Γ*_c at its tabulated w/L up to ``top``, cached per ν; empty when ν is out of range.
+def fe_plate_curve(poisson_ratio: float, top: float) -> tuple[np.ndarray, np.ndarray, str]:
+    """fe-plate Γ*_c at its tabulated w/L up to ``top``, cached per ν.
 
     Parameters
     ----------
@@ -530,17 +532,26 @@ def fe_plate_curve(poisson_ratio: float, top: float) -> tuple[np.ndarray, np.nda
         Poisson's ratio. [-]
     top : float
         Largest w/L drawn. [-]
+
+    Returns
+    -------
+    (ndarray, ndarray, str)
+        w/L [-], Γ*_c [-], and a note that is empty unless no curve is drawn: ν is outside the
+        model's range, or an eigen-solve did not converge (said on the figure, never drawn).
     """
     from physval_data.reference import fe_plate
 
+    empty = np.empty(0)
     points = tuple(r for r in fe_plate.FIGURE_W_OVER_L if r <= top)
-    try:
-        fe_plate.check_inputs(points[0] if points else 0.1, poisson_ratio)
-    except fe_plate.FEPlateInputError:
-        return np.empty(0), np.empty(0)
     if not points:
-        return np.empty(0), np.empty(0)
-    return fe_plate.tabulated_curve(round(float(poisson_ratio), 6), points)
+        return empty, empty, ""
+    try:
+        x, y = fe_plate.tabulated_curve(round(float(poisson_ratio), 6), points)
+    except fe_plate.FEPlateInputError as exc:
+        return empty, empty, f"fe-plate not drawn: {exc}"
+    except fe_plate.FEPlateSolveError as exc:
+        return empty, empty, f"fe-plate NOT CONVERGED: {exc}"
+    return x, y, ""
 
 
 def tilted_lengths(measured: xr.Dataset) -> list[float]:
