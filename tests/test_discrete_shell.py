@@ -20,7 +20,7 @@ from solvers.discrete_shell.bending import (
     bending_hessian,
     hinge_model,
 )
-from solvers.discrete_shell.lattice import cylinder_factor, relaxed_factor
+from solvers.discrete_shell.lattice import cylinder_factor, relaxed_factor, solver_mesh_factors
 from solvers.discrete_shell.membrane import (
     membrane_energy,
     membrane_gradient,
@@ -182,6 +182,16 @@ def test_eq1_relaxed_strip_factors(lattice, factor, kxy, kyy):
     value, at_kxy, at_kyy = relaxed_factor(lattice, "grinspun")
     assert value == pytest.approx(factor, rel=1e-6)
     assert (at_kxy, at_kyy) == pytest.approx((kxy, kyy), abs=1e-4)
+
+
+@pytest.mark.parametrize("bending, scale", [("grinspun", 1.0), ("grinspun-heights", 1 / 3)])
+def test_solver_regular_mesh_factors(bending, scale):
+    """The solver's own alternating-diagonal mesh: 3x affine, 2.5x once its two vertex classes
+    relax, 2.4x for a free strip (eq. (1)); the heights form is 1/3 of these."""
+    factors = solver_mesh_factors(bending)
+    assert factors["imposed"] == pytest.approx(3.0 * scale, rel=1e-5)
+    assert factors["imposed_relaxed"] == pytest.approx(2.5 * scale, rel=1e-5)
+    assert factors["relaxed"] == pytest.approx(2.4 * scale, rel=1e-5)
 
 
 @pytest.mark.parametrize("lattice, relaxed", [("right", 0.8), ("equilateral", 8 / 9)])

@@ -18,6 +18,15 @@ The closed forms for eq. (1) with k_B = D/2 (``grinspun``), checked in the tests
   2.4 on right triangles, reached at κyy = −κxy = κxx/5, and 8/3 on equilateral triangles,
   reached at κyy = κxx/3.
 
+The solver's own ``regular`` mesh (:func:`~solvers.discrete_shell.mesh.plate_mesh`, square
+cells with alternating diagonals) has two kinds of vertex. Its 2 × 2 supercell lets the
+vertices move off the smooth field, relative to each other. :func:`solver_mesh_factors`
+measures it in the bulk of a mesh:
+
+- 3 for an affine imposed cylinder;
+- 2.5 for an imposed cylinder once the vertices relax;
+- 2.4 for a relaxed strip.
+
 ``grinspun-heights`` has the coefficient L/((h1 + h2)/2) = L²/A. That is ⅓ of eq. (1), so
 its factors are 1 (imposed), 0.8 (relaxed, right triangles) and 8/9 (relaxed, equilateral).
 """
@@ -27,9 +36,11 @@ from __future__ import annotations
 import numpy as np
 import scipy.optimize
 
-from .bending import bending_energy, hinge_model
+from .bending import bending_energy, dihedral_angles, hinge_model
+from .mesh import plate_mesh
 
-__all__ = ["LATTICES", "cylinder_factor", "energy_density", "relaxed_factor"]
+__all__ = ["LATTICES", "cylinder_factor", "energy_density", "relaxed_factor",
+           "solver_mesh_factors"]
 
 LATTICES = ("right", "equilateral")
 
@@ -119,3 +130,71 @@ def relaxed_factor(lattice: str, bending: str = "grinspun",
     res = scipy.optimize.minimize(factor, [0.0, 0.0], method="Nelder-Mead",
                                   options={"xatol": 1e-10, "fatol": 1e-13, "maxiter": 4000})
     return float(res.fun), float(res.x[0]), float(res.x[1])
+
+
+def solver_mesh_factors(bending: str = "grinspun", cells: int = 20,
+                        curvature: float = 1e-3) -> dict[str, float]:
+    """Cylinder factors of the solver's ``regular`` mesh, with the vertices free to relax.
+
+    The mesh is a square plate of ``cells`` square cells per side, built by
+    :func:`~solvers.discrete_shell.mesh.plate_mesh`. The energy is counted on the hinges whose
+    edge midpoint lies in a central window of 8 × 8 cells, which is a whole number of 2 × 2
+    supercells. The height field is
+    ``½ (κxx x² + 2 κxy x y + κyy y²) + δ_s``, where δ_s is a constant offset of each of the
+    four vertex classes (i mod 2, j mod 2) of the supercell. The hinge angles are linear in
+    (κxy, κyy, δ) to first order, so every minimum is a weighted linear least-squares problem.
+
+    Parameters
+    ----------
+    bending : str
+        A hinge model of :data:`solvers.discrete_shell.bending.BENDING_MODELS`.
+    cells : int
+        Cells per side of the mesh (even, at least 12).
+    curvature : float
+        κxx. [1/m]
+
+    Returns
+    -------
+    dict
+        The factors over ½ D κ² [-]. ``"imposed"``: κxy = κyy = δ = 0. ``"imposed_relaxed"``:
+        κxy = κyy = 0, δ free. ``"relaxed"``: κxy, κyy and δ free.
+    """
+    if cells < 12 or cells % 2:
+        raise ValueError(f"cells must be even and >= 12, got {cells}")
+    mesh = plate_mesh(1.0, 1.0, cells + 1, "regular")
+    rest = mesh.rest
+    model = hinge_model(rest, mesh.triangles, mesh.hinges, bending, 1.0)
+    a = mesh.dx
+    mid = 0.5 * (rest[mesh.hinges[:, 0], :2] + rest[mesh.hinges[:, 1], :2])
+    lo_x, lo_y = a * (cells // 2 - 4), -4 * a
+    window = ((mid[:, 0] > lo_x + 1e-9 * a) & (mid[:, 0] <= lo_x + 8 * a + 1e-9 * a)
+              & (mid[:, 1] > lo_y + 1e-9 * a) & (mid[:, 1] <= lo_y + 8 * a + 1e-9 * a))
+    area = (8 * a) ** 2
+    i = np.round(rest[:, 0] / a).astype(int)
+    j = np.round((rest[:, 1] + 0.5) / a).astype(int)
+    vertex_class = 2 * (i % 2) + (j % 2)
+    x, y = rest[:, 0], rest[:, 1]
+    # heights per unit parameter: κxx (fixed), κxy, κyy, δ1, δ2, δ3 (δ0 = 0: a translation)
+    fields = [0.5 * x**2, x * y, 0.5 * y**2] + [(vertex_class == c) * a**2 for c in (1, 2, 3)]
+
+    def angles(z):
+        shape = rest.copy()
+        shape[:, 2] = curvature * z
+        return (dihedral_angles(shape, mesh.hinges) - model.theta_rest)[window]
+
+    columns = np.column_stack([angles(f) for f in fields])
+    weight = np.sqrt(model.coef[window])
+    target = weight * columns[:, 0]
+
+    def minimum(free):
+        if not free:
+            value = float(target @ target)
+        else:
+            design = weight[:, None] * columns[:, free]
+            coef, *_ = np.linalg.lstsq(design, -target, rcond=None)
+            res = target + design @ coef
+            value = float(res @ res)
+        return value / area / (0.5 * curvature**2)
+
+    return {"imposed": minimum([]), "imposed_relaxed": minimum([3, 4, 5]),
+            "relaxed": minimum([1, 2, 3, 4, 5])}
