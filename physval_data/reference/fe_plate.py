@@ -35,7 +35,7 @@ Numerics
 In the narrow limit the plate tends to the rod value
 Γ*_c = 12.854 √(2 (1 − ν)(1 − ν²)), 13.73 at ν = 0.35. This is the rod with B = (1 − ν²) D w,
 because the anticlastic curvature is free. At finite w/L the clamp, which restrains that
-curvature, raises the threshold by about 0.8 w/L relative. The plate stays below the
+curvature, raises the threshold by about 0.7–0.8 w/L relative. The plate stays below the
 rigid-cross-section plate-strip bound of :mod:`physval_data.reference.buckling`.
 """
 

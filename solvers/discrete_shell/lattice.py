@@ -14,7 +14,8 @@ The closed forms for eq. (1) with k_B = D/2 (``grinspun``), checked in the tests
   the right-triangle lattice (square cells cut by one diagonal) it is 3 along the cell axes and
   along the diagonals, and it ranges from 2.25 to 9 in other orientations: that lattice is
   anisotropic.
-- **Relaxed (free) strip.** The factor is the minimum over κxy and κyy at fixed κxx. It is
+- **Relaxed (free) strip.** The factor is the minimum over κxy and κyy at fixed κxx. These two
+  lattices have one vertex per cell, so no vertex can move off the smooth field. It is
   2.4 on right triangles, reached at κyy = −κxy = κxx/5, and 8/3 on equilateral triangles,
   reached at κyy = κxx/3.
 
