@@ -48,6 +48,12 @@ def main() -> None:
               f"Gamma*_c = {[f'{v:.4f}' for v in s.values]}, observed order "
               f"{[f'{p:.2f}' for p in s.observed_order]}, extrapolated {s.extrapolated:.4f} "
               f"({time.perf_counter() - t0:.1f} s)")
+    for r, n_across, n_along in ((0.1, 2, 20), (0.3, 3, 8), (0.59, 3, 8), (1.0, 4, 8)):
+        t0 = time.perf_counter()
+        argyris = fe_plate.critical_load(r, NU, n_across, n_along, element="argyris")
+        default = float(fe_plate.gamma_star_c(r, NU))
+        print(f"Argyris check w/L = {r}: {argyris:.4f} (default Morley {default:.4f}, "
+              f"{100 * (default / argyris - 1):+.2f} %, {time.perf_counter() - t0:.1f} s)")
     t0 = time.perf_counter()
     fe_plate.tabulated_curve.cache_clear()
     fe_plate.tabulated_curve(NU)
