@@ -141,7 +141,7 @@ def test_rest_and_rigid_motions_cost_nothing(small_mesh):
         assert np.abs(bending_gradient(mod, xr)).max() < 1e-6 * g_ref
 
 
-def test_hinge_models_are_twelve_apart(small_mesh):
+def test_current_and_rest_edge_length_hinges_agree(small_mesh):
     rng = np.random.default_rng(4)
     m = small_mesh
     x = m.rest.copy()
