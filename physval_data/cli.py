@@ -303,13 +303,25 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
 
 
 def cmd_benchmark_diagnosis(args: argparse.Namespace) -> int:
-    """Blinded benchmark of the diagnosis: confusion matrix, accuracy, false alarms, time."""
-    from physval_data.diagnosis import run_benchmark
+    """Benchmark of the diagnosis on blinded cases made by the independent generator (open
+    world: singles, leave-one-out, pairs, physics outside the catalogue, controls); with
+    ``--identifiability`` the earlier benchmark whose cases the fitted elastica itself made."""
+    if args.cases < 1:
+        raise PhysvalError("--cases must be at least 1")
+    if args.identifiability:
+        from physval_data.diagnosis import run_benchmark
 
-    result = run_benchmark(cases=args.cases, seed=args.seed)
-    print(result.format())
+        result = run_benchmark(cases=args.cases, seed=args.seed)
+        print(result.format())
+        if args.plot:
+            result.plot(Path(args.plot))
+        return 0
     if args.plot:
-        result.plot(Path(args.plot))
+        raise PhysvalError("--plot goes with --identifiability (the detection curve)")
+    from physval_data.diagnosis.open_world import run_open_world
+
+    result = run_open_world(cases=args.cases, seed=args.seed)
+    print(result.to_json() if args.json else result.format())
     return 0
 
 
@@ -463,10 +475,15 @@ def build_parser() -> argparse.ArgumentParser:
                         "(cantilever; when the answer is degenerate or unexplained)")
     p.set_defaults(func=cmd_diagnose)
 
-    p = sub.add_parser("benchmark-diagnosis", help="blinded benchmark of the diagnosis")
-    p.add_argument("--cases", type=int, default=120)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--plot", help="detection-curve figure (PNG path)")
+    p = sub.add_parser("benchmark-diagnosis", help="blinded benchmark of the diagnosis (cases "
+                       "made by an independent solve_bvp generator)")
+    p.add_argument("--cases", type=int, default=40)
+    p.add_argument("--seed", type=int, default=1000)
+    p.add_argument("--identifiability", action="store_true",
+                   help="the earlier benchmark: cases made by the fitted elastica itself "
+                        "(identifiability, not robustness)")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--plot", help="detection-curve figure (PNG path; --identifiability)")
     p.set_defaults(func=cmd_benchmark_diagnosis)
 
     p = sub.add_parser("figures", help="plot stored grades (PNG and PDF)")

@@ -21,16 +21,32 @@ COLUMNS = (
     tb.Column("Parameter", "Parameter"),
     tb.Column("χ²/dof before", r"$\chi^2$/dof before", "r"),
     tb.Column("χ²/dof after", r"$\chi^2$/dof after", "r"),
+    tb.Column("Fit after", "Fit after"),
     tb.Column("ΔBIC", r"$\Delta$BIC", "r"),
 )
 
 
-def _parameter(result) -> str:
-    if not result.parameters:
+def _parameters(parameters: dict) -> str:
+    """Every reported parameter (one for an effect, each member's for a combination)."""
+    if not parameters:
         return tb.MISSING
-    name, value = next(iter(result.parameters.items()))
-    return (f"{name} = {tb.fmt_number(value['value'], '.3g')} ± "
-            f"{tb.fmt_number(value['sd'], '.2g')} {value['units']}")
+    return "; ".join(f"{name} = {tb.fmt_number(_number(value['value']), '.3g')} ± "
+                     f"{tb.fmt_number(_number(value['sd']), '.2g')} {value['units']}"
+                     for name, value in parameters.items())
+
+
+def _adequacy(entry: dict) -> str:
+    """``adequate (p = …)`` or ``NOT adequate (p = …)`` of a contract ``fit_*`` entry."""
+    if entry.get("adequate") is None:
+        return tb.MISSING
+    word = "adequate" if entry["adequate"] else "NOT adequate"
+    return f"{word} (p = {tb.fmt_number(_number(entry.get('p_value')), '.2g')})"
+
+
+def _effect(result: dict) -> str:
+    if result["effect"] == "unexplained":
+        return "unexplained (no catalogued effect or pair fits)"
+    return str(result["effect"])
 
 
 def diagnosis_table(store: Store, campaigns: list[int] | None = None) -> tb.Table:
@@ -54,15 +70,16 @@ def diagnosis_table(store: Store, campaigns: list[int] | None = None) -> tb.Tabl
             continue
         simulated = store.get(entry.id)
         measured = store.get(entry.parents[0])
-        result = diagnose_simulated(simulated, measured, numerical_sd=None)
-        best = result.candidates[0][1] if result.candidates else float("nan")
+        result = diagnose_simulated(simulated, measured, numerical_sd=None).to_dict()
+        best = result["candidates"][0]["delta_bic"] if result["candidates"] else None
         rows.append((
             (entry.solver or "", tb.variant_key(entry.variant), entry.campaign_id or 0),
             (entry.solver or "", tb.variant_text(entry.variant), f"C{entry.campaign_id}",
-             result.effect, _parameter(result),
-             tb.fmt_number(result.fit_before.chi2_per_dof, ".3g"),
-             tb.fmt_number(result.fit_after.chi2_per_dof, ".3g"),
-             tb.fmt_number(best if result.mismatch else 0.0, ".3g")),
+             _effect(result), _parameters(result["parameters"]),
+             tb.fmt_number(_number(result["fit_before"]["chi2_per_dof"]), ".3g"),
+             tb.fmt_number(_number(result["fit_after"]["chi2_per_dof"]), ".3g"),
+             _adequacy(result["fit_after"]),
+             tb.fmt_number(_number(best) if result["mismatch"] else 0.0, ".3g")),
         ))
     rows.sort(key=lambda r: r[0])
     return tb.Table(
@@ -74,7 +91,9 @@ def diagnosis_table(store: Store, campaigns: list[int] | None = None) -> tb.Tabl
                " own Richardson uncertainty as the sd of its results; 'none' means its output"
                " is consistent with the reference within that uncertainty.",
                "ΔBIC: BIC(none) - BIC(effect) of the declared effect (an effect is declared when"
-               " it exceeds the diagnosis threshold and the reference fit is inconsistent)."),
+               " it exceeds the diagnosis threshold and the reference fit is inconsistent).",
+               "Fit after: goodness of fit of the settled model at the 1 % level; "
+               "'unexplained' when neither one catalogued effect nor a pair fits adequately."),
     )
 
 
@@ -83,6 +102,7 @@ CAMPAIGN_COLUMNS = (
     tb.Column("Effect", "Effect"), tb.Column("Parameter", "Parameter"),
     tb.Column("χ²/dof before", r"$\chi^2$/dof before", "r"),
     tb.Column("χ²/dof after", r"$\chi^2$/dof after", "r"),
+    tb.Column("Fit after", "Fit after"),
     tb.Column("ΔBIC", r"$\Delta$BIC", "r"), tb.Column("Located", "Located"),
     tb.Column("Candidates", "Candidates"),
 )
@@ -143,23 +163,18 @@ def campaign_diagnosis_table(results: list[tuple]) -> tb.Table:
     for label, protocol, result, error, _ in results:
         if result is None:
             rows.append((label, protocol, error, tb.MISSING, tb.MISSING, tb.MISSING,
-                         tb.MISSING, tb.MISSING, tb.MISSING))
+                         tb.MISSING, tb.MISSING, tb.MISSING, tb.MISSING))
             continue
-        parameters = result.get("parameters") or {}
-        if parameters:
-            name, value = next(iter(parameters.items()))
-            parameter = (f"{name} = {tb.fmt_number(_number(value['value']), '.3g')} ± "
-                         f"{tb.fmt_number(_number(value['sd']), '.2g')} {value['units']}")
-        else:
-            parameter = tb.MISSING
         candidates = result.get("candidates") or []
         best = _number(candidates[0]["delta_bic"]) if candidates else float("nan")
         rows.append((
-            label, protocol, str(result["effect"]), parameter,
+            label, protocol, _effect(result), _parameters(result.get("parameters") or {}),
             tb.fmt_number(_number(result["fit_before"]["chi2_per_dof"]), ".3g"),
             tb.fmt_number(_number(result["fit_after"]["chi2_per_dof"]), ".3g"),
+            _adequacy(result["fit_after"]),
             tb.fmt_number(best if result["mismatch"] else 0.0, ".3g"), _located(result),
-            ", ".join(f"{c['effect']} {_number(c['delta_bic']):+.1f}" for c in candidates[:4])))
+            ", ".join(f"{c['effect']} {_number(c['delta_bic']):+.1f}"
+                      + (" (partial)" if c.get("partial") else "") for c in candidates[:4])))
     return tb.Table(
         key="campaign_diagnosis",
         caption="Diagnosis of every campaign against its protocol's reference: the physics "
@@ -171,6 +186,10 @@ def campaign_diagnosis_table(results: list[tuple]) -> tb.Table:
                "(stored by the main job as 'diagnosis' datasets).",
                "Located: the strongest systematic range of the reference fit's standardized "
                "residuals (sample, variable, from–to); Candidates: ΔBIC over none, best "
-               "first. The synthetic campaigns' generators state the effect they conceal "
-               "(campaign table)."),
+               "first, '(partial)' where the candidate alone does not fit adequately. The "
+               "synthetic campaigns' generators state the effect they conceal (campaign "
+               "table).",
+               "Fit after: goodness of fit of the settled model at the 1 % level (χ² with the "
+               "residual scan for the cantilever; a parametric bootstrap of the deviance for "
+               "bend-twist); 'unexplained' when nothing in the catalogue fits adequately."),
     )
