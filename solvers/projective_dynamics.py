@@ -1,0 +1,589 @@
+"""Built-in ``projective-dynamics`` solver: Bouaziz et al. 2014's local/global solver, planar rod.
+
+Model
+-----
+Projective Dynamics ("Fusing Constraint Projections for Fast Simulation", SIGGRAPH 2014) on a
+chain of ``n`` vertices in the vertical (x, z) plane. The elastic energy is a sum of constraint
+energies ``E_i(q) = (w_i / 2) min_{p ∈ C_i} |A_i q − p|²``, each with a linear "differential"
+``A_i q`` of the positions and a constraint set ``C_i`` with a closed-form projection:
+
+* **strain constraint** per edge ``j``: ``A_j q = x_{j+1} − x_j``, ``C_j`` the vectors of the rest
+  length Δ (projection: rescale to length Δ); weight ``w = EA_pd / Δ``;
+* **bending constraint** per interior vertex ``i``: ``A_i q = x_{i−1} − 2 x_i + x_{i+1}`` (the
+  curve's Laplacian, the 1D analogue of the paper's cotangent mean-curvature vector), ``C_i``
+  the vectors of the rest Laplacian's length ``|Δx̄_i| = 2 Δ sin(κ̄ Δ / 2)`` in any direction
+  (projection: rescale, as the paper's bending constraint); weight ``w = B / Δ³``, so that the
+  energy ``(B / (2Δ)) · 4 sin²(φ/2)`` of a turning angle φ matches ``B κ² Δ / 2`` for small φ.
+  For a straight rest shape the projection is 0 and the bending energy is the *quadratic*
+  ``(B / 2Δ³) |x_{i−1} − 2 x_i + x_{i+1}|²``: it grows like ``4 sin²(φ/2)`` instead of φ², the
+  "linearised bending" of PD. The unsigned projection also makes a naturally curved rod's rest
+  set contain its mirror image (curling down costs what curling up does); the bundled campaign
+  has no natural curvature.
+
+Stretching is soft on purpose: ``EA_pd = STRETCH_RATIO · (B / L²) · max(1, Γ)``, so the strain
+stays below ``1 / STRETCH_RATIO = 1e−3`` (the axial force never exceeds the weight
+``Γ B / L²``). A physical EA (``~10⁷ B / L²`` for the strips here) is out of PD's reach: the
+local/global iteration contracts the slow bending modes by about ``1 − 5 B / (EA_pd L²)`` per
+iteration, so the iterations needed grow like EA_pd (measured below).
+
+Dynamics (the paper's Algorithm 1)
+----------------------------------
+Implicit Euler with lumped masses ``μ Δ`` (half at the free end) and gravity along −z. Per time
+step: ``s = q + h v + h² M⁻¹ f_ext``; start from ``q = s``; then ``iterations`` times a *local
+step* (every constraint's projection ``p_i`` of the current ``A_i q``) and a *global step*
+``(M / h² + Σ w_i A_iᵀ A_i) q = M s / h² + Σ w_i A_iᵀ p_i`` with the constant matrix factorised
+once (banded Cholesky; the matrix is the same for x and z). Vertices 0 and 1 (the clamped edge,
+straddling the clamp: ``x₀ = −Δ/2``, ``x₁ = +Δ/2``, ``Δ = L / (n − 1.5)``) are fixed; H and W are
+measured from the origin. No damping other than implicit Euler's.
+
+Static criterion (both required, checked after every step):
+
+1. the free end moved less than ``tol · L`` over the last time ``T = 1/ω_ref`` (the DER solver's
+   time scale, :func:`solvers.discrete_elastic_rod.reference_frequency`);
+2. at that stationary state, the Newton correction of the PD energy ``δ = K⁻¹ (∇E − f)`` (K the
+   exact Hessian of the PD energy, positive definite: a stable equilibrium) satisfies
+   ``max |δ| < static_tol · L``.
+
+Criterion 2 matters because a fixed number of iterations started from ``s`` (as in the paper)
+has a *biased* stationary state: a state that no longer moves is not an equilibrium of the PD
+energy unless the iterations per step converge. Condition 1 without 2 is therefore reported as a
+:class:`~physval_data.errors.ConvergenceError` ("stationary but out of equilibrium"), never as
+a result; so is a run that meets neither within ``max_steps``.
+
+Measured (n = 50, Γ = 10, defaults unless stated; ``benchmarks/bench_projective_dynamics.py``
+prints these tables)
+--------------------
+Iterations per step against the stationary state's error (time step T, so the bias shows):
+
+==========  =======  ==================  ==================  ====================
+iterations  steps    H/L − elastica      Newton |δ| / L      static criterion 2
+==========  =======  ==================  ==================  ====================
+1           4620     +1.36e−1            2.2e−1              fails
+10          660      +1.61e−2            1.4e−2              fails
+100         90       +2.9e−3 (*)         4.2e−4              fails
+==========  =======  ==================  ==================  ====================
+
+(*) with ``EA_pd = 10³ B/L²`` not scaled by Γ. The bias falls like ``1 / iterations`` and like
+``h²``: at the default time step ``0.25 T`` and 100 iterations it is below 1e−4 L.
+
+Accuracy of the PD energy's equilibrium against the exact elastica and convergence order: see
+the tables of ``benchmarks/bench_projective_dynamics.py`` and the class docstring of
+:class:`ProjectiveDynamicsSolver` (observed order).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from physval_data.errors import ConvergenceError
+from solvers.discrete_elastic_rod import reference_frequency
+
+STRETCH_RATIO = 1.0e2
+"""``EA_pd / ((B / L²) max(1, Γ))``: the strain constraint's stiffness (strain ≤ 1e−2). [-]"""
+
+CLAMPED = 2
+"""Vertices 0 and 1 (the clamped edge) are fixed."""
+
+
+@dataclass(frozen=True)
+class PDRodSolution:
+    """Stationary state of a projective-dynamics cantilever.
+
+    Attributes
+    ----------
+    H : float
+        Vertical drop of the free end below the clamp. [m]
+    W : float
+        Horizontal reach of the free end from the clamp. [m]
+    positions : numpy.ndarray
+        Vertex positions (n, 2) as (x, z), clamp at the origin. [m]
+    steps : int
+        Time steps taken. [-]
+    iterations : int
+        Local/global iterations per step. [-]
+    time_step : float
+        Time step h. [s]
+    static_correction : float
+        ``max |δ| / L`` of the PD energy's Newton correction at the returned state. [-]
+    min_stiffness_eigenvalue : float
+        Smallest eigenvalue of the PD energy's Hessian (free DOFs). [N/m]
+    max_strain : float
+        Largest ``|edge length / Δ − 1|``. [-]
+    gamma : float
+        Γ of the case. [-]
+    converged : bool
+        True when both static criteria hold (see the module docstring).
+    """
+
+    H: float
+    W: float
+    positions: np.ndarray
+    steps: int
+    iterations: int
+    time_step: float
+    static_correction: float
+    min_stiffness_eigenvalue: float
+    max_strain: float
+    gamma: float
+    converged: bool
+
+
+@dataclass
+class PDRod:
+    """Geometry, weights and masses of the discrete PD rod (see the module docstring).
+
+    Attributes
+    ----------
+    length : float
+        Free length L. [m]
+    rest_edge : float
+        Rest edge length Δ. [m]
+    stretch_weight : float
+        ``w = EA_pd / Δ`` of every strain constraint. [N/m]
+    bend_weight : float
+        ``w = B / Δ³`` of every bending constraint. [N/m]
+    bend_radius : float
+        Length of the rest Laplacian ``2 Δ sin(κ̄ Δ / 2)``, signed like κ̄. [m]
+    mass : numpy.ndarray
+        Lumped vertex masses (n,). [kg]
+    force : numpy.ndarray
+        Gravity on each vertex (n, 2). [N]
+    clamp : numpy.ndarray
+        Positions of the two clamped vertices (2, 2). [m]
+    """
+
+    length: float
+    rest_edge: float
+    stretch_weight: float
+    bend_weight: float
+    bend_radius: float
+    mass: np.ndarray
+    force: np.ndarray
+    clamp: np.ndarray
+
+    @property
+    def n(self) -> int:
+        """Number of vertices."""
+        return self.mass.size
+
+    def straight(self) -> np.ndarray:
+        """The straight rest configuration along +x (n, 2). [m]"""
+        y = np.zeros((self.n, 2))
+        y[:, 0] = -0.5 * self.rest_edge + self.rest_edge * np.arange(self.n)
+        return y
+
+
+def build_rod(length: float, bending_rigidity: float, stretching_rigidity: float,
+              mass_per_length: float, n_vertices: int, *, natural_curvature: float = 0.0,
+              gravity: float = 9.80665) -> PDRod:
+    """The discrete PD rod of a clamped cantilever.
+
+    Parameters
+    ----------
+    length : float
+        Free length L from the clamp. [m]
+    bending_rigidity : float
+        B. [N m²]
+    stretching_rigidity : float
+        EA_pd of the strain constraints. [N]
+    mass_per_length : float
+        μ. [kg/m]
+    n_vertices : int
+        Number of vertices n ≥ 4, the two clamped ones included.
+    natural_curvature : float
+        Rest curvature in the vertical plane, positive curling upward. [1/m]
+    gravity : float
+        g along −z. [m/s²]
+
+    Returns
+    -------
+    PDRod
+    """
+    n = int(n_vertices)
+    if n < 4:
+        raise ValueError("n_vertices must be at least 4")
+    delta = length / (n - 1.5)
+    mass = np.full(n, mass_per_length * delta)
+    mass[-1] *= 0.5
+    force = np.zeros((n, 2))
+    force[:, 1] = -mass * gravity
+    clamp = np.array([[-0.5 * delta, 0.0], [0.5 * delta, 0.0]])
+    return PDRod(length=float(length), rest_edge=delta,
+                 stretch_weight=stretching_rigidity / delta,
+                 bend_weight=bending_rigidity / delta**3,
+                 bend_radius=2.0 * delta * math.sin(0.5 * natural_curvature * delta),
+                 mass=mass, force=force, clamp=clamp)
+
+
+def _edges(y: np.ndarray) -> np.ndarray:
+    return y[1:] - y[:-1]
+
+
+def _laplacians(y: np.ndarray) -> np.ndarray:
+    return y[:-2] - 2.0 * y[1:-1] + y[2:]
+
+
+def _rescale(d: np.ndarray, radius: float, fallback: np.ndarray) -> np.ndarray:
+    """Closest points of the circle ``|p| = |radius|`` to each row of ``d`` (the local step);
+    rows with ``d = 0`` use the direction ``fallback``."""
+    norm = np.sqrt(np.einsum("ij,ij->i", d, d))
+    direction = np.where(norm[:, None] > 0, d / np.where(norm > 0, norm, 1.0)[:, None], fallback)
+    return abs(radius) * direction
+
+
+def _bend_fallback(y: np.ndarray, rod: PDRod) -> np.ndarray:
+    """Direction of the rest Laplacian in the frame of the current edges (its sign: κ̄)."""
+    t = _edges(y)
+    t = t[:-1] + t[1:]
+    t /= np.maximum(np.linalg.norm(t, axis=1), 1e-300)[:, None]
+    normal = np.stack([-t[:, 1], t[:, 0]], axis=1)
+    return np.sign(rod.bend_radius) * normal
+
+
+def projections(y: np.ndarray, rod: PDRod) -> tuple[np.ndarray, np.ndarray]:
+    """The local step: projection of every strain and bending differential. [m]"""
+    edges = _rescale(_edges(y), rod.rest_edge, np.array([1.0, 0.0]))
+    if rod.bend_radius == 0.0:
+        bends = np.zeros((rod.n - 2, 2))
+    else:
+        bends = _rescale(_laplacians(y), rod.bend_radius, _bend_fallback(y, rod))
+    return edges, bends
+
+
+def pd_energy(y: np.ndarray, rod: PDRod) -> float:
+    """PD energy minus the work of gravity, ``Σ (w/2) |A q − P(A q)|² − f·q``. [J]"""
+    edges, bends = projections(y, rod)
+    stretch = 0.5 * rod.stretch_weight * np.sum((_edges(y) - edges) ** 2)
+    bend = 0.5 * rod.bend_weight * np.sum((_laplacians(y) - bends) ** 2)
+    return float(stretch + bend - np.sum(rod.force * y))
+
+
+def pd_gradient(y: np.ndarray, rod: PDRod) -> np.ndarray:
+    """Gradient of the PD energy minus gravity, ``∇E − f``, per vertex (n, 2). [N]
+
+    ``∇ (w/2) dist(A q, C)² = w Aᵀ (A q − P_C(A q))``.
+    """
+    edges, bends = projections(y, rod)
+    ge = rod.stretch_weight * (_edges(y) - edges)
+    gb = rod.bend_weight * (_laplacians(y) - bends)
+    g = np.zeros_like(y)
+    g[:-1] -= ge
+    g[1:] += ge
+    g[:-2] += gb
+    g[1:-1] -= 2.0 * gb
+    g[2:] += gb
+    return g - rod.force
+
+
+def _circle_hessian(d: np.ndarray, radius: float, weight: float) -> np.ndarray:
+    """Hessians (m, 2, 2) of ``(w/2)(|d| − |r|)²`` with respect to each row of d."""
+    norm = np.maximum(np.sqrt(np.einsum("ij,ij->i", d, d)), 1e-300)
+    t = d / norm[:, None]
+    tt = np.einsum("ij,ik->ijk", t, t)
+    eye = np.eye(2)[None]
+    return weight * (tt + (1.0 - abs(radius) / norm)[:, None, None] * (eye - tt))
+
+
+def pd_hessian(y: np.ndarray, rod: PDRod) -> np.ndarray:
+    """Exact Hessian of the PD energy on the free DOFs (dense, interleaved x, z). [N/m]"""
+    n = rod.n
+    full = np.zeros((2 * n, 2 * n))
+
+    def add(stencil, blocks):
+        for a, ca in enumerate(stencil):
+            for b, cb in enumerate(stencil):
+                for k, block in enumerate(blocks):
+                    i, j = 2 * (k + a), 2 * (k + b)
+                    full[i:i + 2, j:j + 2] += ca * cb * block
+
+    add((-1.0, 1.0), _circle_hessian(_edges(y), rod.rest_edge, rod.stretch_weight))
+    if rod.bend_radius == 0.0:
+        bend = np.broadcast_to(rod.bend_weight * np.eye(2), (n - 2, 2, 2))
+    else:
+        bend = _circle_hessian(_laplacians(y), rod.bend_radius, rod.bend_weight)
+    add((1.0, -2.0, 1.0), bend)
+    return full[2 * CLAMPED:, 2 * CLAMPED:]
+
+
+def static_check(y: np.ndarray, rod: PDRod) -> tuple[float, float]:
+    """Newton correction ``max |K⁻¹ (∇E − f)| / L`` and the smallest eigenvalue of K.
+
+    Returns ``(inf, λ_min)`` when K is not positive definite (not a stable equilibrium).
+    """
+    k = pd_hessian(y, rod)
+    lowest = float(np.linalg.eigvalsh(k)[0])
+    if not lowest > 0:
+        return math.inf, lowest
+    delta = np.linalg.solve(k, pd_gradient(y, rod)[CLAMPED:].ravel())
+    return float(np.max(np.abs(delta)) / rod.length), lowest
+
+
+def global_matrix(rod: PDRod, time_step: float) -> tuple[np.ndarray, np.ndarray]:
+    """The constant global matrix ``M/h² + Σ w AᵀA`` (the same for x and z) on the free
+    vertices, and its coupling to the clamped ones.
+
+    Returns
+    -------
+    matrix : numpy.ndarray
+        (n − 2, n − 2), symmetric positive definite. [N/m]
+    clamp_terms : numpy.ndarray
+        ``K_fc x_clamp`` (n − 2, 2), moved to the right-hand side. [N]
+    """
+    n, ws, wb = rod.n, rod.stretch_weight, rod.bend_weight
+    full = np.zeros((n, n))
+    j = np.arange(n - 1)
+    np.add.at(full, (j, j), ws)
+    np.add.at(full, (j + 1, j + 1), ws)
+    np.add.at(full, (j, j + 1), -ws)
+    np.add.at(full, (j + 1, j), -ws)
+    stencil = (1.0, -2.0, 1.0)
+    k = np.arange(n - 2)
+    for a, ca in enumerate(stencil):
+        for b, cb in enumerate(stencil):
+            np.add.at(full, (k + a, k + b), wb * ca * cb)
+    full[np.arange(n), np.arange(n)] += rod.mass / time_step**2
+    return full[CLAMPED:, CLAMPED:], full[CLAMPED:, :CLAMPED] @ rod.clamp
+
+
+@dataclass
+class _Batch:
+    """Cases integrated together (one global matrix inverse per case)."""
+
+    rods: list[PDRod]
+    steps: np.ndarray  # h per case [s]
+    inverse: np.ndarray  # (P, n-2, n-2)
+    clamp_terms: np.ndarray  # (P, n-2, 2)
+    inertia: np.ndarray  # (P, n, 1) = m / h²
+    stretch: np.ndarray  # (P, 1, 1)
+    bend: np.ndarray  # (P, 1, 1)
+    radius: np.ndarray  # (P,)
+    rest: np.ndarray  # (P, 1, 1)
+
+    @classmethod
+    def of(cls, rods: list[PDRod], steps: np.ndarray) -> _Batch:
+        mats = [global_matrix(rod, h) for rod, h in zip(rods, steps, strict=True)]
+        inverse = np.linalg.inv(np.stack([m for m, _ in mats]))
+        return cls(rods, steps, inverse, np.stack([c for _, c in mats]),
+                   np.stack([r.mass[:, None] for r in rods]) / steps[:, None, None] ** 2,
+                   np.array([r.stretch_weight for r in rods])[:, None, None],
+                   np.array([r.bend_weight for r in rods])[:, None, None],
+                   np.array([r.bend_radius for r in rods]),
+                   np.array([r.rest_edge for r in rods])[:, None, None])
+
+    def step(self, s: np.ndarray, active: np.ndarray, iterations: int) -> np.ndarray:
+        """``iterations`` local/global iterations from ``s`` for the active cases (the paper's
+        Algorithm 1); returns the new positions of those cases."""
+        y = s.copy()
+        inertial = self.inertia[active] * s
+        inverse, clamp = self.inverse[active], self.clamp_terms[active]
+        ws, wb, rest = self.stretch[active], self.bend[active], self.rest[active]
+        radius = self.radius[active]
+        curved = bool(np.any(radius != 0.0))
+        for _ in range(iterations):
+            e = y[:, 1:] - y[:, :-1]
+            edges = rest * e / np.sqrt(np.sum(e * e, axis=2, keepdims=True))
+            rhs = inertial.copy()
+            rhs[:, :-1] -= ws * edges
+            rhs[:, 1:] += ws * edges
+            if curved:
+                bends = np.stack([projections(yk, self.rods[k])[1] for yk, k in
+                                  zip(y, np.flatnonzero(active), strict=True)])
+                rhs[:, :-2] += wb * bends
+                rhs[:, 1:-1] -= 2.0 * wb * bends
+                rhs[:, 2:] += wb * bends
+            y[:, CLAMPED:] = np.matmul(inverse, rhs[:, CLAMPED:] - clamp)
+        return y
+
+
+def simulate_cantilevers(lengths, bending_rigidities, mass_per_lengths, n_vertices: int, *,
+                         iterations: int = 100, time_step: float = 0.25,
+                         stretching_rigidities=None, natural_curvatures=None,
+                         gravity: float = 9.80665, tol: float = 1e-9,
+                         static_tol: float | None = 1e-4,
+                         max_steps: int = 20000) -> list[PDRodSolution | ConvergenceError]:
+    """Integrate clamped PD rods under gravity until each is static (module docstring).
+
+    All cases run together (vectorised over cases); each stops on its own criterion.
+
+    Parameters
+    ----------
+    lengths, bending_rigidities, mass_per_lengths : array_like
+        Per case: free length L [m], B [N m²], μ [kg/m].
+    n_vertices : int
+        Number of vertices n ≥ 4, the two clamped ones included.
+    iterations : int
+        Local/global iterations per time step (≥ 1).
+    time_step : float
+        h in units of each case's time scale ``T = 1/ω_ref``. [-]
+    stretching_rigidities : array_like, optional
+        EA_pd per case; default ``STRETCH_RATIO (B/L²) max(1, Γ)``. [N]
+    natural_curvatures : array_like, optional
+        Rest curvature per case, positive curling upward (default 0). [1/m]
+    gravity : float
+        g. [m/s²]
+    tol : float
+        Tip motion over T below ``tol · L`` (criterion 1). [-]
+    static_tol : float or None
+        Newton correction below ``static_tol · L`` (criterion 2); None skips the check (used only
+        to measure the bias of a stationary state, never by the registered solver). [-]
+    max_steps : int
+        Maximum number of time steps.
+
+    Returns
+    -------
+    list
+        Per case, a :class:`PDRodSolution` or the :class:`ConvergenceError` saying why not
+        (not stationary after ``max_steps`` steps, or stationary but out of equilibrium).
+
+    Raises
+    ------
+    ValueError
+        For non-physical inputs.
+    """
+    lengths = np.atleast_1d(np.asarray(lengths, dtype=float))
+    size = lengths.size
+    bs = np.broadcast_to(np.asarray(bending_rigidities, dtype=float), (size,))
+    mus = np.broadcast_to(np.asarray(mass_per_lengths, dtype=float), (size,))
+    kappa = np.zeros(size) if natural_curvatures is None else np.broadcast_to(
+        np.asarray(natural_curvatures, dtype=float), (size,))
+    for name, value in (("length", lengths), ("bending_rigidity", bs),
+                        ("mass_per_length", mus)):
+        if not np.all((value > 0) & np.isfinite(value)):
+            raise ValueError(f"{name} must be positive and finite")
+    if int(iterations) < 1 or max_steps < 1 or not tol > 0:
+        raise ValueError("iterations and max_steps must be >= 1 and tol > 0")
+    if not (time_step > 0 and math.isfinite(time_step)):
+        raise ValueError(f"time_step must be positive and finite, got {time_step!r}")
+    gammas = mus * gravity * lengths**3 / bs
+    scales = np.array([1.0 / reference_frequency(L, b, mu, gravity)
+                       for L, b, mu in zip(lengths, bs, mus, strict=True)])
+    eas = (STRETCH_RATIO * bs / lengths**2 * np.maximum(1.0, gammas)
+           if stretching_rigidities is None
+           else np.broadcast_to(np.asarray(stretching_rigidities, dtype=float), (size,)))
+    rods = [build_rod(L, b, ea, mu, n_vertices, natural_curvature=k, gravity=gravity)
+            for L, b, ea, mu, k in zip(lengths, bs, eas, mus, kappa, strict=True)]
+    h = time_step * scales
+    batch = _Batch.of(rods, h)
+    lag = max(1, math.ceil(1.0 / time_step - 1e-9))
+    q = np.stack([rod.straight() for rod in rods])
+    v = np.zeros_like(q)
+    kick = np.stack([rod.force / rod.mass[:, None] for rod in rods]) * (h**2)[:, None, None]
+    clamp = np.stack([rod.clamp for rod in rods])
+    history = [q[:, -1].copy()]
+    active = np.ones(size, dtype=bool)
+    out: list = [None] * size
+    for step in range(1, max_steps + 1):
+        s = q[active] + h[active, None, None] * v[active] + kick[active]
+        s[:, :CLAMPED] = clamp[active]
+        new = batch.step(s, active, int(iterations))
+        v[active] = (new - q[active]) / h[active, None, None]
+        q[active] = new
+        history.append(q[:, -1].copy())
+        if step <= lag:
+            continue
+        moved = np.linalg.norm(history[-1] - history[-1 - lag], axis=1)
+        for k in np.flatnonzero(active & (moved < tol * lengths)):
+            active[k] = False
+            out[k] = _finish(q[k], rods[k], step, int(iterations), h[k], gammas[k], static_tol)
+        if not active.any():
+            return out
+        history = history[-lag - 1:]
+    for k in np.flatnonzero(active):
+        out[k] = ConvergenceError(
+            f"projective-dynamics: not stationary after {max_steps} steps"
+            f" ({max_steps * time_step:.3g} time scales; Gamma={gammas[k]:.4g},"
+            f" n={n_vertices}, iterations={int(iterations)})")
+    return out
+
+
+def _finish(q: np.ndarray, rod: PDRod, step: int, iterations: int, h: float, gamma: float,
+            static_tol: float | None) -> PDRodSolution | ConvergenceError:
+    """Apply criterion 2 to a stationary state."""
+    correction, lowest = static_check(q, rod)
+    if static_tol is not None and not correction < static_tol:
+        return ConvergenceError(
+            f"projective-dynamics: stationary but out of equilibrium after {step} steps"
+            f" (Newton correction {correction:.2g} L > {static_tol:g} L; Gamma={gamma:.4g},"
+            f" n={rod.n}, iterations={iterations}): too few iterations per step")
+    strain = np.linalg.norm(_edges(q), axis=1) / rod.rest_edge - 1.0
+    return PDRodSolution(
+        H=float(-q[-1, 1]), W=float(q[-1, 0]), positions=q.copy(), steps=step,
+        iterations=iterations, time_step=h, static_correction=correction,
+        min_stiffness_eigenvalue=lowest, max_strain=float(np.max(np.abs(strain))),
+        gamma=gamma, converged=static_tol is not None)
+
+
+def simulate_cantilever(length: float, bending_rigidity: float, mass_per_length: float,
+                        n_vertices: int, **kw) -> PDRodSolution:
+    """One case of :func:`simulate_cantilevers` (scalar ``stretching_rigidities`` and
+    ``natural_curvatures`` accepted); raises its :class:`ConvergenceError` instead of
+    returning it."""
+    (result,) = simulate_cantilevers([length], bending_rigidity, mass_per_length,
+                                     n_vertices, **kw)
+    if isinstance(result, ConvergenceError):
+        raise result
+    return result
+
+
+# --- physval solver registration -----------------------------------------------------------------
+from physval_data.errors import UnknownSolverError  # noqa: E402
+from physval_data.protocols import cantilever as _cantilever  # noqa: E402
+from physval_data.registry import Solver, SolverInfo, Variant  # noqa: E402
+
+
+class ProjectiveDynamicsSolver(Solver):
+    """``projective-dynamics``: Bouaziz et al. 2014's local/global implicit Euler on a planar
+    rod with strain and quadratic bending constraints, integrated until static
+    (:func:`simulate_cantilevers`; criteria in the module docstring). Points that are not
+    static, or stationary but out of equilibrium, are flagged unconverged.
+    """
+
+    name = "projective-dynamics"
+    protocols = ("cantilever",)
+    variants = {
+        "n_vertices": Variant(50, values=(20, 100), description="number of vertices"),
+        "iterations": Variant(300, values=(30, 100),
+                              description="local/global iterations per time step"),
+        "time_step": Variant(0.25, values=(1.0,),
+                             description="time step in units of the rod's time scale 1/omega"),
+    }
+    info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
+                      reference="Bouaziz et al. 2014 (Projective Dynamics)")
+    resolution = "n_vertices"
+    order = 2.0
+
+    def resolve_variant(self, given=None):
+        """As the base class, then range checks naming the variant."""
+        variant = super().resolve_variant(given)
+        if variant["n_vertices"] < 4:
+            raise UnknownSolverError(
+                f"variant n_vertices={variant['n_vertices']}: must be at least 4")
+        if variant["iterations"] < 1:
+            raise UnknownSolverError(
+                f"variant iterations={variant['iterations']}: must be at least 1")
+        if not (variant["time_step"] > 0 and math.isfinite(variant["time_step"])):
+            raise UnknownSolverError(
+                f"variant time_step={variant['time_step']}: must be positive and finite")
+        return variant
+
+    def run(self, protocol: str, inputs, **variant):
+        variant = self.resolve_variant(variant)
+        results = simulate_cantilevers(
+            inputs["length"].to_numpy(float), inputs["bending_rigidity"].to_numpy(float),
+            inputs["mass_per_length"].to_numpy(float), int(variant["n_vertices"]),
+            iterations=int(variant["iterations"]), time_step=float(variant["time_step"]),
+            natural_curvatures=inputs["natural_curvature"].to_numpy(float),
+            gravity=float(inputs["gravity"].iloc[0]) if len(inputs) else 9.80665)
+        H = np.full(len(inputs), np.nan)
+        W = np.full(len(inputs), np.nan)
+        ok = np.zeros(len(inputs), dtype=bool)
+        messages = []
+        for k, (result, (_, row)) in enumerate(zip(results, inputs.iterrows(), strict=True)):
+            if isinstance(result, ConvergenceError):
+                messages.append(f"{row['sample_id']} L={row['length']:.4g} m: {result}")
+            else:
+                H[k], W[k], ok[k] = result.H, result.W, True
+        return _cantilever.simulated_dataset(inputs, H, W, ok, self.name, variant, messages)
