@@ -50,25 +50,57 @@ energy unless the iterations per step converge. Condition 1 without 2 is therefo
 :class:`~physval_data.errors.ConvergenceError` ("stationary but out of equilibrium"), never as
 a result; so is a run that meets neither within ``max_steps``.
 
-Measured (n = 50, Γ = 10, defaults unless stated; ``benchmarks/bench_projective_dynamics.py``
-prints these tables)
---------------------
-Iterations per step against the stationary state's error (time step T, so the bias shows):
+Measured (``benchmarks/bench_projective_dynamics.py --tables`` reprints these)
+---------------------------------------------------------------------------
+**Iterations per step.** "H/L − elastica, Newton correction / L" of the stationary state,
+criterion 2 off so the bias shows (n = 50, h = 0.25 T; 333 to 2581 steps):
 
-==========  =======  ==================  ==================  ====================
-iterations  steps    H/L − elastica      Newton |δ| / L      static criterion 2
-==========  =======  ==================  ==================  ====================
-1           4620     +1.36e−1            2.2e−1              fails
-10          660      +1.61e−2            1.4e−2              fails
-100         90       +2.9e−3 (*)         4.2e−4              fails
-==========  =======  ==================  ==================  ====================
+==========  ==================  ==================  ==================  ==================
+iterations  Γ = 1               Γ = 10              Γ = 100             Γ = 1000
+==========  ==================  ==================  ==================  ==================
+10          −2.9e−4, 3.6e−4     −4.9e−3, 1.2e−2     +1.6e−2, 2.3e−2     +1.2e−2, 2.8e−2
+30          +6.0e−5, 1.3e−5     +2.7e−4, 3.4e−3     +5.3e−3, 1.6e−2     +8.3e−3, 1.9e−2
+100         +7.2e−5, 4.5e−8     +2.5e−3, 2.1e−4     +3.9e−3, 1.4e−3     +4.6e−3, 5.2e−3
+300         +7.2e−5, 4.5e−8     +2.6e−3, 2.6e−6     +3.9e−3, 1.2e−5     +3.8e−3, 7.5e−5
+1000        +7.2e−5, 4.5e−8     +2.6e−3, 1.5e−8     +3.9e−3, 3.1e−7     +3.8e−3, 8.1e−7
+==========  ==================  ==================  ==================  ==================
 
-(*) with ``EA_pd = 10³ B/L²`` not scaled by Γ. The bias falls like ``1 / iterations`` and like
-``h²``: at the default time step ``0.25 T`` and 100 iterations it is below 1e−4 L.
+The iterations needed grow with Γ (EA_pd grows with Γ): 30 suffice at Γ = 1, 300 at Γ = 1000
+(criterion 2 at 1e−4 L). With h = T the bias is larger (Γ = 10, n = 20: Newton corrections
+1.1e−1, 2.6e−2, 3.3e−3, 1.1e−6 for 10, 30, 100, 1000 iterations). The time-step bias grows like
+``h²``, so a larger step does not save work. With EA_pd = 10³ B/L² (Γ = 10, h = T), the bias
+fell like 1/iterations: 1.3e−1, 1.3e−2, 3.3e−4 H/L for 1, 10, 100 iterations. A physical EA
+(~10⁷ B/L²) would need millions of iterations per step.
 
-Accuracy of the PD energy's equilibrium against the exact elastica and convergence order: see
-the tables of ``benchmarks/bench_projective_dynamics.py`` and the class docstring of
-:class:`ProjectiveDynamicsSolver` (observed order).
+**Linearised bending at large Γ.** H/L − elastica of the PD energy's equilibrium
+(:func:`solvers.pd_rod.energy_minimum`, Newton). Stiff strain constraints
+(EA = 10⁸ max(1, Γ) B/L²) isolate the quadratic bending discretisation; "soft" is the
+registered solver's EA_pd:
+
+=====  =========  =========  =========  =========  =========  ==================
+n      Γ = 1      Γ = 10     Γ = 100    Γ = 1000   Γ = 10⁴    soft, Γ = 10 … 10⁴
+=====  =========  =========  =========  =========  =========  ==================
+20     −1.7e−4    −4.3e−4    −1.6e−3    −1.0e−2    −2.1e−2    +2.0e−3 … −1.7e−2
+40     −4.0e−5    −9.7e−5    −3.2e−4    −1.5e−3    −7.3e−3    +2.6e−3 … −2.5e−3
+80     −9.7e−6    −2.3e−5    −7.5e−5    −2.6e−4    −1.6e−3    +2.7e−3 … +3.2e−3
+160    −2.4e−6    −5.7e−6    −1.8e−5    −5.9e−5    −2.4e−4    +2.7e−3 … +4.6e−3
+=====  =========  =========  =========  =========  =========  ==================
+
+At fixed n the quadratic bending's error grows with Γ, by about 40× from Γ = 1 to 10³ and
+180× to 10⁴ at n = 40, because the clamp's curvature boundary layer puts large turning angles
+on a few vertices. It still converges at order 2 (2.0 at Γ ≤ 100; 2.5–2.8, pre-asymptotic,
+at Γ = 10⁴). Which part of this is the ``4 sin²(φ/2)`` linearisation and which is the
+chain's other O(Δ²) errors was not separated (no angle-exact twin of this chain was built).
+With the soft strain constraint, stretch dominates from Γ ≈ 10 up: a floor of
++2.7e−3 to +4.6e−3 that refinement does not remove.
+
+**Convergence under refinement** (:func:`physval_data.convergence.convergence_study`, default
+variant, Γ = 0.1 … 1000, n = 10, 20, 40, 80): max error 3.6e−2, 2.3e−3, 3.7e−3, 4.4e−3
+(observed "order" 4.0, −0.7, −0.25). At Γ = 0.1, where stretch is negligible, the observed
+order of H/L is 2.26, 2.05, 1.94. The stated ``order = 2`` (used for the Richardson u_num) is
+that of the discretisation. It is not the order of the error against the inextensible master
+curve, which stops at the stretch floor. The points at Γ = 1000 for n = 10 and 20 are flagged
+unconverged (criterion 2). The study's maximum skips them.
 """
 
 from __future__ import annotations
@@ -80,12 +112,18 @@ import numpy as np
 
 from physval_data.errors import ConvergenceError
 from solvers.discrete_elastic_rod import reference_frequency
+from solvers.pd_rod import (
+    CLAMPED,
+    PDRod,
+    build_rod,
+    edges_of,
+    global_matrix,
+    projections,
+    static_check,
+)
 
 STRETCH_RATIO = 1.0e2
 """``EA_pd / ((B / L²) max(1, Γ))``: the strain constraint's stiffness (strain ≤ 1e−2). [-]"""
-
-CLAMPED = 2
-"""Vertices 0 and 1 (the clamped edge) are fixed."""
 
 
 @dataclass(frozen=True)
@@ -129,223 +167,6 @@ class PDRodSolution:
     max_strain: float
     gamma: float
     converged: bool
-
-
-@dataclass
-class PDRod:
-    """Geometry, weights and masses of the discrete PD rod (see the module docstring).
-
-    Attributes
-    ----------
-    length : float
-        Free length L. [m]
-    rest_edge : float
-        Rest edge length Δ. [m]
-    stretch_weight : float
-        ``w = EA_pd / Δ`` of every strain constraint. [N/m]
-    bend_weight : float
-        ``w = B / Δ³`` of every bending constraint. [N/m]
-    bend_radius : float
-        Length of the rest Laplacian ``2 Δ sin(κ̄ Δ / 2)``, signed like κ̄. [m]
-    mass : numpy.ndarray
-        Lumped vertex masses (n,). [kg]
-    force : numpy.ndarray
-        Gravity on each vertex (n, 2). [N]
-    clamp : numpy.ndarray
-        Positions of the two clamped vertices (2, 2). [m]
-    """
-
-    length: float
-    rest_edge: float
-    stretch_weight: float
-    bend_weight: float
-    bend_radius: float
-    mass: np.ndarray
-    force: np.ndarray
-    clamp: np.ndarray
-
-    @property
-    def n(self) -> int:
-        """Number of vertices."""
-        return self.mass.size
-
-    def straight(self) -> np.ndarray:
-        """The straight rest configuration along +x (n, 2). [m]"""
-        y = np.zeros((self.n, 2))
-        y[:, 0] = -0.5 * self.rest_edge + self.rest_edge * np.arange(self.n)
-        return y
-
-
-def build_rod(length: float, bending_rigidity: float, stretching_rigidity: float,
-              mass_per_length: float, n_vertices: int, *, natural_curvature: float = 0.0,
-              gravity: float = 9.80665) -> PDRod:
-    """The discrete PD rod of a clamped cantilever.
-
-    Parameters
-    ----------
-    length : float
-        Free length L from the clamp. [m]
-    bending_rigidity : float
-        B. [N m²]
-    stretching_rigidity : float
-        EA_pd of the strain constraints. [N]
-    mass_per_length : float
-        μ. [kg/m]
-    n_vertices : int
-        Number of vertices n ≥ 4, the two clamped ones included.
-    natural_curvature : float
-        Rest curvature in the vertical plane, positive curling upward. [1/m]
-    gravity : float
-        g along −z. [m/s²]
-
-    Returns
-    -------
-    PDRod
-    """
-    n = int(n_vertices)
-    if n < 4:
-        raise ValueError("n_vertices must be at least 4")
-    delta = length / (n - 1.5)
-    mass = np.full(n, mass_per_length * delta)
-    mass[-1] *= 0.5
-    force = np.zeros((n, 2))
-    force[:, 1] = -mass * gravity
-    clamp = np.array([[-0.5 * delta, 0.0], [0.5 * delta, 0.0]])
-    return PDRod(length=float(length), rest_edge=delta,
-                 stretch_weight=stretching_rigidity / delta,
-                 bend_weight=bending_rigidity / delta**3,
-                 bend_radius=2.0 * delta * math.sin(0.5 * natural_curvature * delta),
-                 mass=mass, force=force, clamp=clamp)
-
-
-def _edges(y: np.ndarray) -> np.ndarray:
-    return y[1:] - y[:-1]
-
-
-def _laplacians(y: np.ndarray) -> np.ndarray:
-    return y[:-2] - 2.0 * y[1:-1] + y[2:]
-
-
-def _rescale(d: np.ndarray, radius: float, fallback: np.ndarray) -> np.ndarray:
-    """Closest points of the circle ``|p| = |radius|`` to each row of ``d`` (the local step);
-    rows with ``d = 0`` use the direction ``fallback``."""
-    norm = np.sqrt(np.einsum("ij,ij->i", d, d))
-    direction = np.where(norm[:, None] > 0, d / np.where(norm > 0, norm, 1.0)[:, None], fallback)
-    return abs(radius) * direction
-
-
-def _bend_fallback(y: np.ndarray, rod: PDRod) -> np.ndarray:
-    """Direction of the rest Laplacian in the frame of the current edges (its sign: κ̄)."""
-    t = _edges(y)
-    t = t[:-1] + t[1:]
-    t /= np.maximum(np.linalg.norm(t, axis=1), 1e-300)[:, None]
-    normal = np.stack([-t[:, 1], t[:, 0]], axis=1)
-    return np.sign(rod.bend_radius) * normal
-
-
-def projections(y: np.ndarray, rod: PDRod) -> tuple[np.ndarray, np.ndarray]:
-    """The local step: projection of every strain and bending differential. [m]"""
-    edges = _rescale(_edges(y), rod.rest_edge, np.array([1.0, 0.0]))
-    if rod.bend_radius == 0.0:
-        bends = np.zeros((rod.n - 2, 2))
-    else:
-        bends = _rescale(_laplacians(y), rod.bend_radius, _bend_fallback(y, rod))
-    return edges, bends
-
-
-def pd_energy(y: np.ndarray, rod: PDRod) -> float:
-    """PD energy minus the work of gravity, ``Σ (w/2) |A q − P(A q)|² − f·q``. [J]"""
-    edges, bends = projections(y, rod)
-    stretch = 0.5 * rod.stretch_weight * np.sum((_edges(y) - edges) ** 2)
-    bend = 0.5 * rod.bend_weight * np.sum((_laplacians(y) - bends) ** 2)
-    return float(stretch + bend - np.sum(rod.force * y))
-
-
-def pd_gradient(y: np.ndarray, rod: PDRod) -> np.ndarray:
-    """Gradient of the PD energy minus gravity, ``∇E − f``, per vertex (n, 2). [N]
-
-    ``∇ (w/2) dist(A q, C)² = w Aᵀ (A q − P_C(A q))``.
-    """
-    edges, bends = projections(y, rod)
-    ge = rod.stretch_weight * (_edges(y) - edges)
-    gb = rod.bend_weight * (_laplacians(y) - bends)
-    g = np.zeros_like(y)
-    g[:-1] -= ge
-    g[1:] += ge
-    g[:-2] += gb
-    g[1:-1] -= 2.0 * gb
-    g[2:] += gb
-    return g - rod.force
-
-
-def _circle_hessian(d: np.ndarray, radius: float, weight: float) -> np.ndarray:
-    """Hessians (m, 2, 2) of ``(w/2)(|d| − |r|)²`` with respect to each row of d."""
-    norm = np.maximum(np.sqrt(np.einsum("ij,ij->i", d, d)), 1e-300)
-    t = d / norm[:, None]
-    tt = np.einsum("ij,ik->ijk", t, t)
-    eye = np.eye(2)[None]
-    return weight * (tt + (1.0 - abs(radius) / norm)[:, None, None] * (eye - tt))
-
-
-def pd_hessian(y: np.ndarray, rod: PDRod) -> np.ndarray:
-    """Exact Hessian of the PD energy on the free DOFs (dense, interleaved x, z). [N/m]"""
-    n = rod.n
-    full = np.zeros((2 * n, 2 * n))
-
-    def add(stencil, blocks):
-        for a, ca in enumerate(stencil):
-            for b, cb in enumerate(stencil):
-                for k, block in enumerate(blocks):
-                    i, j = 2 * (k + a), 2 * (k + b)
-                    full[i:i + 2, j:j + 2] += ca * cb * block
-
-    add((-1.0, 1.0), _circle_hessian(_edges(y), rod.rest_edge, rod.stretch_weight))
-    if rod.bend_radius == 0.0:
-        bend = np.broadcast_to(rod.bend_weight * np.eye(2), (n - 2, 2, 2))
-    else:
-        bend = _circle_hessian(_laplacians(y), rod.bend_radius, rod.bend_weight)
-    add((1.0, -2.0, 1.0), bend)
-    return full[2 * CLAMPED:, 2 * CLAMPED:]
-
-
-def static_check(y: np.ndarray, rod: PDRod) -> tuple[float, float]:
-    """Newton correction ``max |K⁻¹ (∇E − f)| / L`` and the smallest eigenvalue of K.
-
-    Returns ``(inf, λ_min)`` when K is not positive definite (not a stable equilibrium).
-    """
-    k = pd_hessian(y, rod)
-    lowest = float(np.linalg.eigvalsh(k)[0])
-    if not lowest > 0:
-        return math.inf, lowest
-    delta = np.linalg.solve(k, pd_gradient(y, rod)[CLAMPED:].ravel())
-    return float(np.max(np.abs(delta)) / rod.length), lowest
-
-
-def global_matrix(rod: PDRod, time_step: float) -> tuple[np.ndarray, np.ndarray]:
-    """The constant global matrix ``M/h² + Σ w AᵀA`` (the same for x and z) on the free
-    vertices, and its coupling to the clamped ones.
-
-    Returns
-    -------
-    matrix : numpy.ndarray
-        (n − 2, n − 2), symmetric positive definite. [N/m]
-    clamp_terms : numpy.ndarray
-        ``K_fc x_clamp`` (n − 2, 2), moved to the right-hand side. [N]
-    """
-    n, ws, wb = rod.n, rod.stretch_weight, rod.bend_weight
-    full = np.zeros((n, n))
-    j = np.arange(n - 1)
-    np.add.at(full, (j, j), ws)
-    np.add.at(full, (j + 1, j + 1), ws)
-    np.add.at(full, (j, j + 1), -ws)
-    np.add.at(full, (j + 1, j), -ws)
-    stencil = (1.0, -2.0, 1.0)
-    k = np.arange(n - 2)
-    for a, ca in enumerate(stencil):
-        for b, cb in enumerate(stencil):
-            np.add.at(full, (k + a, k + b), wb * ca * cb)
-    full[np.arange(n), np.arange(n)] += rod.mass / time_step**2
-    return full[CLAMPED:, CLAMPED:], full[CLAMPED:, :CLAMPED] @ rod.clamp
 
 
 @dataclass
@@ -508,7 +329,7 @@ def _finish(q: np.ndarray, rod: PDRod, step: int, iterations: int, h: float, gam
             f"projective-dynamics: stationary but out of equilibrium after {step} steps"
             f" (Newton correction {correction:.2g} L > {static_tol:g} L; Gamma={gamma:.4g},"
             f" n={rod.n}, iterations={iterations}): too few iterations per step")
-    strain = np.linalg.norm(_edges(q), axis=1) / rod.rest_edge - 1.0
+    strain = np.linalg.norm(edges_of(q), axis=1) / rod.rest_edge - 1.0
     return PDRodSolution(
         H=float(-q[-1, 1]), W=float(q[-1, 0]), positions=q.copy(), steps=step,
         iterations=iterations, time_step=h, static_correction=correction,
@@ -543,6 +364,11 @@ class ProjectiveDynamicsSolver(Solver):
 
     name = "projective-dynamics"
     protocols = ("cantilever",)
+    in_report = False
+    not_in_report_reason = (
+        "its default sweep of the bundled cantilever campaign takes about 80 s on the 2-core"
+        " machine (over the 60 s limit): 300 local/global iterations per step are needed for"
+        " the stationary state to lie within 1e-4 L of equilibrium")
     variants = {
         "n_vertices": Variant(50, values=(20, 100), description="number of vertices"),
         "iterations": Variant(300, values=(30, 100),

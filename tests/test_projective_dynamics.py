@@ -13,11 +13,8 @@ import pytest
 
 from physval_data.errors import ConvergenceError, UnknownSolverError
 from physval_data.registry import registry
+from solvers.pd_rod import build_rod, pd_energy, pd_gradient, pd_hessian
 from solvers.projective_dynamics import (
-    build_rod,
-    pd_energy,
-    pd_gradient,
-    pd_hessian,
     simulate_cantilever,
     simulate_cantilevers,
 )
