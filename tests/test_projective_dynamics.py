@@ -112,3 +112,13 @@ def test_bad_variants_give_one_line_naming_the_variant(key, value):
         solver.resolve_variant({key: value})
     message = str(info.value)
     assert key in message and "\n" not in message
+
+
+def test_cli_refuses_a_negative_iteration_count_in_one_line(tmp_path, capsys):
+    from physval_data.cli import main
+
+    code = main(["--store", str(tmp_path / "s"), "simulate", "cantilever",
+                 "--solver", "projective-dynamics", "--variant", "iterations=-2"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert err.count("\n") == 0 and "iterations" in err
