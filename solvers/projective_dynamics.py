@@ -21,18 +21,23 @@ energies ``E_i(q) = (w_i / 2) min_{p ∈ C_i} |A_i q − p|²``, each with a lin
   has no natural curvature.
 
 Stretching is soft on purpose: ``EA_pd = STRETCH_RATIO · (B / L²) · max(1, Γ)``, so the strain
-stays below ``1 / STRETCH_RATIO = 1e−3`` (the axial force never exceeds the weight
+stays below ``1 / STRETCH_RATIO = 1e−2`` (the axial force never exceeds the weight
 ``Γ B / L²``). A physical EA (``~10⁷ B / L²`` for the strips here) is out of PD's reach: the
-local/global iteration contracts the slow bending modes by about ``1 − 5 B / (EA_pd L²)`` per
-iteration, so the iterations needed grow like EA_pd (measured below).
+local/global iteration contracts the slow bending modes only by about ``1 − 5 B / (EA_pd L²)``
+per iteration (a modal estimate, not a measurement), so the iterations needed grow like EA_pd
+(measured below).
+
+Scope: the planar cantilever only. Lateral buckling is not built: this positions-only rod has
+no material frame, so it has no twist.
 
 Dynamics (the paper's Algorithm 1)
 ----------------------------------
 Implicit Euler with lumped masses ``μ Δ`` (half at the free end) and gravity along −z. Per time
 step: ``s = q + h v + h² M⁻¹ f_ext``; start from ``q = s``; then ``iterations`` times a *local
 step* (every constraint's projection ``p_i`` of the current ``A_i q``) and a *global step*
-``(M / h² + Σ w_i A_iᵀ A_i) q = M s / h² + Σ w_i A_iᵀ p_i`` with the constant matrix factorised
-once (banded Cholesky; the matrix is the same for x and z). Vertices 0 and 1 (the clamped edge,
+``(M / h² + Σ w_i A_iᵀ A_i) q = M s / h² + Σ w_i A_iᵀ p_i``. The constant matrix is the same
+for x and z and is inverted once per case, so all cases of a sweep step together as one
+batched product. Vertices 0 and 1 (the clamped edge,
 straddling the clamp: ``x₀ = −Δ/2``, ``x₁ = +Δ/2``, ``Δ = L / (n − 1.5)``) are fixed; H and W are
 measured from the origin. No damping other than implicit Euler's.
 
@@ -101,6 +106,12 @@ order of H/L is 2.26, 2.05, 1.94. The stated ``order = 2`` (used for the Richard
 that of the discretisation. It is not the order of the error against the inextensible master
 curve, which stops at the stretch floor. The points at Γ = 1000 for n = 10 and 20 are flagged
 unconverged (criterion 2). The study's maximum skips them.
+
+**Bundled campaign** (``synthetic-pet-acetate-vps``, 40 points, Γ ≈ 1 to 2100). The default
+sweep takes 81 s (about 2900 times the master curve). Grades: default **pass** (P = 0.94;
+39/40 converged: PET-100 at L = 0.913 m, Γ = 2076, stops 1.2e−4 L from equilibrium and is
+flagged). ``iterations=100`` **fail** (14/40 converged). ``n_vertices=20`` **fail**
+(35/40 converged; P(pass) = 0.39).
 """
 
 from __future__ import annotations
