@@ -49,14 +49,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from physval_data.errors import ConvergenceError
+from physval_data.errors import ConvergenceError, UnknownSolverError
 from physval_data.protocols import stick_slip as _protocol
 from physval_data.reference.stuck_elastica import BUCKLING_ROOT, capped_newton_step
 from physval_data.registry import Solver, SolverInfo, Variant
 from solvers.kirchhoff_rod import PlanarRodEnergy, mesh_nodes, solve_planar_cantilever
 
-__all__ = ["CoulombFrictionSolver", "RodOnFloor", "StickSlipRun", "ViscousFrictionSolver",
-           "simulate_stick_slip"]
+__all__ = ["ContactLaw", "CoulombFrictionSolver", "RodOnFloor", "StickSlipRun",
+           "ViscousFrictionSolver", "incremental_system", "newton_tolerance", "simulate_stick_slip"]
 
 _NEWTON_TOL = 1e-10
 _MAX_NEWTON = 30
@@ -158,6 +158,44 @@ class _Step:
     tip_prev: np.ndarray  # tip position at the start of the step (2,)
 
 
+def incremental_system(rod: RodOnFloor, step: _Step, theta: np.ndarray):
+    """Gradient and Hessian of the step's incremental potential Φ (inertia, bending, gravity,
+    Kelvin–Voigt damping; no contact) at ``theta``.
+
+    Returns ``(grad, hess, tip, jt, second)``: ``tip`` (2,) the tip position at the end of the
+    step, ``jt`` (2, n) its Jacobian, ``second`` the element second derivatives of
+    :meth:`RodOnFloor.kinematics` (for the Hessian of a force acting on the tip).
+    """
+    e = rod.energy
+    inv_h = 1.0 / e.h
+    a = 1.0 / step.dt**2
+    R, A, second = rod.kinematics(theta)
+    r = R[1:] + step.clamp
+    diff = (r - step.predicted) * (rod.mass * a)[:, None]
+    grad = np.einsum("jc,jck->k", diff, A[1:]) + e.gradient(theta)
+    hess = (np.einsum("j,jck,jcl->kl", rod.mass * a, A[1:], A[1:])
+            + rod.weighted_hessian(np.cumsum(diff[::-1], axis=0)[::-1], second)
+            + e.hessian_dense(theta))
+    kappa = np.diff(np.concatenate(([e.theta0], theta))) * inv_h
+    if step.damping > 0:
+        coeff = step.damping / step.dt
+        dk = coeff * (kappa - step.curvature_prev)  # times ds, over ds for dκ/dθ
+        g_damp = dk.copy()
+        g_damp[:-1] -= dk[1:]
+        grad += g_damp
+        diag = coeff * inv_h
+        hd = np.diag(diag + np.concatenate((diag[1:], [0.0])))
+        hd -= np.diag(diag[1:], 1) + np.diag(diag[1:], -1)
+        hess += hd
+    return grad, hess, R[-1] + step.clamp, A[-1], second
+
+
+def newton_tolerance(step: _Step, force: np.ndarray, gamma: float) -> float:
+    """Residual below which a step's Newton iteration has converged (dimensionless)."""
+    scale = 1.0 + float(np.max(np.abs(force), initial=0.0)) + gamma
+    return _NEWTON_TOL * scale * max(1.0, 1e-4 / step.dt**2)
+
+
 def _solve_case(rod: RodOnFloor, step: _Step, theta: np.ndarray, case: str, sign: float,
                 mu: float, eta: float, f_start: np.ndarray):
     """Newton on one contact case from the floor force ``f_start`` (2,) of the last step.
@@ -177,29 +215,8 @@ def _solve_case(rod: RodOnFloor, step: _Step, theta: np.ndarray, case: str, sign
         fmap, rows = np.zeros((2, 0)), ()
     u = np.array(f_start if case == "stick" else [max(float(f_start[1]), 0.0)]
                  if fmap.shape[1] else [], dtype=float)
-    inv_h = 1.0 / e.h
-    a = 1.0 / step.dt**2
     for _ in range(_MAX_NEWTON):
-        R, A, second = rod.kinematics(theta)
-        r = R[1:] + step.clamp
-        diff = (r - step.predicted) * (rod.mass * a)[:, None]
-        grad = np.einsum("jc,jck->k", diff, A[1:]) + e.gradient(theta)
-        hess = (np.einsum("j,jck,jcl->kl", rod.mass * a, A[1:], A[1:])
-                + rod.weighted_hessian(np.cumsum(diff[::-1], axis=0)[::-1], second)
-                + e.hessian_dense(theta))
-        kappa = np.diff(np.concatenate(([e.theta0], theta))) * inv_h
-        if step.damping > 0:
-            coeff = step.damping / step.dt
-            dk = coeff * (kappa - step.curvature_prev)  # times ds, over ds for dκ/dθ
-            g_damp = dk.copy()
-            g_damp[:-1] -= dk[1:]
-            grad += g_damp
-            diag = coeff * inv_h
-            hd = np.diag(diag + np.concatenate((diag[1:], [0.0])))
-            hd -= np.diag(diag[1:], 1) + np.diag(diag[1:], -1)
-            hess += hd
-        tip = R[-1] + step.clamp
-        jt = A[-1]  # (2, n)
+        grad, hess, tip, jt, second = incremental_system(rod, step, theta)
         if case == "viscous":
             cv = eta / step.dt
             grad += cv * (tip[0] - step.tip_prev[0]) * jt[0]
@@ -216,8 +233,7 @@ def _solve_case(rod: RodOnFloor, step: _Step, theta: np.ndarray, case: str, sign
         jac[:n, n:] = -(jt.T @ fmap)
         for k, c in enumerate(rows):
             jac[n + k, :n] = jt[c]
-        scale = 1.0 + float(np.max(np.abs(f), initial=0.0)) + e.gamma
-        if float(np.max(np.abs(res))) < _NEWTON_TOL * scale * max(1.0, a * 1e-4):
+        if float(np.max(np.abs(res))) < newton_tolerance(step, f, e.gamma):
             return theta, f, tip
         delta = capped_newton_step(jac, res, n, _MAX_STEP, "friction rod")
         theta += delta[:n]
@@ -280,7 +296,26 @@ class StickSlipRun:
     clamp_height: float
 
 
-def simulate_stick_slip(gamma: float, clamp_angle: float, mu: float, dy, *, law: str,
+class ContactLaw:
+    """A contact law other than the built-in ``coulomb`` / ``viscous`` case enumeration.
+
+    Subclasses implement :meth:`solve_step`; :func:`simulate_stick_slip` calls it once per
+    time step (and on halved steps when it raises ConvergenceError).
+    """
+
+    def solve_step(self, rod: RodOnFloor, step: _Step, state: dict, mu: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str, bool]:
+        """One time step from ``state`` (keys ``theta``, ``f``, ``case``, ``tip``).
+
+        Returns ``(theta, f, tip, case, converged)``: the angles, the floor force on the tip
+        (2,), the tip position at the end of the step, the contact case's name and whether the
+        law's own iteration converged (an unconverged step flags its loading point).
+        """
+        raise NotImplementedError
+
+
+def simulate_stick_slip(gamma: float, clamp_angle: float, mu: float, dy, *,
+                        law: str | ContactLaw,
                         n_elements: int, step_time: float, dt: float, eta: float = 0.0,
                         damping: float = 0.05) -> StickSlipRun:
     """Time-step the rod through a loading path of clamp displacements.
@@ -295,8 +330,8 @@ def simulate_stick_slip(gamma: float, clamp_angle: float, mu: float, dy, *, law:
         Friction coefficient. [-]
     dy : array_like
         Clamp displacements below first contact, in loading order. [L]
-    law : {"coulomb", "viscous"}
-        Contact law (module docstring).
+    law : {"coulomb", "viscous"} or ContactLaw
+        Contact law (module docstring), or a :class:`ContactLaw` instance.
     n_elements : int
         Elements of the rod.
     step_time : float
@@ -312,7 +347,8 @@ def simulate_stick_slip(gamma: float, clamp_angle: float, mu: float, dy, *, law:
     -------
     StickSlipRun
     """
-    if law not in ("coulomb", "viscous"):
+    custom = law if isinstance(law, ContactLaw) else None
+    if custom is None and law not in ("coulomb", "viscous"):
         raise ValueError(f"unknown contact law {law!r}")
     dy = np.asarray(dy, dtype=float)
     n = int(n_elements)
@@ -353,6 +389,11 @@ def simulate_stick_slip(gamma: float, clamp_angle: float, mu: float, dy, *, law:
         halving the step did not help)."""
         step = _Step(hh, clamp, state["positions"] + hh * state["velocities"], state["kappa"],
                      damping, state["tip"])
+        if custom is not None:
+            th, f, tip, candidate, ok = custom.solve_step(rod, step, state, mu)
+            accepted = finish(clamp, hh, th, f, tip, candidate)
+            state["unconverged"] |= not ok
+            return accepted
         order = [state["case"]] + [c for c in (stick_case, "slide+", "slide-", "free")
                                    if c != state["case"]]
         for candidate in order:
@@ -372,6 +413,11 @@ def simulate_stick_slip(gamma: float, clamp_angle: float, mu: float, dy, *, law:
         else:
             raise ConvergenceError(
                 f"friction rod: no contact case admissible at t = {state['time'] + hh:.4g} T")
+        return finish(clamp, hh, th, f, tip, candidate)
+
+    def finish(clamp: np.ndarray, hh: float, th: np.ndarray, f: np.ndarray, tip: np.ndarray,
+               candidate: str) -> tuple[np.ndarray, str]:
+        """Accept a step: check the floor, update ``state`` and the series."""
         R, _, _ = rod.kinematics(th)
         new_positions = R[1:] + clamp
         if float(np.min(new_positions[:-1, 1])) < -_PENETRATION_STOP:
@@ -398,6 +444,7 @@ def simulate_stick_slip(gamma: float, clamp_angle: float, mu: float, dy, *, law:
 
     for k, goal in enumerate(dy):
         hold_q, hold_p, hold_w = [], [], []
+        state["unconverged"] = False
         hold_start_x = None
         previous = height - start
         try:
@@ -422,8 +469,11 @@ def simulate_stick_slip(gamma: float, clamp_angle: float, mu: float, dy, *, law:
         qp[k] = float(np.average(hold_q, weights=hold_w)) / mean_p if mean_p > 1e-12 else np.nan
         drift[k] = tip_prev[0] - hold_start_x
         slip[k] = tip_prev[0] - x_contact
-        converged[k] = True
+        converged[k] = not state["unconverged"]
         start = goal
+    flagged = int(np.sum(~converged & np.isfinite(qp)))
+    if flagged and not message:
+        message = f"the contact iteration did not converge at {flagged} point(s)"
     arr = {key: np.asarray(value) for key, value in series.items()}
     return StickSlipRun(arr["time"], arr["tip_x"], arr["tip_z"], arr["Q"], arr["P"],
                         arr["case"].astype(str), qp, drift, slip, converged, message, height)
@@ -435,9 +485,31 @@ def simulate_stick_slip(gamma: float, clamp_angle: float, mu: float, dy, *, law:
 class _FrictionSolver(Solver):
     law = ""
     resolution = None  # time-step studies are variants; no Richardson estimate (module doc)
+    positive: tuple[str, ...] = ("n_elements", "time_step", "duration")
+    """Variant keys whose value must be > 0 (a one-line error names the variant otherwise)."""
+    non_negative: tuple[str, ...] = ("damping",)
+
+    def resolve_variant(self, given=None):
+        """Complete a variant, refusing values outside their range with a one-line error."""
+        variant = super().resolve_variant(given)
+        for key in self.positive:
+            if not variant[key] > 0:
+                raise UnknownSolverError(f"variant {key}={variant[key]!r} of {self.name}: must be"
+                                         " > 0")
+        for key in self.non_negative:
+            if not variant[key] >= 0:
+                raise UnknownSolverError(f"variant {key}={variant[key]!r} of {self.name}: must be"
+                                         " >= 0")
+        return variant
 
     def _eta(self, variant, row) -> float:
         return 0.0
+
+    def contact_law(self, variant: dict, length: float, bending: float,
+                    t_unit: float) -> str | ContactLaw:
+        """The contact law of :func:`simulate_stick_slip` for one sample (its units: L [m],
+        B [N m²], T [s]); the built-in laws are named by ``law``."""
+        return self.law
 
     def run(self, protocol: str, inputs: pd.DataFrame, **variant):
         variant = self.resolve_variant(variant)
@@ -455,7 +527,8 @@ class _FrictionSolver(Solver):
             eta = self._eta(variant, first) * length**3 / (bending * t_unit)
             runs[sample] = simulate_stick_slip(
                 gamma, float(first["clamp_angle"]), float(first["friction_coefficient"]), dy,
-                law=self.law, n_elements=int(variant["n_elements"]), step_time=step_time,
+                law=self.contact_law(variant, length, bending, t_unit),
+                n_elements=int(variant["n_elements"]), step_time=step_time,
                 dt=float(variant["time_step"]) / t_unit, eta=eta,
                 damping=float(variant["damping"]) / t_unit)
             runs[sample] = (runs[sample], t_unit, bending / length**2)
