@@ -158,13 +158,14 @@ class _Step:
     tip_prev: np.ndarray  # tip position at the start of the step (2,)
 
 
-def incremental_system(rod: RodOnFloor, step: _Step, theta: np.ndarray):
+def incremental_system(rod: RodOnFloor, step: _Step, theta: np.ndarray, hessian: bool = True):
     """Gradient and Hessian of the step's incremental potential Φ (inertia, bending, gravity,
     Kelvin–Voigt damping; no contact) at ``theta``.
 
     Returns ``(grad, hess, tip, jt, second)``: ``tip`` (2,) the tip position at the end of the
     step, ``jt`` (2, n) its Jacobian, ``second`` the element second derivatives of
-    :meth:`RodOnFloor.kinematics` (for the Hessian of a force acting on the tip).
+    :meth:`RodOnFloor.kinematics` (for the Hessian of a force acting on the tip); ``hess`` is
+    None when ``hessian`` is False.
     """
     e = rod.energy
     inv_h = 1.0 / e.h
@@ -173,9 +174,11 @@ def incremental_system(rod: RodOnFloor, step: _Step, theta: np.ndarray):
     r = R[1:] + step.clamp
     diff = (r - step.predicted) * (rod.mass * a)[:, None]
     grad = np.einsum("jc,jck->k", diff, A[1:]) + e.gradient(theta)
-    hess = (np.einsum("j,jck,jcl->kl", rod.mass * a, A[1:], A[1:])
-            + rod.weighted_hessian(np.cumsum(diff[::-1], axis=0)[::-1], second)
-            + e.hessian_dense(theta))
+    hess = None
+    if hessian:
+        hess = (np.einsum("j,jck,jcl->kl", rod.mass * a, A[1:], A[1:])
+                + rod.weighted_hessian(np.cumsum(diff[::-1], axis=0)[::-1], second)
+                + e.hessian_dense(theta))
     kappa = np.diff(np.concatenate(([e.theta0], theta))) * inv_h
     if step.damping > 0:
         coeff = step.damping / step.dt
@@ -183,10 +186,11 @@ def incremental_system(rod: RodOnFloor, step: _Step, theta: np.ndarray):
         g_damp = dk.copy()
         g_damp[:-1] -= dk[1:]
         grad += g_damp
-        diag = coeff * inv_h
-        hd = np.diag(diag + np.concatenate((diag[1:], [0.0])))
-        hd -= np.diag(diag[1:], 1) + np.diag(diag[1:], -1)
-        hess += hd
+        if hessian:
+            diag = coeff * inv_h
+            hd = np.diag(diag + np.concatenate((diag[1:], [0.0])))
+            hd -= np.diag(diag[1:], 1) + np.diag(diag[1:], -1)
+            hess += hd
     return grad, hess, R[-1] + step.clamp, A[-1], second
 
 

@@ -1,0 +1,150 @@
+"""``projective-friction``: a local/global contact iteration whose local step projects the
+contact force onto the Coulomb cone (Ly, Jouve & Bertails-Descoubes 2020, "Projective Dynamics
+with Dry Frictional Contact", ACM TOG 39(4)), for the Stick-Slip protocol.
+
+Model
+-----
+The rod, its loading path and its backward-Euler incremental potential Φ are those of
+:mod:`solvers.friction` (reduced-coordinate planar rod, dimensionless units L, B / L²,
+T = √(w L⁴ / B)). Each time step runs a fixed number of local/global iterations
+(``iterations``), as Projective Dynamics does:
+
+* **Local contact step** (Ly et al., section 4). The next global step is
+  θ ← θ − H₀⁻¹ (∇Φ(θ) − Jᵀ r), with H₀ the Hessian of Φ frozen at the start of the step
+  (PD's prefactored system matrix; in reduced coordinates it depends on the configuration, so
+  it is refactored once per step, never within it), J the tip Jacobian and r the floor force
+  on the tip. To first order the tip's displacement after it is u = u_f + W r (u: tangential
+  slip since the start of the step, and height above the floor; u_f the displacement of the
+  contact-free global step, W = J H₀⁻¹ Jᵀ the 2 × 2 Delassus operator). r solves the
+  one-contact Signorini–Coulomb problem for that model exactly: take-off (r = 0) if u_f
+  leaves the floor, else stick (u = 0) if r lies in the cone |r_t| ≤ μ r_n, else slide on
+  the cone's edge r_t = −s μ r_n with a consistent slip sign s. A force that fits none of
+  them is projected onto the cone.
+* **Global step.** The solve above with that r.
+
+The iteration is a fixed point of the exact Coulomb law, so a converged step sticks exactly;
+with too few iterations the tip keeps the residual slip of the last local step, which is the
+creep this solver can show. After the last iteration the change of r and the residual of the
+global equation are compared with ``_FIXED_POINT_TOL`` (relative to the force scale); a step
+above it is **unconverged** and flags its loading point (never returned as a result).
+
+Deviation from Ly et al.: the elastic part is not PD's quadratic-constraint projection (that
+is ``projective-dynamics``); it is the exact reduced-coordinate rod, and only the coupling of
+contact and dynamics follows their local/global scheme.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import cho_factor, cho_solve, lu_factor, lu_solve
+
+from physval_data.registry import SolverInfo, Variant
+from solvers.friction import _COMMON, ContactLaw, RodOnFloor, _FrictionSolver, incremental_system
+
+__all__ = ["ProjectiveFrictionContact", "ProjectiveFrictionSolver", "coulomb_local_step"]
+
+_FIXED_POINT_TOL = 1e-6
+"""Largest change of the floor force in the last iteration, and largest residual of the global
+equation, relative to 1 + |r| (dimensionless forces), for a step to count as converged."""
+_SLACK = 1e-12
+
+
+def coulomb_local_step(free: np.ndarray, delassus: np.ndarray, mu: float
+                       ) -> tuple[np.ndarray, str]:
+    """The exact one-contact Signorini–Coulomb force r for a linear displacement model
+    u = free + W r.
+
+    Parameters
+    ----------
+    free : numpy.ndarray
+        Tip displacement without contact force: (slip along the floor since the start of the
+        step, height above the floor). [L]
+    delassus : numpy.ndarray
+        W (2, 2): displacement per unit force. [L³ / B]
+    mu : float
+        Friction coefficient. [-]
+
+    Returns
+    -------
+    force, case
+        The new floor force and its case ("free", "stick", "slide+", "slide-", or
+        "projected" when no case is consistent and the stick force is projected on the cone).
+    """
+    if free[1] >= 0.0:
+        return np.zeros(2), "free"
+    stick = np.linalg.solve(delassus, -free)
+    if stick[1] >= 0.0 and abs(stick[0]) <= mu * stick[1] + _SLACK:
+        return stick, "stick"
+    for sign in (1.0, -1.0):
+        denominator = delassus[1, 1] - sign * mu * delassus[1, 0]
+        if denominator <= 0.0:
+            continue
+        normal = -free[1] / denominator
+        force = np.array([-sign * mu * normal, normal])
+        slip = free[0] + delassus[0] @ force
+        if normal >= 0.0 and sign * slip >= -_SLACK:
+            return force, "slide+" if sign > 0 else "slide-"
+    normal = max(float(stick[1]), 0.0)
+    return np.array([float(np.clip(stick[0], -mu * normal, mu * normal)), normal]), "projected"
+
+
+class ProjectiveFrictionContact(ContactLaw):
+    """Local/global iteration with a Coulomb-cone local step (module docstring).
+
+    Parameters
+    ----------
+    iterations : int
+        Local/global iterations per time step (≥ 1).
+    """
+
+    def __init__(self, iterations: int):
+        if int(iterations) < 1:
+            raise ValueError("iterations must be >= 1")
+        self.iterations = int(iterations)
+
+    def solve_step(self, rod: RodOnFloor, step, state, mu):
+        """A fixed number of global and local steps from the last step's angles and force."""
+        theta = state["theta"].copy()
+        force = np.array(state["f"], dtype=float)
+        hess = incremental_system(rod, step, theta)[1]
+        try:
+            factor, solve = cho_factor(hess), cho_solve
+        except np.linalg.LinAlgError:  # not positive definite (a buckled branch): LU
+            factor, solve = lu_factor(hess), lu_solve
+        case, change = state["case"], np.inf
+        for _ in range(self.iterations):
+            grad, _, tip, jt, _ = incremental_system(rod, step, theta, hessian=False)
+            free_step = -solve(factor, grad)
+            response = solve(factor, jt.T)  # (n, 2): angles per unit tip force
+            free = np.array([tip[0] - step.tip_prev[0], tip[1]]) + jt @ free_step
+            new, case = coulomb_local_step(free, jt @ response, mu)
+            theta = theta + free_step + response @ new
+            change = float(np.max(np.abs(new - force)))
+            force = new
+        grad, _, tip, jt_now, _ = incremental_system(rod, step, theta, hessian=False)
+        scale = 1.0 + float(np.max(np.abs(force)))
+        residual = float(np.max(np.abs(grad - jt_now.T @ force)))
+        converged = (np.isfinite(residual) and change <= _FIXED_POINT_TOL * scale
+                     and residual <= _FIXED_POINT_TOL * scale * max(1.0, 1e-4 / step.dt**2))
+        if not np.all(np.isfinite(theta)):
+            theta, force = state["theta"].copy(), np.zeros(2)
+            converged = False
+        return theta, force, tip, case, bool(converged)
+
+
+class ProjectiveFrictionSolver(_FrictionSolver):
+    """``projective-friction``: the friction rod with Ly et al. 2020's local/global contact
+    iteration (module docstring)."""
+
+    name = "projective-friction"
+    protocols = ("stick_slip",)
+    variants = dict(_COMMON, iterations=Variant(
+        10, values=(3, 30), description="local/global iterations per time step"))
+    positive = _FrictionSolver.positive + ("iterations",)
+    info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
+                      reference="reduced-coordinate rod + local/global iteration with a Coulomb"
+                                "-cone local contact step (Ly et al. 2020)")
+
+    def contact_law(self, variant, length, bending, t_unit):
+        """The iteration count is dimensionless."""
+        return ProjectiveFrictionContact(int(variant["iterations"]))
