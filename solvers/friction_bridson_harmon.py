@@ -56,7 +56,7 @@ _MAX_STEP = 0.3  # [rad]
 
 def mass_projection(rod: RodOnFloor, step: _Step, theta: np.ndarray, target: np.ndarray,
                     tip_x: float | None, tip_z: float, force_x: float = 0.0
-                    ) -> tuple[np.ndarray, float, np.ndarray]:
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mass-weighted projection of the rod: ``min Σ mⱼ |rⱼ(θ) − targetⱼ|² / (2 h²) − f_x x_tip``
     with the tip height held at ``tip_z`` (a friction impulse is tangential: it must not move
     the tip along the normal, which the reduced coordinates would otherwise do).
@@ -80,8 +80,9 @@ def mass_projection(rod: RodOnFloor, step: _Step, theta: np.ndarray, target: np.
 
     Returns
     -------
-    theta, force_x, tip
-        The projected angles, the tangential force on the tip and the tip position.
+    theta, force, tip
+        The projected angles, the force on the tip (tangential: the friction impulse over h;
+        normal: the multiplier holding the tip height) and the tip position.
     """
     n = rod.n
     theta = theta.copy()
@@ -108,7 +109,7 @@ def mass_projection(rod: RodOnFloor, step: _Step, theta: np.ndarray, target: np.
             jac[:n, n + k] = -A[-1][c]
             jac[n + k, :n] = A[-1][c]
         if float(np.max(np.abs(res))) < newton_tolerance(step, f, 0.0):
-            return theta, float(f[0]), tip
+            return theta, f, tip
         delta = capped_newton_step(jac, res, n, _MAX_STEP, "friction impulse")
         theta += delta[:n]
         multiplier += delta[n:]
@@ -172,13 +173,14 @@ class BridsonHarmonContact(ContactLaw):
             return theta, np.zeros(2), tip, "free", True
         R, _, _ = rod.kinematics(theta)
         after = R[1:] + step.clamp
-        stuck, fx, stuck_tip = mass_projection(rod, step, theta, after, step.tip_prev[0],
-                                               float(tip[1]))
+        stuck, impulse, stuck_tip = mass_projection(rod, step, theta, after, step.tip_prev[0],
+                                                    float(tip[1]))
+        fx = float(impulse[0])
         if abs(fx) <= mu * normal:
             return stuck, np.array([fx, normal]), stuck_tip, "stick", True
         slip = tip[0] - step.tip_prev[0]
         fx = -np.sign(slip) * mu * normal
-        slid, fx, slid_tip = mass_projection(rod, step, theta, after, None, float(tip[1]), fx)
+        slid, _, slid_tip = mass_projection(rod, step, theta, after, None, float(tip[1]), fx)
         return slid, np.array([fx, normal]), slid_tip, "slide+" if slip > 0 else "slide-", True
 
 

@@ -43,9 +43,11 @@ from solvers.friction import _COMMON, ContactLaw, RodOnFloor, _FrictionSolver, i
 
 __all__ = ["ProjectiveFrictionContact", "ProjectiveFrictionSolver", "coulomb_local_step"]
 
-_FIXED_POINT_TOL = 1e-6
+_FIXED_POINT_TOL = 1e-4
 """Largest change of the floor force in the last iteration, and largest residual of the global
-equation, relative to 1 + |r| (dimensionless forces), for a step to count as converged."""
+equation, relative to 1 + |r| (dimensionless forces), for a step to count as converged: it
+bounds the error of Q/P by about 1e-4 (1 + |r|) / P, a hundredth of the bundled campaign's Q/P
+reading sd."""
 _SLACK = 1e-12
 
 
