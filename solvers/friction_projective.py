@@ -28,6 +28,20 @@ creep this solver can show. After the last iteration the change of r and the res
 global equation are compared with ``_FIXED_POINT_TOL`` (relative to the force scale); a step
 above it is **unconverged** and flags its loading point (never returned as a result).
 
+Convergence (measured; :func:`physval_data.convergence_stick_slip.stick_slip_convergence_study`:
+the seed's PET strip, Γ ≈ 3.5, clamp at 85°, μ = 1, stuck points Δy/L = 0.05 … 0.20, 15 s a
+cycle, dt = 0.02 s; max |Q/P − stuck elastica|):
+
+* in ``n_elements`` (10 iterations): 1.63e-3, 2.46e-4, 5.54e-5 at n = 5, 10, 20, **observed
+  order 2.7 then 2.2 — order 2**, as ``coulomb`` (1.62e-3, 2.42e-4, 5.16e-5): once the
+  iteration has settled it is the exact Coulomb step on the same rod (a test checks Q/P
+  against ``coulomb`` to 1e-6).
+* in ``iterations`` (n = 10): with 2 iterations half of the steps (100 of 200) stay unsettled
+  and every point is flagged unconverged; with 4 only the five steps right after first contact
+  (the impact, P up to 38 B/L²) do, which flags the first point. The tip slips at most 8.4e-6
+  and 3.7e-9 L there: the unsettled iteration barely creeps. 8 and 16 iterations converge and
+  give the rod's own 2.46e-4.
+
 Deviation from Ly et al.: the elastic part is not PD's quadratic-constraint projection (that
 is ``projective-dynamics``); it is the exact reduced-coordinate rod, and only the coupling of
 contact and dynamics follows their local/global scheme.
