@@ -26,9 +26,24 @@ The clamp is exact, so a stuck tip is reset to where it was at the start of the 
 creep by construction. The penalty lets the tip sink by P / k̂, which shifts the effective
 clamp displacement and hence Q/P: an O(1/k̂) error that refining the rod does not remove.
 
-Convergence (measured, :func:`physval_data.convergence_stick_slip.stick_slip_convergence_study`,
-Γ = 3.5, θ_c = 85°, stuck points Δy/L = 0.05 … 0.25, dt = 0.01 s): see the README and the
-``stated_order`` attribute below.
+The split has a cost the exact ``coulomb`` step does not: the dynamics step lets the tip
+relax freely for a whole step before the impulse pulls it back through the kinetic metric
+alone, so the tangential force it reports balances the elastic force at the relaxed
+configuration, not at the held one. The error grows with ω h, ω the stiffest tip mode (∝ n²),
+and Q/P chatters from step to step at the seed's 0.02 s; the default time step is therefore
+0.005 s.
+
+Convergence (measured; :func:`physval_data.convergence_stick_slip.stick_slip_convergence_study`:
+the seed's PET strip, Γ ≈ 3.5, clamp at 85°, μ = 1, stuck points Δy/L = 0.05 … 0.20, 15 s a
+cycle, k = 1000 N/m; max |Q/P − stuck elastica|):
+
+* in ``time_step`` (n = 10): 0.02 s does not complete the path (points flagged), 0.01 s gives
+  0.189, 0.005 s 0.0306, 0.0025 s 0.00966: **observed order 2.6 then 1.7 in dt** (about 2; the
+  penalty's O(P / k) ~ 1e-4 is not yet visible).
+* in ``n_elements`` at 0.005 s: 6.4e-3, 3.06e-2, 2.88e-2 at n = 5, 10, 20 — **no convergence in
+  n at a fixed dt** (order −2.3 then 0.1): the splitting error grows with n faster than the
+  rod's own O(n⁻²) error shrinks, so dt has to shrink with n.
+* the tip never creeps: its largest slip in every study is below 1e-9 L.
 """
 
 from __future__ import annotations
@@ -198,6 +213,9 @@ class BridsonHarmonSolver(_FrictionSolver):
         1000.0, values=(100.0, 10000.0),
         description="stiffness k of the penalty repulsion spring of the tip [N/m]"))
     positive = _FrictionSolver.positive + ("penalty_stiffness",)
+    in_report = False
+    not_in_report_reason = ("its default variant (dt = 5 ms) took 1364 s on the bundled campaign,"
+                            " 26x coulomb's default in the same run (bench_stick_slip.py)")
     info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
                       reference="reduced-coordinate rod + penalty repulsion and Coulomb friction"
                                 " impulses clamped at mu times the normal impulse"

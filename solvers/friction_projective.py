@@ -42,6 +42,16 @@ cycle, dt = 0.02 s; max |Q/P − stuck elastica|):
   and 3.7e-9 L there: the unsettled iteration barely creeps. 8 and 16 iterations converge and
   give the rod's own 2.46e-4.
 
+On the bundled campaign (measured): once the tip is down it never creeps (the same tip slip
+at every hold, drift 0), but it **hops at first contact**. With the clamp barely below first
+contact (Δy/L = 1e-4), the one-contact problem of a step has two solutions: stick with P > 0
+inside the cone (what ``coulomb``'s case enumeration keeps, trying the last case first) and
+take-off (the free displacement leaves the floor, through the tangential–normal coupling W_nt
+of a strip meeting the floor at 85°). The local step tests take-off first, as Ly et al.'s
+does, so the tip lifts off for a few steps and lands 1.6e-3 L away (4.6e-3 L on the second
+strip): more than the 1e-3 L drift tolerance. With 40 iterations the hop is the same: it is
+the law's choice of solution, not a lack of convergence.
+
 Deviation from Ly et al.: the elastic part is not PD's quadratic-constraint projection (that
 is ``projective-dynamics``); it is the exact reduced-coordinate rod, and only the coupling of
 contact and dynamics follows their local/global scheme.
@@ -157,6 +167,10 @@ class ProjectiveFrictionSolver(_FrictionSolver):
     variants = dict(_COMMON, iterations=Variant(
         10, values=(3, 30), description="local/global iterations per time step"))
     positive = _FrictionSolver.positive + ("iterations",)
+    in_report = False
+    not_in_report_reason = ("its default variant took 89-232 s on the bundled campaign, 1.7-2.5x"
+                            " coulomb's default in the same run (bench_stick_slip.py), over the"
+                            " 60 s a default sweep may take")
     info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
                       reference="reduced-coordinate rod + local/global iteration with a Coulomb"
                                 "-cone local contact step (Ly et al. 2020)")
