@@ -48,7 +48,7 @@ contact (Δy/L = 1e-4), the one-contact problem of a step has two solutions: sti
 inside the cone (what ``coulomb``'s case enumeration keeps, trying the last case first) and
 take-off (the free displacement leaves the floor, through the tangential–normal coupling W_nt
 of a strip meeting the floor at 85°). The local step tests take-off first, as Ly et al.'s
-does, so the tip lifts off for a few steps and lands 1.6e-3 L away (4.6e-3 L on the second
+does, so the tip lifts off for a few steps and lands 1.5e-3 L away (4.6e-3 L on the second
 strip): more than the 1e-3 L drift tolerance. With 40 iterations the hop is the same: it is
 the law's choice of solution, not a lack of convergence.
 
