@@ -37,7 +37,8 @@ Convergence (measured; :func:`physval_data.convergence_stick_slip.stick_slip_con
 the seed's PET strip, Γ ≈ 3.5, clamp at 85°, μ = 1, stuck points Δy/L = 0.05 … 0.20, 15 s a
 cycle, k = 1000 N/m; max |Q/P − stuck elastica|):
 
-* in ``time_step`` (n = 10): 0.02 s does not complete the path (points flagged), 0.01 s gives
+* in ``time_step`` (n = 10): at 0.02 s the chattering strip collapses onto the floor at
+  Δy/L = 0.2 and the run stops (that point is flagged unconverged), 0.01 s gives
   0.189, 0.005 s 0.0306, 0.0025 s 0.00966: **observed order 2.6 then 1.7 in dt** (about 2; the
   penalty's O(P / k) ~ 1e-4 is not yet visible).
 * in ``n_elements`` at 0.005 s: 6.4e-3, 3.06e-2, 2.88e-2 at n = 5, 10, 20 — **no convergence in

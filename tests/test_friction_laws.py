@@ -88,6 +88,17 @@ def test_projective_friction_with_one_iteration_is_flagged_not_returned():
     assert "did not converge" in ds.attrs["convergence_messages"]
 
 
+def test_bridson_harmon_at_the_seed_time_step_stops_and_flags_the_point():
+    # at 0.02 s the chattering strip collapses onto the floor at dy/L = 0.2: the run stops there
+    cases = stick_slip_cases()
+    ds = registry().get("bridson-harmon").run("stick_slip", cases, time_step=0.02,
+                                              n_elements=10, duration=15.0)
+    converged = ds["converged"].to_numpy().astype(bool)
+    assert not converged.all()
+    assert np.isnan(ds["Q_over_P"].to_numpy()[~converged]).all()
+    assert "touches the floor away from its tip" in ds.attrs["convergence_messages"]
+
+
 def test_coulomb_local_step_cases():
     W = np.array([[2.0, 0.5], [0.5, 1.0]])
     free, case = coulomb_local_step(np.array([0.1, 0.2]), W, 0.5)
