@@ -33,6 +33,11 @@ regularization coefficient, u_t the slip velocity over the step), capped at μ P
 sliding case above). It cannot hold a tangential force without a slip velocity Q / η: the tip
 creeps at every η.
 
+Other laws plug in as a :class:`ContactLaw` (one time step from the current state, with
+:func:`incremental_system` for the rod's part of the step): ``bridson-harmon``
+(:mod:`solvers.friction_bridson_harmon`) and ``projective-friction``
+(:mod:`solvers.friction_projective`).
+
 Loading: the clamp goes through the sample's measured Δy in order, each step of duration
 ``duration / (2 · 0.33 / δ + 1)`` (δ the sample's median step; 60 s for a full 2 mm cycle of
 a 0.2 m strip gives 0.90 s a step): a smoothstep ramp over the first half, then a hold. The
