@@ -44,6 +44,8 @@ cycle, k = 1000 N/m; max |Q/P − stuck elastica|):
 * in ``n_elements`` at 0.005 s: 6.4e-3, 3.06e-2, 2.88e-2 at n = 5, 10, 20 — **no convergence in
   n at a fixed dt** (order −2.3 then 0.1): the splitting error grows with n faster than the
   rod's own O(n⁻²) error shrinks, so dt has to shrink with n.
+* in ``penalty_stiffness`` at 0.005 s (n = 10): 2.83e-2, 3.06e-2, 3.08e-2 at k = 100, 1000,
+  10000 N/m — the penalty's own error is hidden under the splitting error.
 * the tip never creeps: its largest slip in every study is below 1e-9 L.
 """
 
