@@ -168,9 +168,9 @@ class ProjectiveFrictionSolver(_FrictionSolver):
         10, values=(3, 30), description="local/global iterations per time step"))
     positive = _FrictionSolver.positive + ("iterations",)
     in_report = False
-    not_in_report_reason = ("its default variant took 89-232 s on the bundled campaign, 1.7-2.5x"
-                            " coulomb's default in the same run (bench_stick_slip.py), over the"
-                            " 60 s a default sweep may take")
+    not_in_report_reason = ("its default variant takes 53 s on the bundled campaign, 2.6x"
+                            " coulomb's default in the same run (bench_stick_slip.py; 89-232 s"
+                            " under heavier load), so its seven-variant sweep is well over 60 s")
     info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
                       reference="reduced-coordinate rod + local/global iteration with a Coulomb"
                                 "-cone local contact step (Ly et al. 2020)")
