@@ -333,7 +333,8 @@ def _fit_singles(data: CantileverData, white, none: FitResult, catalogue: dict,
 
 
 def diagnose_data(data: CantileverData, effects: list[str] | None = None,
-                  catalogue: dict[str, Effect] | None = None) -> Diagnosis:
+                  catalogue: dict[str, Effect] | None = None,
+                  pairs: bool = True) -> Diagnosis:
     """Diagnose a campaign already read into the fit's data model.
 
     Every single effect is fitted; the best is declared when its ΔBIC over ``none`` exceeds
@@ -355,6 +356,8 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None,
         :func:`~physval_data.diagnosis.catalogue.effects_for`). A
         ``length_offset_relative`` entry is fitted beside ``length_offset`` and the better
         of the two is reported as ``length_offset``.
+    pairs : bool
+        Fit pairs of effects when the best single is not adequate (default).
 
     Returns
     -------
@@ -388,7 +391,10 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None,
     mismatch = best != "none" and best_delta > DETECTION_THRESHOLD
     effect = best if mismatch else "none"
     members: dict[str, tuple[str, ...]] = {name: (name,) for name in singles}
-    if not adequacy[effect].adequate:
+    if not adequacy[effect].adequate and not pairs:
+        notes.append("pairs of effects not fitted (simulated data: a discretisation error is "
+                     "smooth, and a pair would fit it without naming a physical cause)")
+    if not adequacy[effect].adequate and pairs:
         ordered = {name: specs[name] for name in catalogue if name in specs}
         search = fit_combinations(data, white, ordered, singles, none)
         notes += search.notes
@@ -545,7 +551,7 @@ def diagnose_simulated(simulated: xr.Dataset, measured: xr.Dataset | None = None
     catalogue = {**effects_for("cantilever"),
                  RELATIVE_LENGTH_OFFSET.name: RELATIVE_LENGTH_OFFSET}
     result = diagnose_data(data_from_simulated(simulated, measured, numerical_sd),
-                           catalogue=catalogue)
+                           catalogue=catalogue, pairs=False)
     return _gate_consistent_simulation(result)
 
 
