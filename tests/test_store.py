@@ -55,7 +55,7 @@ def test_titles_and_sample_ids_never_become_paths(tmp_path):
                             measurements=EXAMPLE_MEASUREMENTS.replace("PET-1", "../../x"))
     result = ingest_campaign(folder, store)
     entry = store.entry(result.put.id)
-    assert entry.file == f"datasets/measured-{result.put.id:06d}.nc"
+    assert entry.file == f"objects/{entry.sha256[:2]}/{entry.sha256}.nc"  # content-addressed
     assert (store.path / entry.file).resolve().is_relative_to(store.path.resolve())
     assert store.get(result.put.id)["sample"].values.tolist() == ["../../x"]
 
