@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from physval_data.cli_shared import add_shared_commands
 from physval_data.errors import CampaignError, PhysvalError
 from physval_data.schema import PROTOCOLS
 from physval_data.store import Store
@@ -352,8 +353,8 @@ def cmd_convergence(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``physval`` command."""
     parser = argparse.ArgumentParser(prog="physval", description=__doc__)
-    parser.add_argument("--store", help="store directory (default $PHYSVAL_STORE or"
-                        " ./physval-store)")
+    parser.add_argument("--store", help="store directory or postgresql://USER@HOST:PORT/DB URL"
+                        " (default $PHYSVAL_STORE or ./physval-store)")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("ingest", help="ingest campaign folders into the store")
@@ -465,6 +466,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", help="write a convergence figure (path without suffix)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_convergence)
+    add_shared_commands(sub)
     return parser
 
 

@@ -132,12 +132,13 @@ def locate(store: str | Path, objects: str | Path | None = None) -> Location:
                     str(directory))
 
 
-def create_engine(location: Location, timeout: float) -> Engine:
+def create_engine(location: Location, timeout: float, readonly: bool = False) -> Engine:
     """An engine for the catalog; SQLite write transactions take the lock up front.
 
     A connection with execution option ``write=True`` begins with ``BEGIN IMMEDIATE`` on SQLite
     (one writer at a time, as before); on PostgreSQL every transaction is a real one and
-    writers serialise on advisory locks (see :mod:`physval_data.store.core`).
+    writers serialise on advisory locks (see :mod:`physval_data.store.core`). ``readonly``
+    makes every PostgreSQL session read-only (the server's).
     """
     if not location.is_server:
         engine = sa.create_engine(location.url, poolclass=NullPool,
@@ -153,8 +154,10 @@ def create_engine(location: Location, timeout: float) -> Engine:
             connection.exec_driver_sql(f"BEGIN{mode}")
 
         return engine
-    return sa.create_engine(location.url, poolclass=NullPool,
-                            connect_args={"connect_timeout": max(1, int(min(timeout, 10)))})
+    connect_args: dict = {"connect_timeout": max(1, int(min(timeout, 10)))}
+    if readonly:  # besides the role's own rights: every transaction of this engine read-only
+        connect_args["options"] = "-c default_transaction_read_only=on"
+    return sa.create_engine(location.url, poolclass=NullPool, connect_args=connect_args)
 
 
 def connection_problem(location: Location, exc: BaseException) -> StoreError:

@@ -148,7 +148,7 @@ class Store:
             directory.mkdir(parents=True, exist_ok=True)
         elif directory is not None and not (directory / "catalog.sqlite").is_file():
             raise StoreError(f"store {directory}: no catalog.sqlite there")
-        self.engine = create_engine(self.location, timeout)
+        self.engine = create_engine(self.location, timeout, readonly)
         try:
             prepare(self.engine, self.location, readonly=readonly)
             if self.location.is_server:
@@ -163,8 +163,34 @@ class Store:
                              f" ({exc.orig}); try again") from None
         if not readonly:
             self.objects.mkdir(parents=True, exist_ok=True)
+            self._claim_objects()
             self.tmp.mkdir(exist_ok=True)
             self._recover()
+
+    def _claim_objects(self) -> None:
+        """Refuse an object directory of another catalog: its sweep would delete their files.
+
+        (An embedded store's own ``objects/`` moves with it and is not marked.)
+        """
+        if not self.is_server and self.objects == self.location.directory / "objects":
+            return
+        if self.is_server:
+            with self._connect() as con:
+                name = con.execute(sa.text("SELECT current_database()")).scalar_one()
+            identity = f"postgresql database {name}"
+        else:
+            identity = f"sqlite catalog {self.location.directory.resolve()}"
+        marker = self.objects / "CATALOG"
+        try:
+            with open(marker, "x") as handle:
+                handle.write(identity + "\n")
+        except FileExistsError:
+            owner = marker.read_text().strip()
+        else:
+            return
+        if owner != identity:
+            raise StoreError(f"object directory {self.objects} belongs to {owner}, not to"
+                             f" {identity}: give this store its own PHYSVAL_OBJECTS")
 
     def __repr__(self) -> str:
         return f"Store({self.location.display!r})"
