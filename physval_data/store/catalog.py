@@ -138,11 +138,14 @@ def create_engine(location: Location, timeout: float, readonly: bool = False) ->
     A connection with execution option ``write=True`` begins with ``BEGIN IMMEDIATE`` on SQLite
     (one writer at a time, as before); on PostgreSQL every transaction is a real one and
     writers serialise on advisory locks (see :mod:`physval_data.store.core`). ``readonly``
-    makes every PostgreSQL session read-only (the server's).
+    opens an SQLite file read-only and makes every PostgreSQL session read-only (the
+    server's).
     """
     if not location.is_server:
-        engine = sa.create_engine(location.url, poolclass=NullPool,
-                                  connect_args={"timeout": timeout})
+        url = location.url
+        if readonly:  # the file opened read-only by SQLite itself
+            url = f"sqlite:///file:{location.directory / 'catalog.sqlite'}?mode=ro&uri=true"
+        engine = sa.create_engine(url, poolclass=NullPool, connect_args={"timeout": timeout})
 
         @event.listens_for(engine, "connect")
         def _autocommit_driver(dbapi_connection, _record):  # pragma: no cover - driver hook
