@@ -113,3 +113,12 @@ def test_a_server_store_without_an_object_directory_is_one_line(tmp_path):
                                   " directory of the shared dataset files (a server catalog"
                                   " has none beside it)")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_misconfigured_database_url_is_one_line(tmp_path):
+    run = _physval(["--store", "postgresql://u@db.example:port/x", "list"], tmp_path,
+                   PHYSVAL_OBJECTS=str(tmp_path / "objects"))
+    assert run.returncode == 2
+    (line,) = run.stderr.strip().splitlines()
+    assert line.startswith("error: store URL 'postgresql://u@db.example:port/x' is misconfigured")
+    assert list(tmp_path.iterdir()) == []

@@ -43,6 +43,7 @@ class Leaderboard:
         self.store = store
         self._datasets: dict[int, xr.Dataset] = {}
         self._figures: dict[int, bytes] = {}
+        self._rendering: dict[int, threading.Lock] = {}
         self._lock = threading.Lock()
 
     def dataset(self, dataset_id: int) -> xr.Dataset:
@@ -99,16 +100,22 @@ class Leaderboard:
                 for row in self.store.campaign_rows()]
 
     def figure(self, score_id: int) -> bytes:
-        """PNG of one grade: the data with its validation band and the simulation."""
+        """PNG of one grade: the data with its validation band and the simulation (rendered
+        once: concurrent first requests wait for the one rendering)."""
         with self._lock:
             if score_id in self._figures:
                 return self._figures[score_id]
-        entry = self.store.entry(score_id)
-        if entry.kind != "score":
-            raise PhysvalError(f"dataset {score_id} is not a grade")
-        png = score_figure(self.dataset(score_id), entry)
-        with self._lock:
-            self._figures[score_id] = png
+            rendering = self._rendering.setdefault(score_id, threading.Lock())
+        with rendering:
+            with self._lock:
+                if score_id in self._figures:
+                    return self._figures[score_id]
+            entry = self.store.entry(score_id)
+            if entry.kind != "score":
+                raise PhysvalError(f"dataset {score_id} is not a grade")
+            png = score_figure(self.dataset(score_id), entry)
+            with self._lock:
+                self._figures[score_id] = png
         return png
 
 
@@ -220,4 +227,6 @@ def serve(store: str | None, *, host: str = "127.0.0.1", port: int = 8000) -> No
 
     app = create_app(Store(store, readonly=True))
     print(f"physval leaderboard on http://{host}:{port}/ (read-only)", flush=True)
-    uvicorn.run(app, host=host, port=port, log_level="warning")
+    # keep-alive longer than a loaded client's pause between requests on one connection (the
+    # default 5 s closes idle connections a client may be about to reuse)
+    uvicorn.run(app, host=host, port=port, log_level="warning", timeout_keep_alive=30)

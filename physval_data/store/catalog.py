@@ -119,8 +119,8 @@ def locate(store: str | Path, objects: str | Path | None = None) -> Location:
     if isinstance(store, str) and is_url(store):
         try:
             url = make_url(store).set(drivername="postgresql+psycopg")
-        except sa.exc.ArgumentError as exc:
-            raise StoreError(f"store URL {store!r} is not a database URL ({exc})") from exc
+        except (sa.exc.ArgumentError, ValueError) as exc:
+            raise StoreError(f"store URL {store!r} is misconfigured ({exc})") from None
         display = f"{url.host or 'localhost'}:{url.port or 5432}/{url.database or ''}"
         if objects is None:
             raise StoreError(f"store {display}: set PHYSVAL_OBJECTS to the directory of the"
@@ -169,6 +169,7 @@ def connection_problem(location: Location, exc: BaseException) -> StoreError:
     text = reason[0] if reason else type(exc).__name__
     for prefix in ("connection failed: ", "(psycopg.OperationalError) "):
         text = text.removeprefix(prefix)
+    text = " ".join(text.split())
     return StoreError(f"store {location.display}: cannot open the catalog ({text})")
 
 
