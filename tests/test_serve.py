@@ -18,14 +18,17 @@ from pathlib import Path
 import pytest
 import sqlalchemy as sa
 from matplotlib import image as mpimg
-from starlette.testclient import TestClient
 
 from physval_data.diagnosis.stored import diagnose_store
 from physval_data.ingest import ingest_campaign
 from physval_data.scoring import score_protocol
-from physval_data.server import create_app
 from physval_data.simulate import simulate_campaigns
 from physval_data.store import Store
+
+pytest.importorskip("starlette", reason="the [shared] extra (Starlette, uvicorn) is not installed")
+from starlette.testclient import TestClient  # noqa: E402
+
+from physval_data.server import create_app  # noqa: E402
 
 REPO = Path(__file__).parents[1]
 CAMPAIGNS = (REPO / "tests" / "data" / "pet_clamp_a",

@@ -35,6 +35,7 @@ def _admin_url() -> str:
     if not url:
         pytest.skip("no PostgreSQL server: PHYSVAL_TEST_PG_URL is unset (.ci/start_postgres.sh"
                     " starts one)")
+    pytest.importorskip("psycopg", reason="the [shared] extra (psycopg) is not installed")
     try:
         engine = sa.create_engine(make_url(url).set(drivername="postgresql+psycopg"),
                                   connect_args={"connect_timeout": 3})
