@@ -238,6 +238,11 @@ def test_the_server_role_cannot_write_and_writers_are_recorded(pg, tmp_path):
         reader = Store(server_url, readonly=True)
         (entry,) = reader.entries()
         assert entry.submitter == lab and reader.campaign_rows()[0]["submitter"] == lab
+        starlette = pytest.importorskip("starlette.testclient")
+        from physval_data.server import create_app
+
+        (campaign,) = starlette.TestClient(create_app(reader)).get("/api/campaigns").json()
+        assert campaign["submitter"] == lab and campaign["measured_dataset"] == entry.id
         # the role's own rights refuse it, on a connection without any read-only option
         plain = sa.create_engine(locate(server_url).url, poolclass=sa.pool.NullPool)
         for statement in ("INSERT INTO campaigns (title, protocol, version, digest, synthetic,"
