@@ -1,0 +1,313 @@
+"""Static equilibrium of a clamped discrete Koiter shell sagging under its own weight.
+
+Total energy ``E(x) = E_membrane(x) + E_bending(x) + λ Σ_i m_i g z_i``:
+
+* membrane: the StVK energy of the discrete first fundamental form per face,
+  ``h Ā_f ‖½ ā⁻¹(a − ā)‖²_SV`` (seed eq. 5). ``ā⁻¹ a`` is similar to ``FᵀF`` of the
+  constant-strain triangle (``a = Dsᵀ Ds``, ``ā = Dmᵀ Dm``, ``F = Ds Dm⁻¹``), so the traces are
+  equal and this is exactly :mod:`solvers.discrete_shell.membrane`, which is reused;
+* bending: the discrete second fundamental form per face with mid-edge normals
+  (:mod:`.bending`, seed eq. 6);
+* gravity: lumped masses ``m_i = ρ h Σ A_t / 3``.
+
+Minimised over the free vertices by Newton's method with the exact sparse Hessian (membrane:
+analytic; bending: complex step of the hand-derived gradient). If the factorisation fails or the
+step is not a descent direction, a positive shift ``μ I`` is added (the Hessian was indefinite
+there); an Armijo backtracking line search on the energy follows. Convergence: a full, unshifted
+Newton step with ``max |Δx| ≤ tol · L``. Start: the isometric elastica predictor of
+:mod:`solvers.discrete_shell.predictor` at the model's own Γ (the discrete Koiter energy costs
+1× the continuum energy of a cylinder, so no stiffness correction is applied); if Newton fails
+from there, load continuation from the flat plate. Any failure raises
+:class:`physval_data.errors.ConvergenceError`: no unconverged shape is returned.
+
+Clamp: the mesh of :mod:`solvers.discrete_shell.mesh` fixes the vertices at ``x = 0`` and a
+ghost row at ``x = −dx``. The ghost faces are rigid, but their normals enter the mid-edge
+normals of the clamp edge; their own bending energy is not counted (they are not part of the
+free plate), so the clamp edge's mid-edge normal is the average of the flat clamp's normal and
+the first free face's.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from physval_data.errors import ConvergenceError
+from solvers.discrete_shell.membrane import (
+    membrane_energy,
+    membrane_gradient,
+    membrane_hessian_blocks,
+    membrane_model,
+)
+from solvers.discrete_shell.mesh import MESH_KINDS, PlateMesh, assemble_blocks, lumped_masses
+from solvers.discrete_shell.mesh import plate_mesh as _plate_mesh
+from solvers.discrete_shell.predictor import elastica_guess
+from solvers.discrete_shell.solve import DEFAULT_WIDTH_RATIO, ShellSolution, gravito_bending
+
+from .bending import KoiterBending, koiter_bending, koiter_energy, koiter_gradient, koiter_hessian
+
+__all__ = ["DEFAULT_WIDTH_RATIO", "simulate_cantilever_koiter",
+           "simulate_cantilever_koiter_sweep"]
+
+
+@dataclass(frozen=True)
+class _Problem:
+    mesh: PlateMesh
+    membrane: object
+    bending: KoiterBending
+    weight: np.ndarray  # m_i g [N]
+    free: np.ndarray  # free dof indices into the flattened (3n) vector
+    length: float
+
+
+def _build(length, width, thickness, density, young_modulus, poisson_ratio, *, mesh_x, mesh,
+           gravity, seed) -> _Problem:
+    if mesh not in MESH_KINDS:
+        raise ValueError(f"koiter-shell: unknown mesh kind {mesh!r}; expected one of {MESH_KINDS}")
+    for name, v in (("length", length), ("width", width), ("thickness", thickness),
+                    ("density", density), ("young_modulus", young_modulus)):
+        if not (v > 0 and math.isfinite(v)):
+            raise ValueError(f"koiter-shell: {name} must be positive and finite, got {v!r}")
+    if not -1.0 < poisson_ratio < 0.5:
+        raise ValueError(f"koiter-shell: poisson_ratio must be in (-1, 0.5), got {poisson_ratio!r}")
+    if int(mesh_x) < 3:
+        raise ValueError(f"koiter-shell: mesh_x must be at least 3, got {mesh_x!r}")
+    pm = _plate_mesh(length, width, int(mesh_x), mesh, seed)
+    mem = membrane_model(pm.rest, pm.triangles, thickness, young_modulus, poisson_ratio)
+    ben = koiter_bending(pm.rest, pm.triangles, thickness, young_modulus, poisson_ratio,
+                         clamped=pm.clamped)
+    weight = gravity * lumped_masses(pm.rest, pm.triangles, density * thickness)
+    free = np.flatnonzero(np.repeat(~pm.clamped, 3))
+    return _Problem(pm, mem, ben, weight, free, length)
+
+
+def _energy(p: _Problem, x: np.ndarray, lam: float) -> float:
+    return (membrane_energy(p.membrane, x) + koiter_energy(p.bending, x)
+            + lam * float(np.dot(p.weight, x[:, 2])))
+
+
+def _gradient(p: _Problem, x: np.ndarray, lam: float) -> np.ndarray:
+    g = membrane_gradient(p.membrane, x) + koiter_gradient(p.bending, x)
+    g[:, 2] += lam * p.weight
+    return g.ravel()[p.free]
+
+
+def _hessian(p: _Problem, x: np.ndarray) -> sp.csc_matrix:
+    h = assemble_blocks(p.membrane.triangles, membrane_hessian_blocks(p.membrane, x), len(x))
+    h = h + koiter_hessian(p.bending, x)
+    return h[p.free][:, p.free].tocsc()
+
+
+def _direction(h: sp.csc_matrix, g: np.ndarray) -> tuple[np.ndarray, bool]:
+    """Solve ``H d = −g``, shifting H by ``μ I`` until d is a descent direction."""
+    base = 1e-3 * max(float(np.min(np.abs(h.diagonal()))), 1e-300)
+    eye = sp.identity(h.shape[0], format="csc")
+    mu = 0.0
+    for _ in range(40):
+        try:
+            d = -spla.splu(h + mu * eye if mu else h).solve(g)
+            if np.all(np.isfinite(d)) and float(np.dot(g, d)) < 0.0:
+                return d, mu > 0.0
+        except RuntimeError:  # exactly singular factor
+            pass
+        mu = base if mu == 0.0 else 10.0 * mu
+    raise ConvergenceError("koiter-shell: no descent direction even with a large Hessian shift")
+
+
+def _newton(p: _Problem, x: np.ndarray, lam: float, tol: float, max_iter: int):
+    """Minimise at a fixed load factor. Returns (x, iterations, converged, step_norm)."""
+    flat = x.reshape(-1).copy()
+    x = flat.reshape(x.shape)
+    e = _energy(p, x, lam)
+    step_norm = math.inf
+    for it in range(1, max_iter + 1):
+        g = _gradient(p, x, lam)
+        d, shifted = _direction(_hessian(p, x), g)
+        step_norm = float(np.max(np.abs(d))) / p.length
+        slope = float(np.dot(g, d))
+        alpha = 1.0
+        while True:
+            trial = flat.copy()
+            trial[p.free] += alpha * d
+            et = _energy(p, trial.reshape(x.shape), lam)
+            if et <= e + 1e-4 * alpha * slope + 1e-12 * abs(e):
+                break
+            alpha *= 0.5
+            if alpha < 1e-10:
+                return x, it, False, step_norm
+        flat, e = trial, et
+        x = flat.reshape(x.shape)
+        if not shifted and alpha == 1.0 and step_norm <= tol:
+            return x, it, True, step_norm
+    return x, max_iter, False, step_norm
+
+
+def _continuation(p: _Problem, tol: float, max_iter: int, first_step: float, min_step: float,
+                  max_steps: int):
+    x, lam, dl = p.mesh.rest.copy(), 0.0, first_step
+    iters = steps = 0
+    step_norm = math.nan
+    while lam < 1.0:
+        if steps >= max_steps:
+            raise ConvergenceError(f"koiter-shell: load continuation needs more than {max_steps}"
+                                   f" steps (reached load factor {lam:.4g})")
+        target = min(1.0, lam + dl)
+        x1, it, ok, sn = _newton(p, x, target, tol, max_iter)
+        iters += it
+        if ok:
+            x, lam, step_norm, steps, dl = x1, target, sn, steps + 1, min(2.0 * dl, 1.0)
+            continue
+        dl *= 0.5
+        if dl < min_step:
+            raise ConvergenceError(
+                f"koiter-shell: Newton did not converge (tol {tol:g} on max|Δx|/L, {max_iter}"
+                f" iterations) even with a load increment below {min_step:g}; reached load"
+                f" factor {lam:.4g}")
+    return x, iters, steps, step_norm
+
+
+def simulate_cantilever_koiter(
+    length: float,
+    width: float,
+    thickness: float,
+    density: float,
+    young_modulus: float,
+    poisson_ratio: float,
+    *,
+    mesh_x: int = 20,
+    mesh: str = "regular",
+    gravity: float = 9.80665,
+    seed: int = 0,
+    tol: float = 1e-9,
+    max_newton_iterations: int = 50,
+    min_load_step: float = 1e-3,
+    max_load_steps: int = 200,
+    _warm: np.ndarray | None = None,
+) -> ShellSolution:
+    """Static sag of a discrete Koiter plate clamped along its edge ``x = 0``.
+
+    Parameters
+    ----------
+    length : float
+        Free length L. [m]
+    width : float
+        Width w. [m]
+    thickness : float
+        Thickness h. [m]
+    density : float
+        Mass density ρ. [kg/m³]
+    young_modulus : float
+        Young's modulus E. [Pa]
+    poisson_ratio : float
+        Poisson's ratio ν, in (−1, 0.5). [-]
+    mesh_x : int
+        Mesh points along L (``max(2, round(mesh_x w / L))`` across w), at least 3.
+    mesh : str
+        ``"regular"`` or ``"irregular"`` (see :func:`solvers.discrete_shell.mesh.plate_mesh`).
+    gravity : float
+        Gravitational acceleration g (along −z). [m/s²]
+    seed : int
+        Seed of the irregular mesh.
+    tol : float
+        Newton stops when a full, unshifted step has ``max |Δx| ≤ tol L``. [-]
+    max_newton_iterations : int
+        Newton iterations per load step (four times that from the predictor).
+    min_load_step : float
+        Smallest load-factor increment before giving up. [-]
+    max_load_steps : int
+        Accepted load steps allowed.
+
+    Returns
+    -------
+    ShellSolution
+        ``bending = "koiter"``.
+
+    Raises
+    ------
+    ConvergenceError
+        If the static solve does not converge.
+    """
+    t0 = time.perf_counter()
+    p = _build(length, width, thickness, density, young_modulus, poisson_ratio, mesh_x=mesh_x,
+               mesh=mesh, gravity=gravity, seed=seed)
+    gamma = gravito_bending(length, thickness, density, young_modulus, poisson_ratio, gravity)
+    x0 = _warm if _warm is not None else elastica_guess(p.mesh.rest, length, gamma)
+    x, iters, ok, step_norm = _newton(p, x0, 1.0, tol, 4 * max_newton_iterations)
+    steps = 1
+    if not ok:
+        x, it, steps, step_norm = _continuation(p, tol, max_newton_iterations,
+                                                min(1.0, 4.0 / max(gamma, 1e-300)),
+                                                min_load_step, max_load_steps)
+        iters += it
+    i, j, t = p.mesh.tip
+    tip = (1.0 - t) * x[i] + t * x[j]
+    residual = float(np.linalg.norm(_gradient(p, x, 1.0))
+                     / np.linalg.norm(p.weight[~p.mesh.clamped]))
+    return ShellSolution(float(-tip[2]), float(tip[0]), x, p.mesh.triangles, iters, True, len(x),
+                         gamma, steps, step_norm, residual, "koiter", mesh, int(mesh_x),
+                         time.perf_counter() - t0)
+
+
+def simulate_cantilever_koiter_sweep(
+    lengths: Sequence[float],
+    width: float | Sequence[float] | None,
+    thickness: float,
+    density: float,
+    young_modulus: float,
+    poisson_ratio: float,
+    **kw,
+) -> list[ShellSolution]:
+    """Solve a series of lengths, shortest first, warm-starting each from the previous one.
+
+    Parameters
+    ----------
+    lengths : sequence of float
+        Free lengths. [m]
+    width : float, sequence of float, or None
+        One width for all, one per length, or None for ``0.4125 L`` (the seed's w/L). [m]
+    thickness, density, young_modulus, poisson_ratio : float
+        As in :func:`simulate_cantilever_koiter`.
+    **kw
+        Keyword arguments of :func:`simulate_cantilever_koiter`.
+
+    Returns
+    -------
+    list of ShellSolution
+        In the order of ``lengths``. The warm start (the previous displacement scaled by the
+        length ratio) is used when the mesh topology is unchanged and Γ grew by less than 1/0.9;
+        otherwise the elastica predictor starts the solve.
+    """
+    lengths = [float(v) for v in lengths]
+    if width is None:
+        widths = [DEFAULT_WIDTH_RATIO * v for v in lengths]
+    elif np.ndim(width) == 0:
+        widths = [float(width)] * len(lengths)
+    else:
+        widths = [float(v) for v in width]
+        if len(widths) != len(lengths):
+            raise ValueError("koiter-shell: width must be a scalar or have one value per length")
+    gravity = kw.get("gravity", 9.80665)
+    out: list[ShellSolution | None] = [None] * len(lengths)
+    prev = None  # (solution, length, rest)
+    for k in np.argsort(lengths, kind="stable"):
+        length, w = lengths[k], widths[k]
+        pm = _plate_mesh(length, w, int(kw.get("mesh_x", 20)), kw.get("mesh", "regular"),
+                         kw.get("seed", 0))
+        warm = None
+        if prev is not None:
+            sol_p, len_p, rest_p = prev
+            gam = gravito_bending(length, thickness, density, young_modulus, poisson_ratio,
+                                  gravity)
+            if np.array_equal(pm.triangles, sol_p.triangles) and sol_p.gamma / gam > 0.9:
+                warm = pm.rest + (sol_p.vertices - rest_p) * (length / len_p)
+        sol = simulate_cantilever_koiter(length, w, thickness, density, young_modulus,
+                                         poisson_ratio, _warm=warm, **kw)
+        prev = (sol, length, pm.rest)
+        out[k] = sol
+    return [s for s in out if s is not None]

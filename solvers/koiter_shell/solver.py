@@ -1,0 +1,81 @@
+"""Registration of the ``koiter-shell`` solver with physval."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from physval_data.protocols import cantilever as _cantilever
+from physval_data.registry import Solver, SolverInfo, Variant
+from solvers._sweep import run_by_sample
+from solvers.discrete_shell.mesh import MESH_KINDS
+
+from .solve import DEFAULT_WIDTH_RATIO, simulate_cantilever_koiter_sweep
+
+
+class KoiterShellSolver(Solver):
+    """``koiter-shell``: the discrete Koiter shell of seed eqs. (4)–(6) (Chen et al. 2018).
+
+    StVK membrane from the discrete first fundamental form per face plus bending from the
+    discrete second fundamental form per face, with mid-edge normals averaged from the adjacent
+    face normals; static Newton with an exact sparse Hessian (analytic membrane, complex step of
+    the hand-derived bending gradient), see :mod:`solvers.koiter_shell.solve`. The clamp
+    prescribes the mid-edge normals of its edge. ``width=seed`` simulates a plate of width
+    0.4125 L as the seed's meshes (Γ does not depend on w); ``width=sample`` each sample's own
+    width. Observed order (regular mesh, cantilever at ν = 0 against the elastica): 2.
+    """
+
+    name = "koiter-shell"
+    protocols = ("cantilever",)
+    variants = {
+        "mesh": Variant("regular", values=("irregular",), choices=MESH_KINDS,
+                        description="triangulation"),
+        "mesh_x": Variant(20, values=(10, 40), description="mesh points along L (at least 3)"),
+        "width": Variant("seed", choices=("seed", "sample"),
+                         description="plate width: seed (0.4125 L) or the sample's"),
+    }
+    info = SolverInfo(parameters="dimensional", time="static", adaptive=False,
+                      reference="Chen et al. 2018 discrete Koiter shell (LibShell's mid-edge"
+                                " average formulation)")
+    resolution = "mesh_x"
+    order = 2.0
+
+    def resolve_variant(self, given=None):
+        """As the base class, plus the range of ``mesh_x`` (one line naming the variant)."""
+        variant = super().resolve_variant(given)
+        if variant["mesh_x"] < 3:
+            from physval_data.errors import UnknownSolverError
+
+            raise UnknownSolverError(
+                f"variant mesh_x={variant['mesh_x']!r}: koiter-shell needs at least 3")
+        return variant
+
+    def applicable(self, protocol: str, inputs):
+        """Strips only: a circular rod is not a plate."""
+        return inputs["cross_section"] == "rectangle"
+
+    def run(self, protocol: str, inputs, **variant):
+        variant = self.resolve_variant(variant)
+        applicable = self.applicable(protocol, inputs)
+        if not applicable.all():
+            full = inputs
+            inputs = inputs[applicable]
+
+        def solve_sample(rows):
+            first = rows.iloc[0]
+            lengths = rows["length"].to_numpy()
+            width = (DEFAULT_WIDTH_RATIO * lengths if variant["width"] == "seed"
+                     else float(first["width"]))
+            solutions = simulate_cantilever_koiter_sweep(
+                lengths, width, float(first["thickness"]), float(first["density"]),
+                float(first["young_modulus"]), float(first["poisson_ratio"]),
+                mesh_x=int(variant["mesh_x"]), mesh=variant["mesh"],
+                gravity=float(first["gravity"]))
+            return [(s.H, s.W) for s in solutions]
+
+        H, W, ok, messages = run_by_sample(inputs, solve_sample)
+        if not applicable.all():
+            H, W, ok = (_cantilever.expand(applicable, x, fill) for x, fill in
+                        ((H, np.nan), (W, np.nan), (ok, False)))
+            inputs = full
+        return _cantilever.simulated_dataset(inputs, H, W, ok, self.name, variant, messages,
+                                             applicable=applicable.to_numpy())
