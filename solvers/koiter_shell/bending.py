@@ -30,7 +30,7 @@ differentiation has no subtractive cancellation, so the sparse Hessian is exact 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -38,6 +38,8 @@ import scipy.sparse as sp
 from solvers.discrete_shell.mesh import assemble_blocks
 
 _CSTEP = 1e-30  # complex step [m]; any tiny value works (no cancellation)
+_PER_FACE = ("stencils", "interior", "own_share", "neighbour_share", "inverse_metric",
+             "rest_curvature", "weight")
 
 
 @dataclass(frozen=True)
@@ -275,14 +277,15 @@ def koiter_hessian(model: KoiterBending, x: np.ndarray) -> sp.csr_matrix:
     x : numpy.ndarray
         Positions, shape (n, 3). [m]
     """
-    xs = x[model.stencils].astype(complex)
+    xs = x[model.stencils]
     m = len(xs)
-    blocks = np.empty((m, 18, 18))
-    for a in range(6):
-        for c in range(3):
-            xs[:, a, c] += 1j * _CSTEP
-            blocks[:, :, 3 * a + c] = (_face_gradient(model, xs).imag / _CSTEP).reshape(m, 18)
-            xs[:, a, c] -= 1j * _CSTEP
+    # all 18 complex-step directions in one vectorised evaluation (18 m faces)
+    step = (1j * _CSTEP) * np.eye(18).reshape(18, 1, 6, 3)
+    tiled = (xs[None] + step).reshape(18 * m, 6, 3)
+    batch = replace(model, **{name: np.tile(getattr(model, name), (18,) + (1,) * (
+        getattr(model, name).ndim - 1)) for name in _PER_FACE})
+    columns = _face_gradient(batch, tiled).imag.reshape(18, m, 18) / _CSTEP
+    blocks = np.transpose(columns, (1, 2, 0))  # [face, gradient dof, perturbed dof]
     blocks = 0.5 * (blocks + np.swapaxes(blocks, 1, 2))
     # a boundary edge's placeholder vertex has zero rows and columns: assembling it is harmless
     return assemble_blocks(model.stencils, blocks, len(x))

@@ -17,7 +17,8 @@ there); an Armijo backtracking line search on the energy follows. Convergence: a
 Newton step with ``max |Δx| ≤ tol · L``. Start: the isometric elastica predictor of
 :mod:`solvers.discrete_shell.predictor` at the model's own Γ (the discrete Koiter energy costs
 1× the continuum energy of a cylinder, so no stiffness correction is applied); if Newton fails
-from there, load continuation from the flat plate. Any failure raises
+from there, load continuation from the flat plate. In a sweep, each length continues from the
+previous equilibrium (:func:`simulate_cantilever_koiter_sweep`). Any failure raises
 :class:`physval_data.errors.ConvergenceError`: no unconverged shape is returned.
 
 Clamp: the mesh of :mod:`solvers.discrete_shell.mesh` fixes the vertices at ``x = 0`` and a
@@ -148,9 +149,11 @@ def _newton(p: _Problem, x: np.ndarray, lam: float, tol: float, max_iter: int):
     return x, max_iter, False, step_norm
 
 
-def _continuation(p: _Problem, tol: float, max_iter: int, first_step: float, min_step: float,
-                  max_steps: int):
-    x, lam, dl = p.mesh.rest.copy(), 0.0, first_step
+def _continuation(p: _Problem, x: np.ndarray, lam: float, tol: float, max_iter: int,
+                  first_step: float, min_step: float, max_steps: int):
+    """Load continuation from an equilibrium ``x`` at load factor ``lam`` up to 1: a failed
+    step is halved, a successful one doubles the next."""
+    dl = min(first_step, 1.0 - lam)
     iters = steps = 0
     step_norm = math.nan
     while lam < 1.0:
@@ -188,7 +191,7 @@ def simulate_cantilever_koiter(
     max_newton_iterations: int = 50,
     min_load_step: float = 1e-3,
     max_load_steps: int = 200,
-    _warm: np.ndarray | None = None,
+    _warm: tuple[np.ndarray, float] | None = None,
 ) -> ShellSolution:
     """Static sag of a discrete Koiter plate clamped along its edge ``x = 0``.
 
@@ -217,7 +220,7 @@ def simulate_cantilever_koiter(
     tol : float
         Newton stops when a full, unshifted step has ``max |Δx| ≤ tol L``. [-]
     max_newton_iterations : int
-        Newton iterations per load step (four times that from the predictor).
+        Newton iterations per load step (eight times that from the predictor).
     min_load_step : float
         Smallest load-factor increment before giving up. [-]
     max_load_steps : int
@@ -237,14 +240,20 @@ def simulate_cantilever_koiter(
     p = _build(length, width, thickness, density, young_modulus, poisson_ratio, mesh_x=mesh_x,
                mesh=mesh, gravity=gravity, seed=seed)
     gamma = gravito_bending(length, thickness, density, young_modulus, poisson_ratio, gravity)
-    x0 = _warm if _warm is not None else elastica_guess(p.mesh.rest, length, gamma)
-    x, iters, ok, step_norm = _newton(p, x0, 1.0, tol, 4 * max_newton_iterations)
-    steps = 1
-    if not ok:
-        x, it, steps, step_norm = _continuation(p, tol, max_newton_iterations,
-                                                min(1.0, 4.0 / max(gamma, 1e-300)),
-                                                min_load_step, max_load_steps)
-        iters += it
+    iters = 0
+    if _warm is not None:  # a neighbouring equilibrium at load factor lam0: continue from it
+        x0, lam0 = _warm
+        x, iters, steps, step_norm = _continuation(p, x0, lam0, tol, max_newton_iterations,
+                                                   1.0 - lam0, min_load_step, max_load_steps)
+    else:
+        x, iters, ok, step_norm = _newton(p, elastica_guess(p.mesh.rest, length, gamma), 1.0,
+                                          tol, 8 * max_newton_iterations)
+        steps = 1
+        if not ok:  # fall back: load continuation from the flat plate
+            x, it, steps, step_norm = _continuation(
+                p, p.mesh.rest.copy(), 0.0, tol, max_newton_iterations,
+                min(1.0, 4.0 / max(gamma, 1e-300)), min_load_step, max_load_steps)
+            iters += it
     i, j, t = p.mesh.tip
     tip = (1.0 - t) * x[i] + t * x[j]
     residual = float(np.linalg.norm(_gradient(p, x, 1.0))
@@ -279,9 +288,13 @@ def simulate_cantilever_koiter_sweep(
     Returns
     -------
     list of ShellSolution
-        In the order of ``lengths``. The warm start (the previous displacement scaled by the
-        length ratio) is used when the mesh topology is unchanged and Γ grew by less than 1/0.9;
-        otherwise the elastica predictor starts the solve.
+        In the order of ``lengths``. When the mesh topology is unchanged and Γ grew by less
+        than 1/0.9, the solve starts from the previous (shorter) equilibrium, its displacement
+        scaled by the length ratio (nearly an equilibrium at the load factor Γ_prev/Γ), and load
+        continuation reaches full load. Otherwise the elastica predictor at full load starts the
+        solve: measured, it converges in fewer Newton iterations than continuation from a
+        neighbour two times shorter in Γ (the thin membrane makes Newton take damped steps of
+        about h until it is within its quadratic range, whatever the start).
     """
     lengths = [float(v) for v in lengths]
     if width is None:
@@ -305,7 +318,8 @@ def simulate_cantilever_koiter_sweep(
             gam = gravito_bending(length, thickness, density, young_modulus, poisson_ratio,
                                   gravity)
             if np.array_equal(pm.triangles, sol_p.triangles) and sol_p.gamma / gam > 0.9:
-                warm = pm.rest + (sol_p.vertices - rest_p) * (length / len_p)
+                warm = (pm.rest + (sol_p.vertices - rest_p) * (length / len_p),
+                        sol_p.gamma / gam)
         sol = simulate_cantilever_koiter(length, w, thickness, density, young_modulus,
                                          poisson_ratio, _warm=warm, **kw)
         prev = (sol, length, pm.rest)
