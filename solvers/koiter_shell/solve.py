@@ -65,6 +65,7 @@ class _Problem:
     weight: np.ndarray  # m_i g [N]
     free: np.ndarray  # free dof indices into the flattened (3n) vector
     length: float
+    gravity_axis: int = 2  # gravity acts along minus this axis (2: −z, out of the plane)
 
 
 def _build(length, width, thickness, density, young_modulus, poisson_ratio, *, mesh_x, mesh,
@@ -90,12 +91,12 @@ def _build(length, width, thickness, density, young_modulus, poisson_ratio, *, m
 
 def _energy(p: _Problem, x: np.ndarray, lam: float) -> float:
     return (membrane_energy(p.membrane, x) + koiter_energy(p.bending, x)
-            + lam * float(np.dot(p.weight, x[:, 2])))
+            + lam * float(np.dot(p.weight, x[:, p.gravity_axis])))
 
 
 def _gradient(p: _Problem, x: np.ndarray, lam: float) -> np.ndarray:
     g = membrane_gradient(p.membrane, x) + koiter_gradient(p.bending, x)
-    g[:, 2] += lam * p.weight
+    g[:, p.gravity_axis] += lam * p.weight
     return g.ravel()[p.free]
 
 
@@ -132,12 +133,15 @@ def _newton(p: _Problem, x: np.ndarray, lam: float, tol: float, max_iter: int):
         d, shifted = _direction(_hessian(p, x), g)
         step_norm = float(np.max(np.abs(d))) / p.length
         slope = float(np.dot(g, d))
+        # round-off of the energy: relative to its terms' size, not to their (cancelling) sum
+        allowance = 1e-12 * (abs(e) + lam * float(np.dot(p.weight,
+                                                         np.abs(x[:, p.gravity_axis]))))
         alpha = 1.0
         while True:
             trial = flat.copy()
             trial[p.free] += alpha * d
             et = _energy(p, trial.reshape(x.shape), lam)
-            if et <= e + 1e-4 * alpha * slope + 1e-12 * abs(e):
+            if et <= e + 1e-4 * alpha * slope + allowance:
                 break
             alpha *= 0.5
             if alpha < 1e-10:
