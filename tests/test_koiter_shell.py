@@ -183,3 +183,53 @@ def test_registered_and_default_run_converges():
     ds = solver.run("cantilever", cantilever_cases([1.0, 10.0]), mesh_x=10)
     assert ds["converged"].to_numpy().all()
     assert ds.attrs["all_converged"] == 1
+
+
+def _twist_energy_ratio(exact_normals: bool) -> float:
+    """Energy of an imposed uniform twist z = τ x y over its continuum value D (1 − ν) τ² A."""
+    from solvers.koiter_shell import bending as kb
+
+    nu = 0.35
+    pm = plate_mesh(1.0, 0.2, 40, "regular")
+    model = kb.koiter_bending(pm.rest, pm.triangles, 1e-3, E_PET, nu)
+    tau = 1e-3
+    x = pm.rest.copy()
+    x[:, 2] = tau * pm.rest[:, 0] * pm.rest[:, 1]
+    rigidity = E_PET * 1e-9 / (12.0 * (1.0 - nu**2))
+    continuum = rigidity * (1.0 - nu) * tau**2 * float(np.sum(model.weight)) / (1e-9 / 12.0)
+    if not exact_normals:
+        return koiter_energy(model, x) / continuum
+    p = x[model.stencils][:, :3]
+    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    mids = np.stack([(p[:, 1] + p[:, 2]) / 2, (p[:, 2] + p[:, 0]) / 2,
+                     (p[:, 0] + p[:, 1]) / 2], axis=1)
+    n = np.stack([-tau * mids[..., 1], -tau * mids[..., 0], np.ones(mids.shape[:2])], axis=-1)
+    n /= np.linalg.norm(n, axis=-1)[..., None]
+    d1, d2 = n[:, 1] - n[:, 0], n[:, 2] - n[:, 0]
+    b = np.stack([2 * np.sum(d1 * e1, -1), 2 * np.sum(d2 * e2, -1),
+                  np.sum(d1 * e2, -1) + np.sum(d2 * e1, -1)], axis=-1)
+    return float(np.sum(model.weight * kb._density(model, kb._shape_change(model, b)))
+                 ) / continuum
+
+
+def test_second_fundamental_form_is_consistent_for_twist_with_exact_normals():
+    """The discrete b of the face, fed the surface's exact normals at the edge midpoints,
+    gives the continuum twist energy D (1 − ν) τ² per area (closed form)."""
+    assert _twist_energy_ratio(exact_normals=True) == pytest.approx(1.0, abs=1e-5)
+
+
+def test_averaged_mid_edge_normals_overestimate_twist():
+    """Measured limitation of the average formulation (documented in solvers.koiter_shell):
+    on the alternating-diagonal regular mesh an imposed twist costs about 3x (3.11 at
+    mesh_x 40, 3.09 at 80) — why the lateral-buckling threshold comes out too high."""
+    assert 2.9 < _twist_energy_ratio(exact_normals=False) < 3.3
+
+
+def test_lateral_threshold_bad_input_is_one_line():
+    from solvers.koiter_shell.lateral import lateral_threshold
+
+    for kwargs, word in (({"w_over_l": 1.5, "poisson_ratio": 0.35}, "w_over_l"),
+                         ({"w_over_l": 0.2, "poisson_ratio": 0.7}, "poisson_ratio")):
+        with pytest.raises(ValueError, match=word) as info:
+            lateral_threshold(**kwargs)
+        assert "\n" not in str(info.value)

@@ -8,6 +8,14 @@ vanish on a planar state). Its stability is the smallest eigenvalue of the out-o
 in-plane/out-of-plane coupling). The threshold Γ*_c = ρ g h L³ / D is the root of that
 eigenvalue in Γ (Brent), with Γ varied through the load factor on a fixed plate of
 thickness ``h = 1e-3 L`` (thin limit; Γ*_c depends on w/L and ν only).
+
+Measured, NOT matching the plate: Γ*_c = 26.5 at w/L = 0.2 (mesh_x 40) and 28.8 at w/L = 0.4
+(mesh_x 20), above the plate-strip upper bound (17.2, 20.2) of
+:mod:`physval_data.reference.buckling`. The cause is the mid-edge *average* normals: on the
+alternating-diagonal regular mesh an imposed uniform twist costs 3.1x its continuum energy
+(with exact mid-edge normals the same second fundamental form gives 1.000x, tested), so the
+torsional rigidity is about 3x and the threshold about √3 too high. Chen et al.'s per-edge
+director degrees of freedom would remove it; they are not built.
 """
 
 from __future__ import annotations
@@ -39,7 +47,7 @@ def _out_of_plane_stiffness(problem, load: float, tol: float) -> float:
 
 def lateral_threshold(w_over_l: float, poisson_ratio: float, *, mesh_x: int = 30,
                       mesh: str = "regular", bracket: tuple[float, float] = (5.0, 80.0),
-                      tol: float = 1e-10) -> float:
+                      tol: float = 1e-10, scan_step: float = 5.0) -> float:
     """Γ*_c of the clamped plate buckling sideways under its own in-plane weight. [-]
 
     Parameters
@@ -53,9 +61,12 @@ def lateral_threshold(w_over_l: float, poisson_ratio: float, *, mesh_x: int = 30
     mesh : str
         ``"regular"`` or ``"irregular"``.
     bracket : tuple of float
-        Γ interval that contains the threshold. [-]
+        Γ interval that contains the threshold, scanned upward in steps of ``scan_step``
+        (the first sign change of the out-of-plane eigenvalue nearest zero). [-]
     tol : float
         Newton tolerance on ``max |Δx| / L`` of the planar solve. [-]
+    scan_step : float
+        Step of the scan in Γ. [-]
 
     Returns
     -------
@@ -64,6 +75,9 @@ def lateral_threshold(w_over_l: float, poisson_ratio: float, *, mesh_x: int = 30
     """
     if not 0.0 < w_over_l <= 1.0:
         raise ValueError(f"koiter-shell: w_over_l must be in (0, 1], got {w_over_l!r}")
+    if not -1.0 < poisson_ratio < 0.5:
+        raise ValueError(f"koiter-shell: poisson_ratio must be in (-1, 0.5), got"
+                         f" {poisson_ratio!r}")
     length, young, density = 1.0, 1e9, 1000.0
     thickness = THICKNESS_RATIO * length
     rigidity = young * thickness**3 / (12.0 * (1.0 - poisson_ratio**2))
@@ -75,4 +89,13 @@ def lateral_threshold(w_over_l: float, poisson_ratio: float, *, mesh_x: int = 30
     def stiffness(gamma: float) -> float:
         return _out_of_plane_stiffness(problem, gamma, tol)
 
-    return float(brentq(stiffness, *bracket, xtol=1e-6, rtol=1e-7))
+    # scan up in Γ: the eigenvalue nearest zero is the smallest one until it crosses zero
+    grid = np.arange(bracket[0], bracket[1] + 0.5 * scan_step, scan_step)
+    low = stiffness(grid[0])
+    for a, b in zip(grid[:-1], grid[1:], strict=True):
+        high = stiffness(b)
+        if low > 0.0 > high:
+            return float(brentq(stiffness, a, b, xtol=1e-6, rtol=1e-7))
+        low = high
+    raise ConvergenceError(
+        f"koiter-shell lateral: no threshold in Γ ∈ [{bracket[0]:g}, {bracket[1]:g}]")
