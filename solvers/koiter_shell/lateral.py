@@ -9,8 +9,9 @@ in-plane/out-of-plane coupling). The threshold Γ*_c = ρ g h L³ / D is the roo
 eigenvalue in Γ (Brent), with Γ varied through the load factor on a fixed plate of
 thickness ``h = 1e-3 L`` (thin limit; Γ*_c depends on w/L and ν only).
 
-Measured, NOT matching the plate: Γ*_c = 26.5 at w/L = 0.2 (mesh_x 40) and 28.8 at w/L = 0.4
-(mesh_x 20), above the plate-strip upper bound (17.2, 20.2) of
+Measured, NOT matching the plate (ν = 0.35, mesh_x 40): Γ*_c = 26.5 / 29.4 / 32.4 at
+w/L = 0.2 / 0.4 / 0.59 (26.6 at w/L = 0.2, mesh_x 60), above the plate-strip upper bound
+17.2 / 20.2 / 23.2 of
 :mod:`physval_data.reference.buckling`. The cause is the mid-edge *average* normals: on the
 alternating-diagonal regular mesh an imposed uniform twist costs 3.1x its continuum energy
 (with exact mid-edge normals the same second fundamental form gives 1.000x, tested), so the

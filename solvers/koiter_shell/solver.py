@@ -39,10 +39,10 @@ class KoiterShellSolver(Solver):
     resolution = "mesh_x"
     order = 2.0
     in_report = False
-    not_in_report_reason = ("its default sweep of the bundled cantilever campaign takes about 5 min"
-                            " on the 2-core CI machine under load (3.7x discrete-shell's; Newton"
-                            " takes 10-200 damped steps per point on these thin plates), above"
-                            " the ~60 s a default report solver may take; run it with"
+    not_in_report_reason = ("its default sweep of the bundled cantilever campaign takes 1.8-5 min"
+                            " on the 2-core CI machine under load (2.4-3.7x discrete-shell's;"
+                            " Newton takes 10-200 damped steps per point on these thin plates),"
+                            " above the ~60 s a default report solver may take; run it with"
                             " 'physval report --include koiter-shell'")
 
     def resolve_variant(self, given=None):
