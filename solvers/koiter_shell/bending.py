@@ -21,6 +21,13 @@ PHYSICS.md, ``½ (h³/12) ‖ā⁻¹(b − b̄)‖²_SV √det ā``. For a cylin
 ``S`` has eigenvalues κ and 0 and ``W_f = ½ D κ² Ā_f`` with ``D = E h³ / (12 (1 − ν²))``: the
 continuum plate energy (tested on a mesh bent into a cylinder).
 
+Known limitation of the average formulation (measured, tested): the face's ``b`` is exact for
+exact mid-edge normals, but the averaged normals are not. On the alternating-diagonal regular
+mesh a cylinder costs 1.000x on interior faces in either direction, yet a uniform twist costs
+3.1x; on the jittered (irregular) mesh a cylinder costs about 1.13x. Chen et al.'s per-edge
+director degrees of freedom (LibShell's mid-edge angle formulations) would remove this; they are
+not built. The cantilever (cylindrical bending) is unaffected; lateral buckling (torsion) is.
+
 Derivatives: the gradient is derived by hand (reverse-mode chain rule through
 ``S → b → (n_i, e_j) → unit face normals → positions``, :func:`_face_gradient`) and checked
 against finite differences in the tests. The Hessian is the complex-step derivative of that
