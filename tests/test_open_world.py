@@ -60,6 +60,35 @@ def test_independent_generator_agrees_with_the_reference(physics, kwargs):
     assert np.max(np.abs(W / L - ref.W_over_L)) < 1e-7
 
 
+def test_independent_generator_agrees_with_every_effect_at_once():
+    physics = Physics(natural_curvature=1.2, clamp_angle=0.03, clamp_stiffness_per_width=0.8,
+                      rigidity_scale=0.9, length_offset=0.002, tip_mass=5e-4,
+                      frame_tilt=0.02, height_offset=0.001)
+    L = np.array([0.06, 0.2, 0.4])
+    gamma = MECH.linear_density * 9.80665 * L**3 / (MECH.bending * 0.9)
+    H, W = generate_readings(physics, MECH, L)
+    ref = solve_cantilever(gamma, rest_curvature=1.2 * L, clamp_angle=0.03,
+                           compliance=MECH.bending * 0.9 / (0.8 * MECH.width * L),
+                           length_offset=0.002 / L, tip_load=5e-4 / (MECH.linear_density * L))
+    seen = observe(ref.H_over_L, ref.W_over_L, np.full(3, 0.02), 0.001 / L)
+    assert np.max(np.abs(H / L - seen[:, 0])) < 1e-8
+    assert np.max(np.abs(W / L - seen[:, 1])) < 1e-8
+
+
+@pytest.mark.slow
+def test_effect_free_campaigns_are_adequate_about_99_percent_of_the_time(tmp_path):
+    # The pipeline's adequacy test (χ² with the residual scan, after the nuisance fit) on
+    # effect-free campaigns made by the independent generator (true materials and lengths
+    # drawn within their stated sds, reading noise): calibrated, not too strict.
+    flagged = 0
+    campaigns = 40
+    for seed in range(100, 100 + campaigns):
+        diagnosis = diagnose_data(_data(_write_campaign(tmp_path / str(seed), Physics(), WIDE,
+                                                        seed=seed)))
+        flagged += diagnosis.effect != "none" or not diagnosis.adequacy_before.adequate
+    assert flagged <= 3  # at the 1 % level 0.4 are expected of 40; P(≥ 4) < 0.1 %
+
+
 def test_tip_load_small_gamma_closed_form():
     # Linear theory: self-weight gives Γ/8, a tip weight m (over the strip's) gives m Γ/3.
     gamma, m = 1e-4, np.array([0.0, 0.5, 2.0])
@@ -153,7 +182,7 @@ def test_leaving_the_true_effect_out_gives_no_confident_wrong_name(tmp_path):
     assert full.effect == "clamp_compliance"
     catalogue = {k: v for k, v in CANTILEVER_EFFECTS.items() if k != "clamp_compliance"}
     without = diagnose_data(_data(folder), catalogue=catalogue)
-    assert without.effect == UNEXPLAINED or without.degenerate_with
+    assert without.effect == UNEXPLAINED and without.mismatch
 
 
 def test_effect_free_campaign_stays_none_and_adequate(tmp_path):

@@ -740,7 +740,7 @@ def diagnose_bend_twist(measured: xr.Dataset, solver=None, variant: dict | None 
     if data.n_points < 4 or len(data.samples) == 1:
         notes.append("few observations: a bracket per sample at most; the reference is tested "
                      "only against its material band")
-    adequacy = {name: deviance_adequacy(data, fits[name]) for name in ("none", effect)}
+    adequacy = {name: deviance_adequacy(data, fits[name], tables) for name in ("none", effect)}
     result = BendTwistDiagnosis(
         protocol="bend_twist", mismatch=bool(mismatch), effect=effect, parameters=parameters,
         located=locate_bend_twist(data, tables, none), fit_before=none,
@@ -751,19 +751,25 @@ def diagnose_bend_twist(measured: xr.Dataset, solver=None, variant: dict | None 
     return settle_open_world(result, adequacy["none"], adequacy[effect])
 
 
-def deviance_adequacy(data: BendTwistData, fit: FitResult, replicates: int = 400) -> Adequacy:
-    """Goodness of fit of binary observations: a parametric bootstrap of the deviance.
+def deviance_adequacy(data: BendTwistData, fit: FitResult, tables: TransitionTables | None = None,
+                      replicates: int = 100) -> Adequacy:
+    """Goodness of fit of binary observations: a parametric bootstrap of deviance + prior.
 
-    Replicate shapes are drawn from the fitted probabilities ``P(3D)`` and scored by the same
-    fitted model without refitting, so the replicate deviances are, if anything, too large
-    and the test errs toward "adequate" (a refit would only lower them).
+    Replicate shapes are drawn from the fitted probabilities ``P(3D)``; with ``tables`` each
+    replicate is refitted (its per-sample η profiled again, the effect's value held) and
+    scored by the same statistic as the data, the deviance plus the nuisance prior terms.
+    Without ``tables`` the replicates are scored by the fitted model without refitting
+    (conservative: a refit only lowers a replicate's statistic).
 
     Parameters
     ----------
     data : BendTwistData
         The observations.
     fit : FitResult
-        A fitted candidate (``model`` holds P(3D) per observation, ``chi2_data`` the deviance).
+        A fitted candidate (``model`` holds P(3D) per observation, ``chi2`` the deviance plus
+        the prior terms, ``effect`` and ``value`` what was fitted).
+    tables : TransitionTables, optional
+        The campaign's transitions, to refit each replicate.
     replicates : int
         Bootstrap replicates. [-]
 
@@ -772,9 +778,14 @@ def deviance_adequacy(data: BendTwistData, fit: FitResult, replicates: int = 400
     Adequacy
     """
     p3d = np.clip(np.asarray(fit.model, dtype=float), 1e-300, 1 - 1e-16)
+    prior = float(fit.chi2 - fit.chi2_data)
 
     def draw(rng: np.random.Generator) -> float:
         shapes = rng.random(p3d.size) < p3d
-        return float(-2.0 * np.sum(np.where(shapes, np.log(p3d), np.log1p(-p3d))))
+        if tables is None:
+            return prior + float(-2.0 * np.sum(np.where(shapes, np.log(p3d), np.log1p(-p3d))))
+        replica = BendTwistData(data.inputs, data.sample_rows, data.samples, data.sample_index,
+                                data.length, shapes.astype(data.is_3d.dtype), data.spread)
+        return _fit_at(replica, tables, fit.effect, fit.value, fit.n_params)[0].chi2
 
-    return bootstrap_adequacy(float(fit.chi2_data), draw, replicates)
+    return bootstrap_adequacy(float(fit.chi2), draw, replicates)

@@ -210,7 +210,9 @@ def draw_open_world_case(seed: int, kind: str, which: str | tuple[str, str]):
     elif kind == "pair":
         parts = [_sized(samples, base, name, *TERMS[name], rng, STRONG_RANGE) for name in which]
         physics = _merge(parts[0][0], parts[1][0])
-        signal, truth = min(p[1] for p in parts), "+".join(which)
+        order = list(TERMS)  # the catalogue's order, in which the diagnosis names pairs
+        signal = min(p[1] for p in parts)
+        truth = "+".join(sorted(which, key=order.index))
     elif kind == "outside":
         physics, signal = _sized(samples, base, which, *OUTSIDE[which], rng)
         truth = which

@@ -127,6 +127,7 @@ class Diagnosis(ContractJson):
     adequacy_after: Adequacy | None = None
     candidate_adequacy: dict[str, Adequacy] = field(default_factory=dict)
     members: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    effect_specs: dict[str, Effect] = field(default_factory=dict)
     suggested_measurements: list[dict] | None = None
 
     @property
@@ -171,9 +172,14 @@ class Diagnosis(ContractJson):
                          f"best partial explanation {self.fit_after.effect}")
         for name, p in self.parameters.items():
             lines.append(f"  {name} = {p['value']:.4g} ± {p['sd']:.2g} {p['units']}")
-        if self.degenerate_with:
-            lines.append(f"  DEGENERATE: {self.effect} and {', '.join(self.degenerate_with)} fit "
+        rivals = [d for d in self.degenerate_with if d != OUTSIDE_CATALOGUE]
+        if rivals:
+            lines.append(f"  DEGENERATE: {self.effect} and {', '.join(rivals)} fit "
                          f"equally well (ΔBIC within {DEGENERACY_THRESHOLD:g}); not told apart")
+        if OUTSIDE_CATALOGUE in self.degenerate_with:
+            lines.append(f"  MARGINAL: {self.effect} fits at the {ADEQUACY_LEVEL:g} level but "
+                         f"not at {MARGINAL_LEVEL:g}: physics outside the catalogue is not "
+                         "excluded")
         if self.mismatch:
             lines.append(f"  after: chi2/dof = {self.fit_after.chi2_per_dof:.3g}"
                          + _adequacy_text(self.adequacy_after))
@@ -186,6 +192,10 @@ class Diagnosis(ContractJson):
             for row in self.suggested_measurements:
                 lines.append(f"    {row['sample']}: L = {row['length'] * 100:.1f} cm  "
                              f"Δχ² {row['expected_delta_chi2']:.1f}  ({row['rivals']})")
+        elif self.suggested_measurements is not None and (self.degenerate_with
+                                                          or self.unexplained):
+            lines.append("  suggested measurements: no proposed length separates the fitted "
+                         "rivals (a rival outside the catalogue cannot be read against)")
         elif self.suggested_measurements is not None:
             lines.append("  suggested measurements: none needed (the answer is clear-cut)")
         for loc in self.located:
@@ -227,8 +237,8 @@ class Diagnosis(ContractJson):
                 ax.plot(data.gamma[mine], self.fit_before.model[mine, col], "--", color=colour,
                         lw=1)
                 if self.mismatch:
-                    ax.plot(data.gamma[mine], self.fit_after.model[mine, col], "-",
-                            color=colour, lw=1)
+                    ax.plot(data.gamma[mine], self.fit_after.model[mine, col],
+                            ":" if self.unexplained else "-", color=colour, lw=1)
                 axes[1, col].plot(data.gamma[mine], self.fit_before.z[mine, col], "o-",
                                   color=colour, ms=3, lw=0.8)
                 axes[2, col].plot(data.gamma[mine], self.fit_after.z[mine, col], "o-",
@@ -243,12 +253,16 @@ class Diagnosis(ContractJson):
                 axes[row, col].axhline(0, color="k", lw=0.5)
                 for level in (-2, 2):
                     axes[row, col].axhline(level, color="0.6", lw=0.5, ls=":")
+            row = 2 if self.unexplained else 1  # located on the residuals it was found in
             for loc in self.located:
                 if loc.variable == variable:
-                    axes[1, col].axvspan(loc.start, loc.stop, color="0.85", zorder=0)
+                    axes[row, col].axvspan(loc.start, loc.stop, color="0.85", zorder=0)
         axes[0, 0].legend(fontsize=8)
         title = (f"{self.effect}" + (f" (degenerate with {', '.join(self.degenerate_with)})"
                                      if self.degenerate_with else ""))
+        if self.unexplained:
+            title = (f"UNEXPLAINED — solid: the best partial explanation "
+                     f"{self.fit_after.effect}, not adequate")
         fig.suptitle(f"Cantilever diagnosis: {title}; chi2/dof "
                      f"{self.fit_before.chi2_per_dof:.2f} (dashed) → "
                      f"{self.fit_after.chi2_per_dof:.2f} (solid)")
@@ -402,12 +416,13 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None,
             fits[key], members[key] = fit, search.members[key]
             adequacy[key] = adequate(fit)
             delta[key] = none.bic - fit.bic
-        combos = sorted(search.fits, key=lambda k: search.fits[k].bic)
-        if combos:
-            top = combos[0]
-            if (adequacy[top].adequate
-                    and fits[effect].bic - fits[top].bic > DETECTION_THRESHOLD):
-                effect, mismatch = top, True
+        # the best adequate pair, declared when it beats the best single effect by the
+        # detection threshold (the best single, declared or not: issue's rule)
+        best_single = min((fits[n].bic for n in singles), default=none.bic)
+        adequate_pairs = [k for k in sorted(search.fits, key=lambda k: search.fits[k].bic)
+                          if adequacy[k].adequate]
+        if adequate_pairs and best_single - fits[adequate_pairs[0]].bic > DETECTION_THRESHOLD:
+            effect, mismatch = adequate_pairs[0], True
     candidates = sorted(delta.items(), key=lambda item: -item[1])
     degenerate: list[str] = []
     parameters: dict = {}
@@ -449,19 +464,28 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None,
         notes.append(f"{effect}: adequate at the {ADEQUACY_LEVEL:g} level but not at "
                      f"{MARGINAL_LEVEL:g} (p = {adequacy[effect].p_value:.2g}): physics outside "
                      "the catalogue fits as well as this answer can be told from here")
+    settled = adequacy[effect]
     after = fits[effect]
     located_fit = none
-    if not adequacy[effect].adequate:
-        # nothing adequate: the best partial explanation, and where its residual sits
+    if not settled.adequate:
+        # the settled model does not fit: the best partial explanation, where its residual sits
         partial = candidates[0][0]
-        effect, after, located_fit = partial, fits[partial], fits[partial]
+        after, located_fit = fits[partial], fits[partial]
+        if adequacy[partial].adequate:
+            notes.append(f"{partial} fits adequately but its evidence over the reference is "
+                         f"below the detection threshold (ΔBIC {delta[partial]:.1f} ≤ "
+                         f"{DETECTION_THRESHOLD:g}): not declared; further readings "
+                         "(--suggest) would tell")
+        effect = partial
     result = Diagnosis(
         protocol="cantilever", mismatch=bool(mismatch), effect=effect, parameters=parameters,
         located=locate(data, located_fit.z, eta=located_fit.eta), fit_before=none,
         fit_after=after, fits=fits, candidates=candidates, degenerate_with=degenerate,
         data=data, notes=notes, candidate_adequacy=adequacy, members=members,
+        effect_specs=specs,
     )
-    return settle_open_world(result, adequacy["none"], adequacy[effect])
+    return settle_open_world(result, adequacy["none"], adequacy[effect],
+                             explained=settled.adequate)
 
 
 DIAGNOSABLE = ("cantilever", "lateral_buckling", "bend_twist", "stick_slip")
@@ -555,28 +579,23 @@ def diagnose_simulated(simulated: xr.Dataset, measured: xr.Dataset | None = None
     return _gate_consistent_simulation(result)
 
 
-SIMULATED_CONSISTENCY_LEVEL = 0.01
-"""A simulator's output whose χ² against the reference is consistent at this level (its
-residuals are within its own numerical uncertainty) is declared to miss no physics, whatever
-ΔBIC says: discretisation errors are smooth and systematic by nature, so any smooth effect
-"explains" them while being physically negligible (a fraction of an element)."""
+SIMULATED_CONSISTENCY_LEVEL = ADEQUACY_LEVEL
+"""A simulator's output whose reference fit is adequate at this level (its residuals are
+within its own numerical uncertainty) is declared to miss no physics, whatever ΔBIC says:
+discretisation errors are smooth and systematic by nature, so any smooth effect "explains"
+them while being physically negligible (a fraction of an element)."""
 
 
 def _gate_consistent_simulation(result: Diagnosis) -> Diagnosis:
-    """For simulated data: no mismatch when the reference fit is statistically consistent."""
-    from scipy import stats
-
-    before = result.fit_before
-    dof = max(1, before.n_data - before.n_params)
-    p_value = float(stats.chi2.sf(before.chi2_data, dof))
-    if p_value >= SIMULATED_CONSISTENCY_LEVEL or not result.mismatch:
-        note = (f"simulated data: chi2 of the reference {before.chi2_data:.1f} on {dof} dof"
-                f" (p = {p_value:.3g})")
-        if result.mismatch:
-            note += (f"; consistent at the {SIMULATED_CONSISTENCY_LEVEL:g} level, so the"
-                     f" best candidate ({result.effect}) is not declared")
-            return dataclasses.replace(result, mismatch=False, effect="none", parameters={},
-                                       fit_after=before, degenerate_with=[],
-                                       notes=[*result.notes, note])
-        return dataclasses.replace(result, notes=[*result.notes, note])
-    return result
+    """For simulated data: no mismatch when the reference fit is adequate (the same test as
+    every diagnosis's, :func:`~physval_data.diagnosis.selection.combined_adequacy`)."""
+    before = result.adequacy_before
+    note = (f"simulated data: the reference's goodness of fit against the solver's own "
+            f"numerical uncertainty p = {before.p_value:.3g}")
+    if before.adequate and result.mismatch:
+        note += (f"; consistent at the {before.level:g} level, so the best candidate "
+                 f"({result.fit_after.effect}) is not declared")
+        return dataclasses.replace(result, mismatch=False, effect="none", parameters={},
+                                   fit_after=result.fit_before, degenerate_with=[],
+                                   adequacy_after=before, notes=[*result.notes, note])
+    return dataclasses.replace(result, notes=[*result.notes, note])

@@ -139,7 +139,7 @@ def bootstrap_adequacy(statistic: float, draw: Callable[[np.random.Generator], f
 
 
 def settle_open_world(diagnosis: Any, before: Adequacy, after: Adequacy,
-                      what: str = "catalogue") -> Any:
+                      what: str = "catalogue", explained: bool | None = None) -> Any:
     """Attach the adequacy of the reference and settled fits; say ``unexplained`` when the
     settled fit is inadequate.
 
@@ -152,6 +152,9 @@ def settle_open_world(diagnosis: Any, before: Adequacy, after: Adequacy,
         Of the reference (nuisances only) and of the settled fit.
     what : str
         What was searched (for the note).
+    explained : bool, optional
+        Whether the settled model was adequate, when ``after`` is that of a different fit
+        (the best partial explanation shown instead); default ``after.adequate``.
 
     Returns
     -------
@@ -159,13 +162,13 @@ def settle_open_world(diagnosis: Any, before: Adequacy, after: Adequacy,
     """
     notes = list(diagnosis.notes)
     changes: dict[str, Any] = {"adequacy_before": before, "adequacy_after": after}
-    if not after.adequate:
+    if not (after.adequate if explained is None else explained):
         partial = diagnosis.effect
         notes.append(
-            f"{UNEXPLAINED}: the best model of the {what} ({partial}) is still inconsistent "
-            f"with the data (goodness-of-fit p = {after.p_value:.2g} < {after.level:g}, "
-            f"{after.method}); no catalogued effect explains the mismatch. The candidates are "
-            "partial explanations only; the physics left out may be outside the catalogue")
+            f"{UNEXPLAINED}: the model the {what} settles on does not fit the data at the "
+            f"{after.level:g} level ({after.method}); best partial explanation {partial} "
+            f"(p = {after.p_value:.2g}). The candidates are partial explanations only; the "
+            "physics left out may be outside the catalogue")
         changes.update(effect=UNEXPLAINED, mismatch=True, parameters={})
         if hasattr(diagnosis, "degenerate_with"):
             changes["degenerate_with"] = []

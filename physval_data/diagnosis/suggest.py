@@ -19,10 +19,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from physval_data.diagnosis.catalogue import effects_for
-from physval_data.diagnosis.effects import RELATIVE_LENGTH_OFFSET, CantileverData
+from physval_data.diagnosis.effects import CantileverData
 from physval_data.diagnosis.fit import predict, whitener
-from physval_data.errors import ConvergenceError
+from physval_data.errors import ConvergenceError, PhysvalError
 
 __all__ = ["LENGTH_RANGE", "rivals", "suggest_measurements"]
 
@@ -87,18 +86,19 @@ def suggest_measurements(diagnosis, top: int = 5) -> list[dict]:
         rivals), ``rivals`` (that pair, ``"a vs b"``) and ``by_pair`` (every pair ->
         expected Δχ²). Empty when the answer is clear-cut.
     """
+    if diagnosis.data.model_offset is not None:
+        raise PhysvalError("--suggest proposes readings against the reference; it does not go "
+                           "with --solver (the solver's map covers the campaign's own points)")
     names = rivals(diagnosis)
     if not names:
         return []
-    catalogue = {**effects_for("cantilever"),
-                 RELATIVE_LENGTH_OFFSET.name: RELATIVE_LENGTH_OFFSET}
     proposals = _proposals(diagnosis.data)
     white = whitener(proposals)
     predictions: dict[str, np.ndarray] = {}
     for name in names:
         fit = diagnosis.fits[name]
         members = diagnosis.members.get(name, (name,)) if name != "none" else ()
-        specs = tuple(catalogue[m] for m in members if m in catalogue)
+        specs = tuple(diagnosis.effect_specs[m] for m in members)  # the fitted effects
         try:
             predictions[name] = predict(proposals, fit.eta, specs or None,
                                         fit.values if specs else 0.0)
