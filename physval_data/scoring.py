@@ -1,27 +1,44 @@
-"""Grades: comparison error E = S − D, validation uncertainty u_val, pass / OK / fail.
+"""Grades: comparison error E = S − D, its covariance, pass / OK / fail / refine.
 
 ASME V&V 20: at every measured point, E = S − D and u_val = √(u_D² + u_input² + u_num²), with
 u_D the reading sd of the observable, u_input the material and length sd propagated through the
 model (``model_sensitivity`` × sd of the control parameter), and u_num the solver's Richardson
-discretisation error. With z = E / u_val:
+discretisation error.
 
-GRADE RULE (stated in every score dataset's ``grade_rule`` attribute): with n scored points,
-k1 = #{|z| > 1} and k2 = #{|z| > 2}; a variant **passes** when k1 ≤ b(n, 0.3173) and
-k2 ≤ b(n, 0.0455), where b(n, p) is the 95 % quantile of a Binomial(n, p) — i.e. no more points
-outside 1 and 2 u_val than Gaussian noise would put there 19 times in 20. It is **OK** when
-the same test passes with u_val doubled (|E| ≤ 2 u_val in that sense), and **fail** otherwise.
-A point where the solver did not converge counts as outside every band.
+GRADE RULE ``chi2-covariance v1`` (stated in every score dataset's ``grade_rule``): the errors
+E are not independent. The reading noise (and the length reading, and u_num) is per point, but
+the material part of u_input is shared by every point of a sample: one draw of the sample's
+material moves all its points together. The covariance of E is therefore
 
-Probabilities beside the grade come from a bootstrap over the points: the n points (with
-their z) are resampled with replacement 400 times with a fixed seed and the rule is applied to
-each resample; p(grade) is how often each grade comes out, i.e. how robust the grade is to
-which points happened to be measured. A parametric redraw of the data within their sds was
-tried first and rejected: a redrawn datum carries its noise twice (once measured, once drawn),
-so either a correct model "passes" only about a third of the time, or, standardizing by the
-doubled noise, the probabilities contradict the observed grade.
-``u_num_share`` is the median share u_num²/u_val² of the validation variance that is the
-solver's own discretisation error: a pass with a share above one half is a pass within the
-solver's numerical uncertainty (refine before trusting it), which the report shows.
+    C = diag(u_point²) + Σ_samples a_s a_sᵀ,
+
+with ``u_point² = u_D² + u_length² + u_num²`` and ``a_s`` the signed material sd of the
+observable at the sample's points (zero elsewhere). The statistic is the generalised
+χ² = Eᵀ C⁻¹ E over the k answered points (Woodbury: each sample is a rank-one update, so no
+matrix is built). It equals the profiled χ² of the diagnosis: minimising, per sample, over a
+shared material offset δ_s with its Gaussian prior N(0, 1) the sum
+Σ (E_i − a_i δ_s)²/u_point,i² + δ_s² gives exactly Eᵀ C⁻¹ E, so grade and diagnosis agree on
+the same data. Under a correct model χ² ~ χ²(k), and
+
+* **pass**: χ² ≤ q, q = the 95 % quantile of χ²(k) (consistent at u_val);
+* **OK**: χ² ≤ 4 q (consistent with every sd doubled, C → 4 C);
+* **fail**: neither;
+* **refine**: the median share u_num²/u_val² of the validation variance exceeds one half, or
+  u_num is unknown (no Richardson half-resolution run, or not finite at an answered point).
+  The solver's own numerical error decides; such a variant is never pass or OK.
+
+A point where the solver did not converge is not in χ²; up to Binom95(n, 0.0455) of them (as
+many points as Gaussian noise puts beyond 2 u_val 19 times in 20) are tolerated, more fail.
+
+Probabilities are parametric with the same covariance: a fresh campaign's χ² is non-central
+χ²(k, λ) with λ = μᵀ C⁻¹ μ for the model's bias μ (the exact law of redrawing the correlated
+errors C^{1/2} ξ around a fixed bias, so no random draw and no seed is needed). The bias size
+b = √λ is not known, only the observed χ²: with a flat prior on b its posterior is
+∝ ncx2.pdf(χ²; k, b²), and p(grade) is the posterior mean of the probability of that grade
+for a fresh campaign (:func:`verdict_probabilities`); p(refine) = 1 for a refine grade.
+Point resampling, which ignored that points of a sample move together, is gone. (Plugging in
+λ̂ = max(χ² − k, 0) instead was overconfident: campaigns given 0.8 passed 73 % of the time.)
+``u_num_share`` is the median share u_num²/u_val².
 
 The area metric is the u-pooling area (Ferson & Oberkampf): the
 1-Wasserstein distance between the values Φ(z_i) and the uniform distribution.
@@ -31,6 +48,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -41,34 +59,216 @@ from physval_data.errors import PhysvalError
 from physval_data.protocols import PROTOCOL_MODULES
 from physval_data.store import Store
 
-GRADES = ("pass", "OK", "fail")
-RULE_VERSION = "binomial-95 v4"
+GRADES = ("pass", "OK", "fail", "refine")
+"""Every grade word; ``refine`` says the solver's numerical error decides."""
+VERDICTS = ("pass", "OK", "fail")
+"""The grades of the consistency test itself."""
+RULE_VERSION = "chi2-covariance v1"
+LEVEL = 0.95
+"""Probability of a correct model passing (the χ² quantile of pass)."""
+REFINE_SHARE = 0.5
+"""Median u_num²/u_val² above which the grade is ``refine``."""
 GRADE_RULE = (
-    "pass: #{|E|>u_val} <= Binom95(n,0.3173) and #{|E|>2u_val} <= Binom95(n,0.0455);"
-    " OK: the same with u_val doubled; fail otherwise; unconverged points are outside every"
-    " band. Binom95 = 95% quantile of the binomial count."
+    f"{RULE_VERSION}: chi2 = E^T C^-1 E over the k answered points, C = diag(u_D^2 + u_length^2"
+    " + u_num^2) + per-sample rank-one material part a_s a_s^T (shared by the sample's points;"
+    " = the chi2 profiled over one material offset per sample within its prior);"
+    " pass: chi2 <= q = chi2_0.95(k); OK: chi2 <= 4q (sds doubled); fail otherwise;"
+    " refine (never pass/OK) when median u_num^2/u_val^2 > 0.5 or u_num is unknown;"
+    " more than Binom95(n, 0.0455) unconverged points fail; p(grade) for a fresh campaign:"
+    " non-central chi2(k, b^2) averaged over the posterior of the bias size b (flat prior)."
 )
-BOOTSTRAP_DRAWS = 400
+UNKNOWN_UNUM = "u_num unknown: no Richardson half-resolution run"
 
 
-def grade_from_z(z: np.ndarray) -> str:
-    """Apply the grade rule to standardized errors z = E / u_val (NaN = not converged)."""
-    z = np.where(np.isfinite(z), np.abs(z), np.inf)
-    n = len(z)
+def covariance_chi2(E: np.ndarray, u_point: np.ndarray, shared: np.ndarray,
+                    group: np.ndarray) -> np.ndarray:
+    """Generalised χ² = Eᵀ C⁻¹ E with C = diag(u_point²) + Σ_g a_g a_gᵀ (Woodbury).
+
+    Parameters
+    ----------
+    E : array, shape (..., n)
+        Comparison errors S − D (leading dimensions: independent campaigns). [observable]
+    u_point : array, shape (n,) or (..., n)
+        Per-point sd (reading, length, numerical), all > 0. [observable]
+    shared : array, shape (n,) or (..., n)
+        Signed sd of the part shared by a group (the sample's material), per point.
+        [observable]
+    group : array, shape (n,)
+        Group (sample) label of each point.
+
+    Returns
+    -------
+    array, shape (...)
+        χ²; under a correct model it is χ²(n) distributed.
+    """
+    E = np.asarray(E, dtype=float)
+    d = np.asarray(u_point, dtype=float) ** 2
+    a = np.asarray(shared, dtype=float)
+    codes = np.unique(np.asarray(group).astype(str), return_inverse=True)[1].ravel()
+    onehot = (codes[:, None] == np.arange(codes.max() + 1 if codes.size else 0)).astype(float)
+    w = a / d
+    proj = (E * w) @ onehot
+    norm = 1.0 + (a * w) @ onehot
+    return np.sum(E**2 / d, axis=-1) - np.sum(proj**2 / norm, axis=-1)
+
+
+def chi2_quantile(dof: int | np.ndarray) -> np.ndarray:
+    """The pass quantile q: 95 % of χ²(dof)."""
+    return stats.chi2.ppf(LEVEL, dof)
+
+
+def verdict_from_chi2(chi2: np.ndarray, dof: int) -> np.ndarray:
+    """pass (χ² ≤ q), OK (χ² ≤ 4 q) or fail, elementwise (NaN / inf χ² fail)."""
+    chi2 = np.nan_to_num(np.asarray(chi2, dtype=float), nan=np.inf)
+    q = chi2_quantile(dof)
+    return np.where(chi2 <= q, "pass", np.where(chi2 <= 4.0 * q, "OK", "fail"))
+
+
+def verdict_probabilities(chi2: np.ndarray | float, dof: int,
+                          grid_points: int = 401) -> dict[str, np.ndarray | float]:
+    """p(pass), p(OK), p(fail) of a fresh campaign, given the observed χ² (module doc).
+
+    A fresh campaign's χ² is non-central χ²(dof, λ), λ = μᵀ C⁻¹ μ for the model's bias μ.
+    The bias size b = √λ is unknown; with a flat prior on b ≥ 0 its posterior given the
+    observed χ² is ∝ ncx2.pdf(χ²; dof, b²), and p(grade) is the posterior mean of the
+    probability of that grade, P(χ²(dof, b²) ≤ q) and P(q < χ²(dof, b²) ≤ 4 q).
+
+    Parameters
+    ----------
+    chi2 : float or array
+        Observed χ² of one or many campaigns. [-]
+    dof : int
+        Answered points k. [-]
+    grid_points : int
+        Points of the quadrature over b (uniform on [0, √χ² + 12]).
+
+    Returns
+    -------
+    dict
+        ``pass``, ``OK``, ``fail``: floats for a float χ², arrays for an array.
+    """
+    scalar = np.ndim(chi2) == 0
+    chi2 = np.atleast_1d(np.asarray(chi2, dtype=float))
+    q = float(chi2_quantile(dof))
+    finite = np.isfinite(chi2)
+    safe = np.where(finite, chi2, dof)
+    top = np.sqrt(np.maximum(safe, dof)) + 12.0
+    b = top[:, None] * np.linspace(0.0, 1.0, grid_points)[None, :]
+    lam = np.maximum(b**2, 1e-9)
+    log_like = stats.ncx2.logpdf(safe[:, None], dof, lam)
+    log_like = np.where(np.isfinite(log_like), log_like, -np.inf)
+    peak = np.max(log_like, axis=1, keepdims=True)
+    weight = np.exp(log_like - np.where(np.isfinite(peak), peak, 0.0))
+    weight /= np.maximum(weight.sum(axis=1, keepdims=True), 1e-300)
+    p_pass = np.sum(weight * stats.ncx2.cdf(q, dof, lam), axis=1)
+    p_ok = np.sum(weight * stats.ncx2.cdf(4.0 * q, dof, lam), axis=1)
+    lost = ~finite | ~np.isfinite(peak[:, 0])
+    p_pass = np.where(lost, np.where(safe <= q, 1.0, 0.0), p_pass)
+    p_ok = np.where(lost, np.where(safe <= 4.0 * q, 1.0, 0.0), p_ok)
+    p_pass = np.where(finite, p_pass, 0.0)
+    p_ok = np.where(finite, p_ok, 0.0)
+    out = {"pass": p_pass, "OK": p_ok - p_pass, "fail": 1.0 - p_ok}
+    return {g: float(v[0]) for g, v in out.items()} if scalar else out
+
+
+def unconverged_allowance(n: int) -> int:
+    """Unconverged points tolerated among n: Binom95(n, 0.0455) (the 2-sd outliers of noise)."""
+    return int(stats.binom.ppf(LEVEL, n, 0.0455))
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The grade of one variant and what decided it.
+
+    Attributes
+    ----------
+    grade : str
+        pass, OK, fail or refine.
+    probabilities : dict
+        Probability of each of :data:`GRADES` under the data's uncertainty. [-]
+    chi2 : float
+        Eᵀ C⁻¹ E over the answered points. [-]
+    dof : int
+        Number of answered points k. [-]
+    consistent_grade : str
+        The χ² test's own pass / OK / fail (the grade a refine variant would get if its u_num
+        were as stated and did not dominate).
+    u_num_share : float
+        Median u_num²/u_val² (NaN when u_num is unknown). [-]
+    refine_reason : str
+        Why the grade is refine ("" otherwise).
+    """
+
+    grade: str
+    probabilities: dict[str, float]
+    chi2: float
+    dof: int
+    consistent_grade: str
+    u_num_share: float
+    refine_reason: str
+
+    def attrs(self) -> dict[str, Any]:
+        """The score-dataset attributes of this verdict."""
+        return {"grade": self.grade, **{f"p_{g}": self.probabilities[g] for g in GRADES},
+                "chi2": self.chi2, "chi2_dof": self.dof,
+                "chi2_q95": float(chi2_quantile(max(self.dof, 1))),
+                "consistent_grade": self.consistent_grade, "u_num_share": self.u_num_share,
+                "refine_reason": self.refine_reason or "none",
+                "u_num_known": int(self.refine_reason != UNKNOWN_UNUM)}
+
+
+def judge(E: np.ndarray, u_point: np.ndarray, shared: np.ndarray, group: np.ndarray,
+          u_num: np.ndarray | None, u_val: np.ndarray, converged: np.ndarray,
+          unknown_reason: str = UNKNOWN_UNUM) -> Verdict:
+    """Apply the grade rule (module doc) to one variant's points.
+
+    Parameters
+    ----------
+    E : array
+        S − D per point (NaN where the solver did not converge). [observable]
+    u_point, shared : array
+        Per-point and per-sample (signed) sds of E, as :func:`covariance_chi2`. [observable]
+    group : array
+        Sample of each point.
+    u_num : array or None
+        Numerical uncertainty per point; None (or NaN at an answered point) = unknown.
+        [observable]
+    u_val : array
+        √(u_D² + u_input² + u_num²) per point (for the share). [observable]
+    converged : array of bool
+        Points the solver answered.
+    unknown_reason : str
+        The refine reason when u_num is unknown.
+
+    Returns
+    -------
+    Verdict
+    """
+    converged = np.asarray(converged, dtype=bool) & np.isfinite(E)
+    n = len(E)
     if n == 0:
         raise PhysvalError("nothing to grade: no points")
-
-    def consistent(scale: float) -> bool:
-        k1 = int(np.sum(z > scale))
-        k2 = int(np.sum(z > 2 * scale))
-        return (k1 <= stats.binom.ppf(0.95, n, 0.3173)
-                and k2 <= stats.binom.ppf(0.95, n, 0.0455))
-
-    if consistent(1.0):
-        return "pass"
-    if consistent(2.0):
-        return "OK"
-    return "fail"
+    k = int(converged.sum())
+    if k and n - k <= unconverged_allowance(n):
+        ok = converged
+        chi2 = float(covariance_chi2(E[ok], u_point[ok], shared[ok], np.asarray(group)[ok]))
+    else:
+        chi2 = float("inf")
+    consistent = str(verdict_from_chi2(chi2, max(k, 1)))
+    probabilities = {**verdict_probabilities(chi2, max(k, 1)), "refine": 0.0}
+    reason, share = "", float("nan")
+    if u_num is None or np.any(np.isnan(np.asarray(u_num, dtype=float)[converged])):
+        reason = unknown_reason
+    else:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = np.where(np.isinf(u_num), 1.0, u_num / u_val)[converged]
+        share = float(np.median(ratio**2)) if k else 1.0
+        if share > REFINE_SHARE:
+            reason = f"u_num is {share:.0%} of u_val^2 (median): refine"
+    if reason:
+        probabilities = {g: float(g == "refine") for g in GRADES}
+    return Verdict("refine" if reason else consistent, probabilities, chi2, k, consistent,
+                   share, reason)
 
 
 def area_metric(z: np.ndarray) -> float:
@@ -95,8 +295,32 @@ def rule_version(protocol: str) -> str:
     return f"{custom[0]} / {RULE_VERSION}" if custom else RULE_VERSION
 
 
+def numerical_uncertainty_of(simulated: xr.Dataset, name: str,
+                             keep: np.ndarray | None = None) -> np.ndarray | None:
+    """The simulated dataset's ``<name>_unum`` (None when it has none: u_num unknown)."""
+    variable = f"{name}_unum"
+    if variable not in simulated:
+        return None
+    values = simulated[variable].to_numpy().astype(float)
+    return values if keep is None else values[keep]
+
+
+def input_parts(module, measured: xr.Dataset, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """u_input split into its per-point part and its per-sample (signed, shared) part.
+
+    A protocol states the split with ``input_uncertainty_parts``; without one, u_input is
+    taken as per point (independent), ``model_sensitivity`` × sd of the control.
+    """
+    if hasattr(module, "input_uncertainty_parts"):
+        return module.input_uncertainty_parts(measured, name)
+    slope = module.model_sensitivity(measured, name)
+    control = str(measured.attrs["control"])
+    per_point = np.abs(slope * measured[f"{control}_sd"].to_numpy().astype(float))
+    return per_point, np.zeros_like(per_point)
+
+
 def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.Dataset:
-    """Grade a simulated dataset against a measured one.
+    """Grade a simulated dataset against a measured one (rule: module doc).
 
     Parameters
     ----------
@@ -105,13 +329,15 @@ def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.D
     simulated : xarray.Dataset
         Simulated dataset on the same ``point`` grid.
     seed : int
-        Seed of the bootstrap (fixed: a rerun gives the same probabilities).
+        Seed of any random draw a protocol's grade makes (the curve rule makes none).
 
     Returns
     -------
     xarray.Dataset
-        Per point ``E``, ``u_D``, ``u_input``, ``u_num``, ``u_val``, ``z``; attributes
-        ``grade``, ``p_pass``, ``p_OK``, ``p_fail``, ``max_abs_E_over_uval``,
+        Per point ``E``, ``u_D``, ``u_input`` (with its parts ``u_input_point`` and the
+        signed, per-sample ``u_input_shared``), ``u_num``, ``u_val``, ``z``; attributes
+        ``grade``, ``p_pass``, ``p_OK``, ``p_fail``, ``p_refine``, ``chi2``, ``chi2_dof``,
+        ``consistent_grade``, ``refine_reason``, ``u_num_share``, ``max_abs_E_over_uval``,
         ``area_metric``, ``grade_rule``.
     """
     protocol = str(measured.attrs["protocol"])
@@ -131,20 +357,16 @@ def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.D
     D = measured[name].to_numpy().astype(float)
     S = simulated[name].to_numpy().astype(float)
     u_D = measured[f"{name}_sd"].to_numpy().astype(float)
-    slope = module.model_sensitivity(measured, name)
     control = str(measured.attrs["control"])
-    u_input = np.abs(slope * measured[f"{control}_sd"].to_numpy().astype(float))
-    unum_name = f"{name}_unum"
-    u_num = simulated[unum_name].to_numpy().astype(float) if unum_name in simulated else 0 * S
-    u_num = np.nan_to_num(u_num)
-    u_val = np.sqrt(u_D**2 + u_input**2 + u_num**2)
+    u_point_input, u_shared = input_parts(module, measured, name)
+    u_input = np.hypot(u_point_input, u_shared)
+    u_num = numerical_uncertainty_of(simulated, name)
+    u_num_used = np.zeros_like(S) if u_num is None else np.nan_to_num(u_num, nan=0.0)
+    u_val = np.sqrt(u_D**2 + u_input**2 + u_num_used**2)
     E = S - D
     z = E / u_val
-    observed = grade_from_z(z)
-    rng = np.random.default_rng(seed)
-    counts = dict.fromkeys(GRADES, 0)
-    for _ in range(BOOTSTRAP_DRAWS):
-        counts[grade_from_z(z[rng.integers(0, len(z), len(z))])] += 1
+    verdict = judge(E, np.sqrt(u_D**2 + u_point_input**2 + u_num_used**2), u_shared,
+                    measured["sample_id"].to_numpy(), u_num, u_val, np.isfinite(E))
     finite = np.abs(z[np.isfinite(z)])
     ds = xr.Dataset(coords={"point": measured["point"].to_numpy()})
     ds["sample_id"] = ("point", measured["sample_id"].to_numpy())
@@ -152,19 +374,21 @@ def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.D
     for key, value, long in (("D", D, "measured"), ("S", S, "simulated"),
                              ("E", E, "comparison error S - D"), ("u_D", u_D, "data sd"),
                              ("u_input", u_input, "input sd through the model"),
-                             ("u_num", u_num, "numerical uncertainty"),
+                             ("u_input_point", u_point_input,
+                              "per-point part of u_input (length reading)"),
+                             ("u_input_shared", u_shared,
+                              "signed per-sample part of u_input (material, shared)"),
+                             ("u_num", u_num_used if u_num is not None else np.full_like(S, np.nan),
+                              "numerical uncertainty (NaN: unknown)"),
                              ("u_val", u_val, "validation uncertainty"),
                              ("z", z, "E / u_val")):
         ds[key] = ("point", value, {"units": "1", "long_name": f"{long} ({name})"})
     ds.attrs.update({
-        "protocol": protocol, "kind": "score", "observable": name, "grade": observed,
-        **{f"p_{g}": counts[g] / BOOTSTRAP_DRAWS for g in GRADES},
+        "protocol": protocol, "kind": "score", "observable": name, **verdict.attrs(),
         "max_abs_E_over_uval": float(finite.max()) if len(finite) else float("inf"),
-        "u_num_share": float(np.median((u_num / u_val) ** 2)) if len(u_val) else float("nan"),
         "n_points": len(D), "n_unconverged": int(np.sum(~np.isfinite(z))),
         "area_metric": area_metric(z), "grade_rule": GRADE_RULE, "rule_version": RULE_VERSION,
-        "bootstrap_draws": BOOTSTRAP_DRAWS, "bootstrap_seed": seed,
-        "bootstrap": "resampling of points with replacement",
+        "probability_method": "non-central chi2 of the covariance (parametric, correlated)",
         "solver": str(simulated.attrs.get("solver", "")),
         "variant": str(simulated.attrs.get("variant", "")),
     })
@@ -176,10 +400,16 @@ def score_row(entry_solver: str, variant: dict, campaign: int | None, score: xr.
     """The JSON object of one grade (the CLI contract)."""
     a = score.attrs
     return {"solver": entry_solver, "variant": variant, "campaign": campaign,
-            "grade": a["grade"], "probabilities": {g: float(a[f"p_{g}"]) for g in GRADES},
+            "grade": a["grade"],
+            "probabilities": {g: float(a.get(f"p_{g}", 0.0)) for g in GRADES},
             "max_abs_E_over_uval": float(a["max_abs_E_over_uval"]),
             "area_metric": float(a["area_metric"]), "n_points": int(a["n_points"]),
-            "score_dataset": score_id}
+            "score_dataset": score_id,
+            "consistent_grade": str(a.get("consistent_grade", a["grade"])),
+            "refine_reason": str(a.get("refine_reason", "none")),
+            "u_num_share": share if np.isfinite(share := float(a.get("u_num_share", np.nan)))
+            else None,
+            "grade_rule_version": str(a.get("rule_version", RULE_VERSION))}
 
 
 def score_protocol(store: Store, protocol: str, campaign: int | None = None,

@@ -4,7 +4,8 @@ Inputs travel one way: measured dataset -> protocol sweep (SI cases) -> solver -
 dataset -> store. A simulated dataset whose inputs (sweep, solver, variant, versions) are
 unchanged is reused, not recomputed. The numerical uncertainty ``<observable>_unum`` is a
 Richardson estimate from a second run at half the resolution, |S_n − S_n/2| / (2^p − 1), with
-the solver's stated order p.
+the solver's stated order p. A solver without a resolution key gets no ``_unum`` variable at
+all: its u_num is unknown (the grade says so, :mod:`physval_data.scoring`), never zero.
 """
 
 from __future__ import annotations
@@ -31,18 +32,23 @@ def input_digest(inputs, solver: Solver, variant: dict[str, Any]) -> str:
     digest.update(inputs.to_csv(index=False, float_format="%.17g").encode())
     digest.update(json.dumps({"solver": solver.name, "variant": variant,
                               "solver_version": getattr(solver, "version", "1"),
-                              "physval": physval_data.__version__},
+                              "physval": physval_data.__version__, "unum": UNUM_RULE},
                              sort_keys=True, default=str).encode())
     return digest.hexdigest()
 
 
+UNUM_RULE = "richardson v2: no resolution key -> no _unum (unknown)"
+"""Part of every simulated dataset's digest (a stored zero u_num of old is not reused)."""
+
+
 def numerical_uncertainty(solver: Solver, protocol: str, inputs, variant: dict[str, Any],
                           fine: xr.Dataset) -> dict[str, np.ndarray]:
-    """Richardson estimate of the discretisation error of each observable (see module doc)."""
+    """Richardson estimate of the discretisation error of each observable (see module doc);
+    empty when the solver has no resolution key (u_num unknown)."""
     key = getattr(solver, "resolution", None)
     observables = PROTOCOL_MODULES[protocol].OBSERVABLES
     if key is None:
-        return {name: np.zeros(fine.sizes["point"]) for name in observables}
+        return {}
     coarse_variant = dict(variant, **{key: max(2, int(variant[key]) // 2)})
     coarse = solver.run(protocol, inputs, **coarse_variant)
     factor = 2.0 ** float(getattr(solver, "order", 1.0)) - 1.0

@@ -1,30 +1,65 @@
-"""Grades: the rule, the reference passing, a 12x or 2x rigidity error failing, reruns identical."""
+"""Grades: the rule, the reference passing, a 12x or 2x rigidity error failing, refine, reruns
+identical."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import stats
 
 from physval_data.cli import main
 from physval_data.ingest import ingest_campaign
 from physval_data.protocols import cantilever
 from physval_data.reference.elastica import master_curve
 from physval_data.registry import registry
-from physval_data.scoring import grade, grade_from_z, score_protocol
-from physval_data.simulate import simulate_campaigns
+from physval_data.scoring import (
+    UNKNOWN_UNUM,
+    covariance_chi2,
+    grade,
+    judge,
+    score_protocol,
+    verdict_from_chi2,
+)
+from physval_data.simulate import numerical_uncertainty, simulate_campaigns
 from physval_data.store import Store
 
 CAMPAIGN = "experiments/cantilever/synthetic-pet-acetate-vps"
 
 
-def test_grade_rule_on_gaussian_errors():
+def test_chi2_is_the_woodbury_form_of_the_full_covariance():
     rng = np.random.default_rng(0)
-    outcomes = [grade_from_z(rng.standard_normal(40)) for _ in range(400)]
-    assert outcomes.count("pass") / 400 > 0.85  # a correct model with correct sds passes
-    assert grade_from_z(np.full(40, 1.5)) == "OK"
-    assert grade_from_z(np.full(40, 3.0)) == "fail"
-    assert grade_from_z(np.array([0.1] * 39 + [np.nan])) == "pass"
-    assert grade_from_z(np.array([0.1] * 10 + [np.nan] * 5)) == "fail"
+    n = 9
+    group = np.array(list("aaabbbbcc"))
+    u_point = rng.uniform(0.5, 2.0, n)
+    shared = rng.normal(0.0, 1.5, n)
+    same = group[:, None] == group[None, :]
+    C = np.diag(u_point**2) + np.where(same, np.outer(shared, shared), 0.0)
+    E = rng.normal(size=(5, n))
+    full = np.einsum("mi,ij,mj->m", E, np.linalg.inv(C), E)
+    assert covariance_chi2(E, u_point, shared, group) == pytest.approx(full, rel=1e-10)
+
+
+def test_verdicts_from_chi2_and_the_refine_rule():
+    q = stats.chi2.ppf(0.95, 40)
+    assert list(verdict_from_chi2(np.array([q * 0.99, q * 1.01, 4 * q * 1.01]), 40)) == [
+        "pass", "OK", "fail"]
+    E = np.full(40, 0.1)
+    ones, zeros = np.ones(40), np.zeros(40)
+    group = np.array(["s"] * 40)
+    converged = np.ones(40, bool)
+    assert judge(E, ones, zeros, group, zeros, ones, converged).grade == "pass"
+    big = judge(E, ones, zeros, group, np.full(40, 0.8), ones, converged)
+    assert (big.grade, big.consistent_grade) == ("refine", "pass")
+    assert big.probabilities["refine"] == 1.0
+    unknown = judge(E, ones, zeros, group, None, ones, converged)
+    assert unknown.grade == "refine" and unknown.refine_reason == UNKNOWN_UNUM
+    nan_unum = judge(E, ones, zeros, group, np.full(40, np.nan), ones, converged)
+    assert nan_unum.grade == "refine"
+    some_lost = converged.copy()
+    some_lost[:2] = False
+    assert judge(E, ones, zeros, group, zeros, ones, some_lost).grade == "pass"
+    some_lost[:10] = False
+    assert judge(E, ones, zeros, group, zeros, ones, some_lost).grade == "fail"
 
 
 @pytest.fixture(scope="module")
@@ -34,33 +69,57 @@ def measured(tmp_path_factory):
     return store, store.get(put.id)
 
 
-def _simulated_from_curve(measured, gamma_factor: float):
+def _simulated_from_curve(measured, gamma_factor: float, unum: float | None = 0.0):
+    """The exact master curve as a solver; its u_num is declared (0: converged to 1e-9)."""
     inputs = cantilever.sweep_inputs(measured)
     curve = master_curve(inputs["gamma"].to_numpy() * gamma_factor)
     L = inputs["length"].to_numpy()
-    return cantilever.simulated_dataset(inputs, curve.H_over_L * L, curve.W_over_L * L,
-                                        np.ones(len(L), bool), "reference", {})
+    ds = cantilever.simulated_dataset(inputs, curve.H_over_L * L, curve.W_over_L * L,
+                                      np.ones(len(L), bool), "reference", {})
+    if unum is not None:
+        for name in cantilever.OBSERVABLES:
+            ds[f"{name}_unum"] = ("point", np.full(len(L), unum))
+    return ds
 
 
 def test_reference_passes_and_a_factor_12_fails(measured):
     _, ds = measured
     good = grade(ds, _simulated_from_curve(ds, 1.0))
-    assert good.attrs["grade"] == "pass"
+    # this bundled campaign (seed 2021) is a 4 % tail draw of the exact model:
+    # chi2 = 56.9 against q = 55.8 for 40 points, so "OK" with p(pass) about one half
+    assert good.attrs["grade"] in ("pass", "OK")
+    assert stats.chi2.sf(good.attrs["chi2"], good.attrs["chi2_dof"]) > 0.01
+    assert good.attrs["p_pass"] > 0.3
     assert good.attrs["p_fail"] < 0.05
     bad = grade(ds, _simulated_from_curve(ds, 12.0))  # Arcsim's 12x too soft hinge
     assert bad.attrs["grade"] == "fail"
-    assert bad.attrs["p_fail"] == 1.0
+    assert bad.attrs["p_fail"] == pytest.approx(1.0)
+
+
+def test_a_dataset_without_unum_is_graded_unknown_not_zero(measured):
+    _, ds = measured
+    score = grade(ds, _simulated_from_curve(ds, 1.0, unum=None))
+    assert score.attrs["grade"] == "refine"
+    assert score.attrs["refine_reason"] == UNKNOWN_UNUM
+    declared = grade(ds, _simulated_from_curve(ds, 1.0))
+    assert score.attrs["consistent_grade"] == declared.attrs["grade"]
+    assert np.isnan(score["u_num"]).all()
 
 
 def test_doubled_rigidity_fails(measured):
     _, ds = measured
     solver = registry().get("kirchhoff-rod")
     inputs = cantilever.sweep_inputs(ds)
-    honest = solver.run("cantilever", inputs)
     stiffer = inputs.assign(bending_rigidity=2 * inputs["bending_rigidity"],
                             gamma=inputs["gamma"] / 2)
-    doubled = solver.run("cantilever", stiffer)
-    assert grade(ds, honest).attrs["grade"] == "pass"
+    variant = solver.resolve_variant({})
+    honest, doubled = (solver.run("cantilever", cases, **variant) for cases in (inputs, stiffer))
+    for run, cases in ((honest, inputs), (doubled, stiffer)):
+        for name, unum in numerical_uncertainty(solver, "cantilever", cases, variant,
+                                                run).items():
+            run[f"{name}_unum"] = ("point", unum)
+    assert grade(ds, honest).attrs["grade"] in ("pass", "OK")
+    assert grade(ds, honest).attrs["u_num_share"] < 0.5
     assert grade(ds, doubled).attrs["grade"] == "fail"
 
 

@@ -193,12 +193,14 @@ SCORED_OBSERVABLE = "transition_length"
 
 THRESHOLD_RULE = (
     "per sample, bracket [L_lo, L_hi] = [longest length observed 2D, shortest observed 3D];"
-    " predicted transition L_c with band s = sqrt(sd_material^2 + u_num^2): pass when"
-    " L_lo <= L_c <= L_hi, OK when [L_c - 2s, L_c + 2s] overlaps the bracket, fail otherwise;"
-    " the campaign takes its worst sample; probabilities from 400 draws of L_c ~ N(L_c, s)"
-    " and the bracket ends ~ N(L, sd_L)."
+    " predicted transition L_c with sd s = sqrt(sd_material^2 + u_num^2 + sd_L^2) (sd_L: the"
+    " bracket ends' length reading); miss d = distance of L_c from the bracket (0 inside);"
+    " chi2 = sum over samples of (d/s)^2 (samples independent), k = samples;"
+    " pass: chi2 <= chi2_0.95(k); OK: chi2 <= 4 chi2_0.95(k); fail otherwise or if a sample"
+    " has no prediction; refine when median u_num^2/s^2 > 0.5 or u_num unknown;"
+    " p(grade) as the curve rule (posterior of the bias size, no redraw of the band)."
 )
-THRESHOLD_RULE_VERSION = "threshold-bracket v1"
+THRESHOLD_RULE_VERSION = "threshold-chi2 v2"
 
 
 def brackets(sample_id: np.ndarray, length: np.ndarray, is_3d: np.ndarray
@@ -220,18 +222,8 @@ def brackets(sample_id: np.ndarray, length: np.ndarray, is_3d: np.ndarray
     return out
 
 
-def _grade_one(lc: float, band: float, lo: float, hi: float) -> str:
-    if np.isnan(lc):
-        return "fail"
-    if lo <= lc <= hi:
-        return "pass"
-    distance = lo - lc if lc < lo else lc - hi
-    with np.errstate(over="ignore", invalid="ignore"):
-        return "OK" if distance <= 2.0 * band else "fail"
-
-
 def threshold_grade(measured: xr.Dataset, simulated: xr.Dataset, observed_3d: np.ndarray,
-                    *, seed: int = 0, draws: int = 400) -> xr.Dataset:
+                    *, seed: int = 0) -> xr.Dataset:
     """Grade a predicted transition against the measured 2D/3D bracket (rule in THRESHOLD_RULE).
 
     Parameters
@@ -246,10 +238,21 @@ def threshold_grade(measured: xr.Dataset, simulated: xr.Dataset, observed_3d: np
     -------
     xarray.Dataset
         Per sample: ``L_lo``, ``L_hi``, ``L_c``, ``band``, ``miss`` (distance of L_c from the
-        bracket over the band); attributes ``grade``, ``p_pass``, ``p_OK``, ``p_fail`` and the
-        keys the CLI's score rows read.
+        bracket over the band) and ``sample_grade`` (the same rule on that sample alone);
+        attributes ``grade``, ``p_pass``, ``p_OK``, ``p_fail``, ``p_refine``, ``chi2``,
+        ``refine_reason`` and the keys the CLI's score rows read.
+
+    Notes
+    -----
+    The band s enters once, in the test statistic; the probabilities come from the
+    non-central χ² of :func:`physval_data.scoring.verdict_probabilities`, not from redrawing
+    L_c within the band that also defines OK. Because the truth may lie anywhere inside the
+    bracket, d ≤ |L_c − L_true| and a correct model passes at least 95 % of the time.
     """
+    from dataclasses import replace
+
     from physval_data.errors import PhysvalError
+    from physval_data.scoring import GRADES, judge, verdict_from_chi2
 
     if simulated.sizes["point"] != measured.sizes["point"]:
         raise PhysvalError("simulated and measured datasets are not on the same points")
@@ -264,53 +267,49 @@ def threshold_grade(measured: xr.Dataset, simulated: xr.Dataset, observed_3d: np
                  if "length_sd" in measured else np.zeros(keep.sum()))
     obs = np.asarray(observed_3d)[keep]
     lc_all = simulated["transition_length"].to_numpy().astype(float)[keep]
-    band_all = np.hypot(np.nan_to_num(simulated["transition_length_sd"].to_numpy()[keep]),
-                        np.nan_to_num(simulated["transition_length_unum"].to_numpy()[keep]))
+    sd_mat = np.nan_to_num(simulated["transition_length_sd"].to_numpy().astype(float)[keep])
     table = brackets(sid, length, obs)
     names = list(table)
     lo = np.array([table[s][0] for s in names])
     hi = np.array([table[s][1] for s in names])
     first = np.array([np.flatnonzero(sid == s)[0] for s in names])
-    lc, band = lc_all[first], band_all[first]
+    lc = lc_all[first]
     sd_l = np.array([float(np.max(length_sd[sid == s], initial=0.0)) for s in names])
-    grades = [_grade_one(a, b, c, d) for a, b, c, d in zip(lc, band, lo, hi, strict=True)]
-    order = {"pass": 0, "OK": 1, "fail": 2}
-    worst = max(grades, key=order.__getitem__)
-    rng = np.random.default_rng(seed)
-    counts = {"pass": 0, "OK": 0, "fail": 0}
-    finite_band = np.where(np.isfinite(band), band, 0.0)
-    for _ in range(draws):
-        with np.errstate(over="ignore", invalid="ignore"):
-            lc_d = np.where(np.isfinite(lc),
-                            lc + finite_band * rng.standard_normal(len(names)), lc)
-        lo_d = np.where(lo > 0, lo + sd_l * rng.standard_normal(len(names)), lo)
-        hi_d = np.where(np.isfinite(hi), hi + sd_l * rng.standard_normal(len(names)), hi)
-        draw = [_grade_one(a, b, c, d) for a, b, c, d in zip(lc_d, band, lo_d, hi_d,
-                                                               strict=True)]
-        counts[max(draw, key=order.__getitem__)] += 1
-    with np.errstate(divide="ignore", invalid="ignore"):
+    unum = (simulated["transition_length_unum"].to_numpy().astype(float)[keep][first]
+            if "transition_length_unum" in simulated else None)
+    unum_used = np.zeros(len(names)) if unum is None else np.nan_to_num(unum, nan=0.0)
+    band = np.sqrt(sd_mat[first] ** 2 + unum_used**2 + sd_l**2)
+    with np.errstate(invalid="ignore"):
         distance = np.where(lc < lo, lo - lc, np.where(lc > hi, lc - hi, 0.0))
         miss = np.where(np.isnan(lc), np.inf,
                         np.where(distance == 0.0, 0.0, distance / band))
+    verdict = judge(np.where(np.isnan(lc), np.nan, distance), band, np.zeros(len(names)),
+                    np.array(names), unum, band, np.isfinite(lc))
+    if np.isnan(lc).any():
+        verdict = replace(verdict, grade="fail" if verdict.grade != "refine" else "refine",
+                          consistent_grade="fail", chi2=float("inf"))
+        if verdict.grade == "fail":
+            verdict = replace(verdict, probabilities={**dict.fromkeys(GRADES, 0.0),
+                                                      "fail": 1.0})
+    grades = [str(g) for g in verdict_from_chi2(miss**2, 1)]
     ds = xr.Dataset(coords={"sample": names})
     for key, value, long in (("L_lo", lo, "longest length observed planar"),
                              ("L_hi", hi, "shortest length observed 3D"),
                              ("L_c", lc, "predicted transition length"),
-                             ("band", band, "sd of the predicted transition")):
+                             ("band", band, "sd s of the predicted transition's miss")):
         ds[key] = ("sample", value, {"units": "m", "long_name": long})
     ds["miss"] = ("sample", miss, {"units": "1", "long_name": "distance to bracket / band"})
     ds["sample_grade"] = ("sample", np.array(grades))
     finite = miss[np.isfinite(miss)]
     ds.attrs.update({
         "protocol": str(measured.attrs.get("protocol", NAME)), "kind": "score",
-        "observable": SCORED_OBSERVABLE, "grade": worst,
-        **{f"p_{g}": counts[g] / draws for g in counts},
+        "observable": SCORED_OBSERVABLE, **verdict.attrs(),
         "max_abs_E_over_uval": float(np.max(miss)) if len(miss) else float("inf"),
         "n_points": int(keep.sum()), "n_unconverged": int(np.sum(np.isnan(lc_all))),
         "area_metric": float(np.max(distance / np.where(np.isfinite(lc), lc, 1.0)))
         if finite.size == len(miss) else float("inf"),
         "grade_rule": THRESHOLD_RULE, "rule_version": THRESHOLD_RULE_VERSION,
-        "bootstrap_draws": draws, "bootstrap_seed": seed,
+        "probability_method": "non-central chi2 (parametric), no redraw of the band",
         "inconsistent_brackets": ",".join(s for s in names if not table[s][2]) or "none",
         "solver": str(simulated.attrs.get("solver", "")),
         "variant": str(simulated.attrs.get("variant", "")),

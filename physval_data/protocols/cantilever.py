@@ -213,3 +213,30 @@ def model_sensitivity(measured: xr.Dataset, name: str = SCORED_OBSERVABLE) -> np
     plus = getattr(master_curve(gamma + step), name)
     minus = getattr(master_curve(gamma - step), name)
     return (plus - minus) / (2 * step)
+
+
+def input_uncertainty_parts(measured: xr.Dataset, name: str = SCORED_OBSERVABLE
+                            ) -> tuple[np.ndarray, np.ndarray]:
+    """u_input of an observable split into its per-point and its per-sample part.
+
+    Γ ∝ L³ × (material), so its relative sd splits into the length reading, 3 σ_L / L, which
+    is each point's own, and the material part (density, modulus, thickness, ...), which every
+    point of a sample shares: ``gamma_sd² = (3 Γ σ_L/L)² + (Γ r_s)²`` (first order). Both go
+    through the reference slope ∂(observable)/∂Γ. (H/W has no direct length term: L cancels.)
+
+    Returns
+    -------
+    per_point : array
+        |slope| × 3 Γ σ_L / L. [-]
+    shared : array
+        slope × Γ r_s, signed (a sample's points move together). [-]
+    """
+    slope = model_sensitivity(measured, name)
+    gamma = measured["gamma"].to_numpy().astype(float)
+    gamma_sd = measured["gamma_sd"].to_numpy().astype(float)
+    length = measured["length"].to_numpy().astype(float)
+    length_sd = (measured["length_sd"].to_numpy().astype(float) if "length_sd" in measured
+                 else np.zeros_like(length))
+    from_length = 3.0 * gamma * length_sd / length
+    material = np.sqrt(np.maximum(gamma_sd**2 - from_length**2, 0.0))
+    return np.abs(slope) * from_length, slope * material

@@ -157,10 +157,10 @@ def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.D
     :func:`physval_data.protocols.bend_twist.threshold_grade` on the tilt-0 readings. Tilted
     readings (the seed's section 5) are compared point by point, E = S - D on |lateral| / L with
     u_val = sqrt(u_D^2 + u_num^2) (no input uncertainty: see the limitations), graded by the
-    binomial rule of :mod:`physval_data.scoring` into the attribute ``tilt_grade``; when the
+    χ² rule of :mod:`physval_data.scoring` into the attribute ``tilt_grade``; when the
     campaign has no tilt-0 bracket, that is the grade.
     """
-    from physval_data.scoring import grade_from_z
+    from physval_data.scoring import GRADE_RULE, judge
 
     shape = observed_shape(measured)
     tilted = shape < 0
@@ -171,22 +171,23 @@ def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.D
         D = np.abs(measured["lateral_displacement_over_L"].to_numpy()[tilted])
         S = np.abs(simulated["lateral_displacement_over_L"].to_numpy()[tilted])
         u_d = measured["lateral_displacement_over_L_sd"].to_numpy()[tilted]
-        u_n = np.nan_to_num(simulated["lateral_displacement_over_L_unum"].to_numpy()[tilted])
-        z = (S - D) / np.sqrt(u_d**2 + u_n**2)
-        tilt_grade = grade_from_z(z)
+        unum_name = "lateral_displacement_over_L_unum"
+        u_n = simulated[unum_name].to_numpy()[tilted] if unum_name in simulated else None
+        u_used = np.zeros_like(u_d) if u_n is None else np.nan_to_num(u_n, nan=0.0)
+        u_val = np.sqrt(u_d**2 + u_used**2)
+        z = (S - D) / u_val
+        tilt = judge(S - D, u_val, np.zeros_like(u_d),
+                     measured["sample_id"].to_numpy()[tilted], u_n, u_val, np.isfinite(S))
         if out is None:
             out = xr.Dataset()
-            out.attrs.update({"protocol": NAME, "kind": "score", "grade": tilt_grade,
-                              "p_pass": float(tilt_grade == "pass"),
-                              "p_OK": float(tilt_grade == "OK"),
-                              "p_fail": float(tilt_grade == "fail"),
-                              "max_abs_E_over_uval": float(np.max(np.abs(z))),
+            out.attrs.update({"protocol": NAME, "kind": "score", **tilt.attrs(),
+                              "max_abs_E_over_uval": float(np.nanmax(np.abs(z))),
                               "area_metric": float("nan"), "n_points": int(tilted.sum()),
-                              "grade_rule": "binomial-95 on tilted readings",
+                              "grade_rule": "tilted readings: " + GRADE_RULE,
                               "solver": str(simulated.attrs.get("solver", "")),
                               "variant": str(simulated.attrs.get("variant", ""))})
         out["tilt_point"] = ("tilt_point", np.flatnonzero(tilted))
         out["tilt_E"] = ("tilt_point", S - D, {"long_name": "S - D of |lateral| / L"})
         out["tilt_z"] = ("tilt_point", z)
-        out.attrs["tilt_grade"] = tilt_grade
+        out.attrs["tilt_grade"] = tilt.grade
     return out

@@ -159,7 +159,7 @@ def _add_samples(ds: xr.Dataset, campaign: Campaign) -> None:
 # --- simulation interface and grades ------------------------------------------------------------
 
 SCORED_OBSERVABLE = "Q_over_P"
-GRADE_RULE_VERSION = "stick-slip v2"
+GRADE_RULE_VERSION = "stick-slip v3"
 """Version of :func:`grade_stick_slip`'s rule (part of a stored grade's digest)."""
 """The observable the z-part of the grade is computed on."""
 
@@ -402,10 +402,22 @@ def _interp_tables(measured: xr.Dataset, tables, derivative: bool) -> np.ndarray
     return out
 
 
-def input_uncertainty(measured: xr.Dataset) -> np.ndarray:
-    """u_input of Q/P per point: the Δy reading sd and the material sd (through Γ) propagated
-    with the slopes of the stuck reference (the clamp angle and μ have no sd here: μ enters
-    the grade through the onset, see :func:`grade_stick_slip`)."""
+def input_uncertainty_parts(measured: xr.Dataset, name: str = "Q_over_P"
+                            ) -> tuple[np.ndarray, np.ndarray]:
+    """u_input of Q/P split into its per-point and its per-sample (shared) part.
+
+    The Δy reading sd is each point's own; the material sd (through Γ) is one draw per sample
+    that moves all its points together, so its part is signed (the slope's sign). Both are
+    propagated with the slopes of the stuck reference (the clamp angle and μ have no sd here:
+    μ enters the grade through the onset, see :func:`grade_stick_slip`).
+
+    Returns
+    -------
+    per_point : array
+        |∂(Q/P)/∂(Δy/L)| × sd of Δy/L. [-]
+    shared : array
+        ∂(Q/P)/∂Γ × sd of Γ from the sample's material, signed. [-]
+    """
     slope_dy = model_sensitivity(measured)
     rel = gamma_sd(measured)
     plus = _interp_tables(measured, _stuck_tables(measured, 1.02), derivative=False)
@@ -415,7 +427,12 @@ def input_uncertainty(measured: xr.Dataset) -> np.ndarray:
     ids = measured["sample_id"].to_numpy().astype(str)
     sd_gamma = np.array([rel[i] for i in ids]) * gamma
     sd_dy = measured["clamp_displacement_over_L_sd"].to_numpy().astype(float)
-    return np.sqrt((slope_dy * sd_dy) ** 2 + (slope_gamma * sd_gamma) ** 2)
+    return np.abs(slope_dy * sd_dy), slope_gamma * sd_gamma
+
+
+def input_uncertainty(measured: xr.Dataset) -> np.ndarray:
+    """u_input of Q/P per point: both parts of :func:`input_uncertainty_parts` in quadrature."""
+    return np.hypot(*input_uncertainty_parts(measured))
 
 
 def model_sensitivity(measured: xr.Dataset, name: str = SCORED_OBSERVABLE) -> np.ndarray:
@@ -457,21 +474,24 @@ def grade_stick_slip(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int =
     Rule: the variant **fails** if at any point before the reference's first onset of
     sliding the simulated tip has moved by more than ``drift_tolerance`` L (creep or early
     sliding), or if at any point where the reference has slid it has not (no sliding).
-    Otherwise the binomial rule of :mod:`physval_data.scoring` on z = (S − D) / u_val of the
-    scored Q/P points gives pass / OK / fail. Q/P is scored where the measured P exceeds
+    Otherwise the χ² rule of :mod:`physval_data.scoring` on E = S − D of the scored Q/P
+    points (per-point reading and Δy parts, per-sample material part shared) gives pass / OK
+    / fail, or refine when u_num dominates or is unknown (a failed criterion stays a fail: the
+    drift tolerance is not a band of u_num). Q/P is scored where the measured P exceeds
     ``MIN_NORMAL_SD`` sds and the reference has a quasi-static state (not ``slipped``).
-    The bootstrap (400 draws, fixed seed) resamples the scored points with replacement, as
-    :mod:`physval_data.scoring` does, and redraws μ within its sd (moving the reference onset
-    along the tabulated stuck curve, so the stick/slide expectations move with it).
+    Probabilities: μ is redrawn within its sd (400 draws, fixed seed; the reference onset moves
+    along the tabulated stuck curve, so the stick/slide expectations move with it), giving the
+    probability f that a criterion fails; the Q/P part has the χ² probabilities of
+    :func:`physval_data.scoring.verdict_probabilities`, and p(pass) = (1 − f) p_χ²(pass), etc.
     """
     from physval_data.reference.stuck_elastica import onset_from_curve
     from physval_data.scoring import (
-        BOOTSTRAP_DRAWS,
         GRADE_RULE,
         GRADES,
         RULE_VERSION,
         area_metric,
-        grade_from_z,
+        judge,
+        numerical_uncertainty_of,
     )
 
     if simulated.sizes["point"] != measured.sizes["point"]:
@@ -485,11 +505,11 @@ def grade_stick_slip(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int =
     dy = measured["clamp_displacement_over_L"].to_numpy().astype(float)
     D = measured[SCORED_OBSERVABLE].to_numpy().astype(float)
     u_D = measured[f"{SCORED_OBSERVABLE}_sd"].to_numpy().astype(float)
-    u_input = input_uncertainty(measured)
+    u_point_input, u_shared = input_uncertainty_parts(measured)
+    u_input = np.hypot(u_point_input, u_shared)
     S = simulated[SCORED_OBSERVABLE].to_numpy().astype(float)
-    unum_name = f"{SCORED_OBSERVABLE}_unum"
-    u_num = (np.nan_to_num(simulated[unum_name].to_numpy().astype(float)) if unum_name in simulated
-             else np.zeros(len(S)))
+    u_num_stated = numerical_uncertainty_of(simulated, SCORED_OBSERVABLE)
+    u_num = np.zeros(len(S)) if u_num_stated is None else np.nan_to_num(u_num_stated, nan=0.0)
     u_val = np.sqrt(u_D**2 + u_input**2 + u_num**2)
     slip = np.abs(simulated["tip_slip_over_L"].to_numpy().astype(float))
     converged = simulated["converged"].to_numpy().astype(bool)
@@ -512,7 +532,7 @@ def grade_stick_slip(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int =
             after[here] = reached
         return before, after, onsets
 
-    def criteria(before, after, z) -> tuple[str, list[str]]:
+    def criteria(before, after) -> list[str]:
         failed = []
         stuck_bad = before & ~(converged & (slip <= drift_tolerance))
         slide_bad = after & converged & (slip <= drift_tolerance)
@@ -522,21 +542,29 @@ def grade_stick_slip(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int =
         if slide_bad.any():
             failed.append(f"tip did not slide where the reference slides"
                           f" ({int(slide_bad.sum())} points)")
-        observed = grade_from_z(z) if len(z) else "pass"
-        return ("fail" if failed else observed), failed
+        return failed
 
     before, after, onsets = expectations(mu)
     z_all = np.where(converged, (S - D) / u_val, np.nan)
     scored = resolved
-    observed, failed = criteria(before, after, z_all[scored])
+    failed = criteria(before, after)
+    E_all = np.where(converged, S - D, np.nan)
+    if scored.any():
+        verdict = judge(E_all[scored], np.sqrt(u_D**2 + u_point_input**2 + u_num**2)[scored],
+                        u_shared[scored], ids[scored],
+                        None if u_num_stated is None else u_num_stated[scored],
+                        u_val[scored], converged[scored])
+    else:
+        verdict = judge(np.zeros(1), np.ones(1), np.zeros(1), ids[:1],
+                        None if u_num_stated is None else np.zeros(1), np.ones(1),
+                        np.ones(1, bool))
+    observed = "fail" if failed else verdict.grade
     rng = np.random.default_rng(seed)
-    counts = dict.fromkeys(GRADES, 0)
-    z_scored = z_all[scored]
-    for _ in range(BOOTSTRAP_DRAWS):
-        mu_draw = mu + mu_sd * rng.standard_normal()
-        b, a, _ = expectations(mu_draw)
-        resample = z_scored[rng.integers(0, len(z_scored), len(z_scored))]
-        counts[criteria(b, a, resample)[0]] += 1
+    draws = 400
+    f = np.mean([bool(criteria(*expectations(mu + mu_sd * rng.standard_normal())[:2]))
+                 for _ in range(draws)]) if mu_sd > 0 else float(bool(failed))
+    probabilities = {g: (1.0 - f) * verdict.probabilities[g] for g in GRADES}
+    probabilities["fail"] += f
     E = S - D
     z = np.where(scored, z_all, np.nan)
     ds = xr.Dataset(coords={"point": measured["point"].to_numpy()})
@@ -545,7 +573,8 @@ def grade_stick_slip(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int =
     for key, value, long in (("D", D, "measured"), ("S", S, "simulated"),
                              ("E", E, "comparison error S - D"), ("u_D", u_D, "data sd"),
                              ("u_input", u_input, "input sd through the model"),
-                             ("u_num", u_num, "numerical uncertainty"),
+                             ("u_num", u_num if u_num_stated is not None
+                              else np.full(len(S), np.nan), "numerical uncertainty (NaN: unknown)"),
                              ("u_val", u_val, "validation uncertainty"),
                              ("z", z, "E / u_val (NaN: not scored)")):
         ds[key] = ("point", value, {"units": "1", "long_name": f"{long} (Q_over_P)"})
@@ -559,8 +588,8 @@ def grade_stick_slip(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int =
     finite = np.abs(z[np.isfinite(z)])
     stuck_slip = slip[before & np.isfinite(slip)]
     ds.attrs.update({
-        "protocol": NAME, "kind": "score", "observable": SCORED_OBSERVABLE, "grade": observed,
-        **{f"p_{g}": counts[g] / BOOTSTRAP_DRAWS for g in GRADES},
+        "protocol": NAME, "kind": "score", "observable": SCORED_OBSERVABLE, **verdict.attrs(),
+        "grade": observed, **{f"p_{g}": float(probabilities[g]) for g in GRADES},
         "failed_criteria": "; ".join(failed) or "none",
         "max_tip_slip_where_stuck": float(stuck_slip.max()) if len(stuck_slip) else 0.0,
         "reference_onset": "; ".join(f"{k}: {v:.4g}" for k, v in onsets.items()),
@@ -571,8 +600,8 @@ def grade_stick_slip(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int =
         "grade_rule": ("stick-slip: fail if the tip moves > drift_tolerance L before the"
                        " reference onset or has not moved where the reference slid; else "
                        + GRADE_RULE),
-        "rule_version": "stick-slip " + RULE_VERSION, "bootstrap_draws": BOOTSTRAP_DRAWS,
-        "bootstrap_seed": seed, "solver": str(simulated.attrs.get("solver", "")),
+        "rule_version": "stick-slip " + RULE_VERSION, "friction_draws": draws,
+        "friction_seed": seed, "solver": str(simulated.attrs.get("solver", "")),
         "variant": str(simulated.attrs.get("variant", "")),
     })
     return ds
