@@ -32,7 +32,10 @@ REPORT = {
                   " gravity: H [m], the vertical drop of the free end below the clamp, and W [m],"
                   " its horizontal reach from the clamp edge (or the dimensionless H_over_L and"
                   " W_over_L). Copy 'campaign' and 'point'. Add converged = 0 where your code"
-                  " did not converge.",
+                  " did not converge. Give your code's numerical uncertainty as H_unum [m] and"
+                  " W_unum [m] (or H_over_L_unum, W_over_L_unum), e.g. from a run at half the"
+                  " resolution, 0 if converged far below the readings; without them the grade"
+                  " is 'refine' (u_num unknown), never a pass on an assumed zero.",
 }
 
 
@@ -68,9 +71,25 @@ def export_inputs(store: Store, protocol: str, folder: Path) -> list[Path]:
     paths[2].write_text(f"physval sweep for {protocol}: {len(table)} cases.\n\n"
                         f"{REPORT.get(protocol, '')}\n\nThen: physval score {protocol}"
                         " --results results.csv --name YOUR_CODE [--variant KEY=VALUE]\n")
-    template = table[["campaign", "point"]].assign(**{"H [m]": "", "W [m]": ""})
+    template = table[["campaign", "point"]].assign(**{"H [m]": "", "W [m]": "",
+                                                       "H_unum [m]": "", "W_unum [m]": ""})
     template.to_csv(paths[3], index=False)
     return paths
+
+
+def _stated_unum(rows, L: np.ndarray, H: np.ndarray, W: np.ndarray) -> dict[str, np.ndarray]:
+    """The outside code's own u_num of H/L, W/L and H/W (first order), or {} if not stated."""
+    if {"H_unum", "W_unum"} <= set(rows.columns):
+        u_h, u_w = rows["H_unum"].to_numpy(float), rows["W_unum"].to_numpy(float)
+    elif {"H_over_L_unum", "W_over_L_unum"} <= set(rows.columns):
+        u_h = rows["H_over_L_unum"].to_numpy(float) * L
+        u_w = rows["W_over_L_unum"].to_numpy(float) * L
+    else:
+        return {}
+    u_h, u_w = np.abs(u_h), np.abs(u_w)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.hypot(u_h, np.abs(H / W) * u_w) / np.abs(W)
+    return {"H_over_L": u_h / L, "W_over_L": u_w / L, "H_over_W": ratio}
 
 
 def score_outside(store: Store, protocol: str, results_path: Path, name: str,
@@ -123,6 +142,10 @@ def score_outside(store: Store, protocol: str, results_path: Path, name: str,
             H, W = rows["H_over_L"].to_numpy() * L, rows["W_over_L"].to_numpy() * L
         converged = rows["converged"].to_numpy(dtype=bool) & np.isfinite(H) & np.isfinite(W)
         simulated = module.simulated_dataset(inputs, H, W, converged, name, variant)
+        for observable, unum in _stated_unum(rows, L, H, W).items():
+            simulated[f"{observable}_unum"] = ("point", unum, {
+                "units": "1", "long_name": f"numerical uncertainty of {observable} (stated by"
+                                           " the outside code)"})
         simulated.attrs.update({"outside": 1, "results_sha256": digest,
                                 **{k: str(v) for k, v in (info or {}).items()}})
         simulated.attrs["measured_dataset"] = int(entry.id)

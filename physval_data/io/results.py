@@ -4,12 +4,17 @@ A results file answers the sweep written by ``physval protocol cantilever --expo
 one row per case with ``campaign`` and ``point`` (copied from the inputs) and either the
 dimensional ``H`` and ``W`` (any length unit) or the dimensionless ``H_over_L`` and
 ``W_over_L``; an optional ``converged`` column (1/0) flags cases the code could not solve.
+Optional ``H_unum`` and ``W_unum`` (length) or ``H_over_L_unum`` and ``W_over_L_unum`` give
+the code's own numerical uncertainty (0 for a code converged far below the readings); without
+them the grade says u_num is unknown (``refine``), never zero. Where a case is converged its
+answer must be finite: a NaN or infinite H or W is an error naming the row.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from physval_data.errors import CampaignError, Problem
@@ -25,6 +30,14 @@ RESULT_COLUMNS = {
         ColumnSpec("H_over_L", "dimensionless", "H/L", required=False, has_sd=False),
         ColumnSpec("W_over_L", "dimensionless", "W/L", required=False, has_sd=False),
         ColumnSpec("converged", "dimensionless", "1 if solved", required=False, has_sd=False),
+        ColumnSpec("H_unum", "length", "numerical uncertainty of H", required=False,
+                   has_sd=False),
+        ColumnSpec("W_unum", "length", "numerical uncertainty of W", required=False,
+                   has_sd=False),
+        ColumnSpec("H_over_L_unum", "dimensionless", "numerical uncertainty of H/L",
+                   required=False, has_sd=False),
+        ColumnSpec("W_over_L_unum", "dimensionless", "numerical uncertainty of W/L",
+                   required=False, has_sd=False),
     ),
 }
 
@@ -79,9 +92,29 @@ def read_results(path: str | Path, protocol: str) -> pd.DataFrame:
         data["converged"] = data["converged"].fillna(1.0) > 0.5
     else:
         data["converged"] = True
+    nonfinite = _nonfinite_answer(data, dimensional)
+    if nonfinite is not None:
+        raise CampaignError([Problem(label, *nonfinite)])
     duplicated = data.duplicated(["campaign", "point"])
     if duplicated.any():
         rows = ", ".join(str(i + 2) for i in data.index[duplicated][:10])
         raise CampaignError([Problem(label, None, "point",
                                      f"duplicated (campaign, point) on rows {rows}")])
     return data
+
+
+def _nonfinite_answer(data: pd.DataFrame, dimensional: bool) -> tuple[int, str, str] | None:
+    """(row, column, reason) of the first converged row whose answer is not finite, or None.
+
+    Rows are numbered as a spreadsheet shows them (header = row 1).
+    """
+    columns = ["H", "W"] if dimensional else ["H_over_L", "W_over_L"]
+    for column in columns:
+        values = pd.to_numeric(data[column], errors="coerce").to_numpy(dtype=float)
+        bad = np.flatnonzero(data["converged"].to_numpy(dtype=bool) & ~np.isfinite(values))
+        if bad.size:
+            first = int(data.index[bad[0]]) + 2
+            more = f" (and {bad.size - 1} more rows)" if bad.size > 1 else ""
+            return (first, column, f"{column} is {values[bad[0]]} on a converged case{more};"
+                    " give a finite value, or converged = 0 where the code did not converge")
+    return None
