@@ -23,9 +23,12 @@ the same data. Under a correct model χ² ~ χ²(k), and
 * **pass**: χ² ≤ q, q = the 95 % quantile of χ²(k) (consistent at u_val);
 * **OK**: χ² ≤ 4 q (consistent with every sd doubled, C → 4 C);
 * **fail**: neither;
-* **refine**: the median share u_num²/u_val² of the validation variance exceeds one half, or
-  u_num is unknown (no Richardson half-resolution run, or not finite at an answered point).
-  The solver's own numerical error decides; such a variant is never pass or OK.
+* **refine**: the solver's own numerical error decides, so refine before trusting it; such a
+  variant is never pass or OK. That is when u_num²/u_val² exceeds one half at some answered
+  point, or when the verdict rests on u_num (the χ² test without u_num gives a worse grade
+  than with it: the coarse solution would not stand on its own), or when u_num is unknown (no
+  Richardson half-resolution run, or NaN at an answered point). With the second condition a
+  coarser variant cannot gain a grade from its own wider band.
 
 A point where the solver did not converge is not in χ²; up to Binom95(n, 0.0455) of them (as
 many points as Gaussian noise puts beyond 2 u_val 19 times in 20) are tolerated, more fail.
@@ -38,7 +41,7 @@ b = √λ is not known, only the observed χ²: with a flat prior on b its poste
 for a fresh campaign (:func:`verdict_probabilities`); p(refine) = 1 for a refine grade.
 Point resampling, which ignored that points of a sample move together, is gone. (Plugging in
 λ̂ = max(χ² − k, 0) instead was overconfident: campaigns given 0.8 passed 73 % of the time.)
-``u_num_share`` is the median share u_num²/u_val².
+``u_num_share`` is the largest share u_num²/u_val² over the answered points.
 
 The area metric is the u-pooling area (Ferson & Oberkampf): the
 1-Wasserstein distance between the values Φ(z_i) and the uniform distribution.
@@ -73,7 +76,8 @@ GRADE_RULE = (
     " + u_num^2) + per-sample rank-one material part a_s a_s^T (shared by the sample's points;"
     " = the chi2 profiled over one material offset per sample within its prior);"
     " pass: chi2 <= q = chi2_0.95(k); OK: chi2 <= 4q (sds doubled); fail otherwise;"
-    " refine (never pass/OK) when median u_num^2/u_val^2 > 0.5 or u_num is unknown;"
+    " refine (never pass/OK) when u_num^2/u_val^2 > 0.5 at a point, when the verdict rests"
+    " on u_num (worse without it), or when u_num is unknown;"
     " more than Binom95(n, 0.0455) unconverged points fail; p(grade) for a fresh campaign:"
     " non-central chi2(k, b^2) averaged over the posterior of the bias size b (flat prior)."
 )
@@ -194,9 +198,11 @@ class Verdict:
         The χ² test's own pass / OK / fail (the grade a refine variant would get if its u_num
         were as stated and did not dominate).
     u_num_share : float
-        Median u_num²/u_val² (NaN when u_num is unknown). [-]
+        Largest share u_num²/u_val² over the answered points (NaN when u_num is unknown). [-]
     refine_reason : str
         Why the grade is refine ("" otherwise).
+    grade_without_unum : str
+        The χ² test's pass / OK / fail with u_num left out.
     """
 
     grade: str
@@ -206,6 +212,7 @@ class Verdict:
     consistent_grade: str
     u_num_share: float
     refine_reason: str
+    grade_without_unum: str = ""
 
     def attrs(self) -> dict[str, Any]:
         """The score-dataset attributes of this verdict."""
@@ -213,12 +220,13 @@ class Verdict:
                 "chi2": self.chi2, "chi2_dof": self.dof,
                 "chi2_q95": float(chi2_quantile(max(self.dof, 1))),
                 "consistent_grade": self.consistent_grade, "u_num_share": self.u_num_share,
+                "grade_without_unum": self.grade_without_unum,
                 "refine_reason": self.refine_reason or "none",
                 "u_num_known": int(self.refine_reason != UNKNOWN_UNUM)}
 
 
-def judge(E: np.ndarray, u_point: np.ndarray, shared: np.ndarray, group: np.ndarray,
-          u_num: np.ndarray | None, u_val: np.ndarray, converged: np.ndarray,
+def judge(E: np.ndarray, u_other: np.ndarray, shared: np.ndarray, group: np.ndarray,
+          u_num: np.ndarray | None, converged: np.ndarray,
           unknown_reason: str = UNKNOWN_UNUM) -> Verdict:
     """Apply the grade rule (module doc) to one variant's points.
 
@@ -226,15 +234,15 @@ def judge(E: np.ndarray, u_point: np.ndarray, shared: np.ndarray, group: np.ndar
     ----------
     E : array
         S − D per point (NaN where the solver did not converge). [observable]
-    u_point, shared : array
-        Per-point and per-sample (signed) sds of E, as :func:`covariance_chi2`. [observable]
+    u_other : array
+        Per-point sd of E other than u_num (reading, length). [observable]
+    shared : array
+        Signed per-sample (material) sd of E, as :func:`covariance_chi2`. [observable]
     group : array
         Sample of each point.
     u_num : array or None
-        Numerical uncertainty per point; None (or NaN at an answered point) = unknown.
-        [observable]
-    u_val : array
-        √(u_D² + u_input² + u_num²) per point (for the share). [observable]
+        Numerical uncertainty per point; None (or NaN at an answered point) = unknown; +inf
+        = unbounded (its share is 1). [observable]
     converged : array of bool
         Points the solver answered.
     unknown_reason : str
@@ -244,31 +252,43 @@ def judge(E: np.ndarray, u_point: np.ndarray, shared: np.ndarray, group: np.ndar
     -------
     Verdict
     """
+    E = np.asarray(E, dtype=float)
     converged = np.asarray(converged, dtype=bool) & np.isfinite(E)
     n = len(E)
     if n == 0:
         raise PhysvalError("nothing to grade: no points")
+    known = u_num is not None and not np.any(np.isnan(np.asarray(u_num, float)[converged]))
+    u_num_used = (np.zeros(n) if u_num is None
+                  else np.nan_to_num(np.asarray(u_num, float), nan=0.0, posinf=np.inf))
     k = int(converged.sum())
-    if k and n - k <= unconverged_allowance(n):
+
+    def chi2_with(numerical: np.ndarray) -> float:
+        if not k or n - k > unconverged_allowance(n):
+            return float("inf")
         ok = converged
-        chi2 = float(covariance_chi2(E[ok], u_point[ok], shared[ok], np.asarray(group)[ok]))
-    else:
-        chi2 = float("inf")
+        return float(covariance_chi2(E[ok], np.sqrt(u_other[ok] ** 2 + numerical[ok] ** 2),
+                                     shared[ok], np.asarray(group)[ok]))
+
+    chi2 = chi2_with(u_num_used)
     consistent = str(verdict_from_chi2(chi2, max(k, 1)))
+    bare = str(verdict_from_chi2(chi2_with(np.zeros(n)), max(k, 1)))
     probabilities = {**verdict_probabilities(chi2, max(k, 1)), "refine": 0.0}
     reason, share = "", float("nan")
-    if u_num is None or np.any(np.isnan(np.asarray(u_num, dtype=float)[converged])):
+    if not known:
         reason = unknown_reason
     else:
+        u_val2 = u_other**2 + np.asarray(shared, float) ** 2 + u_num_used**2
         with np.errstate(invalid="ignore", divide="ignore"):
-            ratio = np.where(np.isinf(u_num), 1.0, u_num / u_val)[converged]
-        share = float(np.median(ratio**2)) if k else 1.0
+            ratio2 = np.where(np.isinf(u_num_used), 1.0, u_num_used**2 / u_val2)[converged]
+        share = float(np.max(ratio2)) if k else 1.0
         if share > REFINE_SHARE:
-            reason = f"u_num is {share:.0%} of u_val^2 (median): refine"
+            reason = f"u_num is up to {share:.0%} of u_val^2 (> {REFINE_SHARE:.0%})"
+        elif consistent != bare:
+            reason = (f"the verdict rests on u_num: {consistent} with it, {bare} without")
     if reason:
         probabilities = {g: float(g == "refine") for g in GRADES}
     return Verdict("refine" if reason else consistent, probabilities, chi2, k, consistent,
-                   share, reason)
+                   share, reason, bare)
 
 
 def area_metric(z: np.ndarray) -> float:
@@ -365,8 +385,8 @@ def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.D
     u_val = np.sqrt(u_D**2 + u_input**2 + u_num_used**2)
     E = S - D
     z = E / u_val
-    verdict = judge(E, np.sqrt(u_D**2 + u_point_input**2 + u_num_used**2), u_shared,
-                    measured["sample_id"].to_numpy(), u_num, u_val, np.isfinite(E))
+    verdict = judge(E, np.hypot(u_D, u_point_input), u_shared,
+                    measured["sample_id"].to_numpy(), u_num, np.isfinite(E))
     finite = np.abs(z[np.isfinite(z)])
     ds = xr.Dataset(coords={"point": measured["point"].to_numpy()})
     ds["sample_id"] = ("point", measured["sample_id"].to_numpy())

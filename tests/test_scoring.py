@@ -47,19 +47,26 @@ def test_verdicts_from_chi2_and_the_refine_rule():
     ones, zeros = np.ones(40), np.zeros(40)
     group = np.array(["s"] * 40)
     converged = np.ones(40, bool)
-    assert judge(E, ones, zeros, group, zeros, ones, converged).grade == "pass"
-    big = judge(E, ones, zeros, group, np.full(40, 0.8), ones, converged)
+    assert judge(E, ones, zeros, group, zeros, converged).grade == "pass"
+    big = judge(E, ones, zeros, group, np.full(40, 1.2), converged)
     assert (big.grade, big.consistent_grade) == ("refine", "pass")
     assert big.probabilities["refine"] == 1.0
-    unknown = judge(E, ones, zeros, group, None, ones, converged)
+    # a band widened by u_num that turns OK into pass: the verdict rests on u_num
+    borderline = np.full(40, 1.3)
+    assert judge(borderline, ones, zeros, group, zeros, converged).grade == "OK"
+    rests = judge(borderline, ones, zeros, group, np.full(40, 0.6), converged)
+    assert (rests.grade, rests.consistent_grade, rests.grade_without_unum) == (
+        "refine", "pass", "OK")
+    unknown = judge(E, ones, zeros, group, None, converged)
     assert unknown.grade == "refine" and unknown.refine_reason == UNKNOWN_UNUM
-    nan_unum = judge(E, ones, zeros, group, np.full(40, np.nan), ones, converged)
+    nan_unum = judge(E, ones, zeros, group, np.full(40, np.nan), converged)
     assert nan_unum.grade == "refine"
+    assert judge(E, ones, zeros, group, np.full(40, np.inf), converged).grade == "refine"
     some_lost = converged.copy()
     some_lost[:2] = False
-    assert judge(E, ones, zeros, group, zeros, ones, some_lost).grade == "pass"
+    assert judge(E, ones, zeros, group, zeros, some_lost).grade == "pass"
     some_lost[:10] = False
-    assert judge(E, ones, zeros, group, zeros, ones, some_lost).grade == "fail"
+    assert judge(E, ones, zeros, group, zeros, some_lost).grade == "fail"
 
 
 @pytest.fixture(scope="module")

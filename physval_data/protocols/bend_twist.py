@@ -197,7 +197,8 @@ THRESHOLD_RULE = (
     " bracket ends' length reading); miss d = distance of L_c from the bracket (0 inside);"
     " chi2 = sum over samples of (d/s)^2 (samples independent), k = samples;"
     " pass: chi2 <= chi2_0.95(k); OK: chi2 <= 4 chi2_0.95(k); fail otherwise or if a sample"
-    " has no prediction; refine when median u_num^2/s^2 > 0.5 or u_num unknown;"
+    " has no prediction; refine when u_num^2/s^2 > 0.5 for a sample, when the verdict rests"
+    " on u_num, or when u_num is unknown;"
     " p(grade) as the curve rule (posterior of the bias size, no redraw of the band)."
 )
 THRESHOLD_RULE_VERSION = "threshold-chi2 v2"
@@ -283,8 +284,8 @@ def threshold_grade(measured: xr.Dataset, simulated: xr.Dataset, observed_3d: np
         distance = np.where(lc < lo, lo - lc, np.where(lc > hi, lc - hi, 0.0))
         miss = np.where(np.isnan(lc), np.inf,
                         np.where(distance == 0.0, 0.0, distance / band))
-    verdict = judge(np.where(np.isnan(lc), np.nan, distance), band, np.zeros(len(names)),
-                    np.array(names), unum, band, np.isfinite(lc))
+    verdict = judge(np.where(np.isnan(lc), np.nan, distance), np.hypot(sd_mat[first], sd_l),
+                    np.zeros(len(names)), np.array(names), unum, np.isfinite(lc))
     if np.isnan(lc).any():
         verdict = replace(verdict, grade="fail" if verdict.grade != "refine" else "refine",
                           consistent_grade="fail", chi2=float("inf"))

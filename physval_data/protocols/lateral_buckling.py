@@ -176,8 +176,8 @@ def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.D
         u_used = np.zeros_like(u_d) if u_n is None else np.nan_to_num(u_n, nan=0.0)
         u_val = np.sqrt(u_d**2 + u_used**2)
         z = (S - D) / u_val
-        tilt = judge(S - D, u_val, np.zeros_like(u_d),
-                     measured["sample_id"].to_numpy()[tilted], u_n, u_val, np.isfinite(S))
+        tilt = judge(S - D, u_d, np.zeros_like(u_d), measured["sample_id"].to_numpy()[tilted],
+                     u_n, np.isfinite(S))
         if out is None:
             out = xr.Dataset()
             out.attrs.update({"protocol": NAME, "kind": "score", **tilt.attrs(),

@@ -550,14 +550,13 @@ def grade_stick_slip(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int =
     failed = criteria(before, after)
     E_all = np.where(converged, S - D, np.nan)
     if scored.any():
-        verdict = judge(E_all[scored], np.sqrt(u_D**2 + u_point_input**2 + u_num**2)[scored],
+        verdict = judge(E_all[scored], np.hypot(u_D, u_point_input)[scored],
                         u_shared[scored], ids[scored],
                         None if u_num_stated is None else u_num_stated[scored],
-                        u_val[scored], converged[scored])
+                        converged[scored])
     else:
         verdict = judge(np.zeros(1), np.ones(1), np.zeros(1), ids[:1],
-                        None if u_num_stated is None else np.zeros(1), np.ones(1),
-                        np.ones(1, bool))
+                        None if u_num_stated is None else np.zeros(1), np.ones(1, bool))
     observed = "fail" if failed else verdict.grade
     rng = np.random.default_rng(seed)
     draws = 400

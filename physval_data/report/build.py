@@ -21,7 +21,7 @@ gives the same bytes.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -144,7 +144,8 @@ def collect(store: Store) -> ReportData:
             n_unconverged=int(a.get("n_unconverged", 0)),
             resolution_key=_resolution_key(e.solver or ""),
             default=_is_default(e.solver or "", e.variant),
-            u_num_share=_float(a, "u_num_share")))
+            u_num_share=_float(a, "u_num_share"),
+            consistent_grade=str(a.get("consistent_grade", ""))))
     data.grade_rules = sorted(r for r in rules if r)
     data.codes = _codes(store)
     studies: dict[str, Entry] = {}
@@ -153,7 +154,9 @@ def collect(store: Store) -> ReportData:
             studies[e.solver] = e
     for name in sorted(studies):
         data.convergence_ids.append(studies[name].id)
-        data.convergence.append(_convergence_row(store.get(studies[name].id), name))
+        row = _convergence_row(store.get(studies[name].id), name)
+        data.convergence.append(replace(row, no_refine_from=tb.no_refine_from(data.scores,
+                                                                              row.solver)))
     return data
 
 
@@ -216,6 +219,9 @@ def make_tables(data: ReportData) -> list[tb.Table]:
     for protocol in sorted({s.protocol for s in data.scores}):
         tables.append(tb.protocol_table(data.scores, protocol))
     tables.append(tb.configurations_table(data.codes))
+    refine = tb.refine_table(data.scores)
+    if refine.rows:
+        tables.append(refine)
     if data.convergence:
         tables.append(tb.convergence_summary_table(data.convergence))
         tables.extend(tb.convergence_table(s) for s in data.convergence)

@@ -17,7 +17,20 @@ import xarray as xr  # noqa: E402
 
 from physval_data.reference.elastica import master_curve  # noqa: E402
 
-GRADE_COLOURS = {"pass": "#1a7f37", "OK": "#b08800", "fail": "#cf222e"}
+GRADE_COLOURS = {"pass": "#1a7f37", "OK": "#b08800", "fail": "#cf222e", "refine": "#8250df"}
+"""Grade colours of figures and the HTML page (refine: purple, its own colour)."""
+
+
+def grade_label(attrs) -> str:
+    """A grade as figures write it: ``pass (p=0.93)``, ``refine (u_num 83 %)`` or
+    ``refine (u_num unknown)``."""
+    grade = str(attrs.get("grade", "?"))
+    if grade == "refine":
+        share = float(attrs.get("u_num_share", float("nan")))
+        return "refine (u_num unknown)" if not np.isfinite(share) else \
+            f"refine (u_num {share:.0%} of u_val²)"
+    p = attrs.get(f"p_{grade}")
+    return f"{grade} (p={float(p):.2f})" if p is not None else grade
 
 
 def _save(fig: plt.Figure, path: Path) -> list[Path]:
@@ -86,10 +99,10 @@ def cantilever_figure(measured: xr.Dataset, panels: list[tuple[xr.Dataset, xr.Da
             ax.fill_between(g, S - u_val, S + u_val, color="0.6", alpha=0.35, lw=0,
                             label="simulation ± u_val")
             ax.plot(g, S, "s", ms=3, mfc="none", color="C3", label="simulation")
-            grade = score.attrs["grade"]
+            grade = str(score.attrs["grade"])
             ax.set_title(f"{simulated.attrs['solver']}\n{simulated.attrs['variant']}: "
-                         f"{grade} (p={score.attrs[f'p_{grade}']:.2f})", fontsize=8.5,
-                         color=GRADE_COLOURS[grade])
+                         f"{grade_label(score.attrs)}", fontsize=8.5,
+                         color=GRADE_COLOURS.get(grade, "k"))
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.grid(True, which="major", lw=0.3)

@@ -26,6 +26,7 @@ tbody tr:nth-child(even) { background: #f6f8fa; }
 td.grade-pass { color: #1a7f37; font-weight: 600; }
 td.grade-OK { color: #9a6700; font-weight: 600; }
 td.grade-fail { color: #cf222e; font-weight: 600; }
+td.grade-refine { color: #8250df; font-weight: 600; }
 .notice { border-left: 4px solid #9a6700; background: #fff8c5; padding: 0.5em 1em;
           margin: 0.5em 0; }
 .notice.synthetic { border-color: #cf222e; background: #ffebe9; font-weight: 600; }
@@ -36,7 +37,7 @@ figcaption { font-size: 0.85em; color: #59636e; }
 
 
 def _grade_class(cell: str) -> str:
-    word = cell.split(" ", 1)[0]
+    word = cell.split(" ", 1)[0].rstrip(",")
     return f" grade-{word}" if word in GRADE_ORDER else ""
 
 

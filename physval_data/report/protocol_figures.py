@@ -40,7 +40,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
-from physval_data.report.figures import _save  # noqa: E402
+from physval_data.report.figures import _save, grade_label  # noqa: E402
 
 SOLVER_MAPS = ("Blues", "Oranges", "Greens", "Purples", "Greys", "Reds")
 """Colour map of each solver (in order of first appearance); variants get its shades."""
@@ -87,9 +87,7 @@ def variant_labels(runs: Sequence[Run]) -> list[str]:
 
 
 def _grade_text(score: xr.Dataset) -> str:
-    grade = str(score.attrs.get("grade", "?"))
-    p = score.attrs.get(f"p_{grade}")
-    return f"{grade} (p={float(p):.2f})" if p is not None else grade
+    return grade_label(score.attrs)
 
 
 def _styles(runs: Sequence[Run]) -> list[dict[str, Any]]:

@@ -7,8 +7,9 @@ gives byte-identical files.
 
 Tables:
 
-* :func:`results_table` — solver variants × protocols, each cell the grade and the bootstrap
-  probability of that grade; several campaigns of a protocol are combined into the worst grade.
+* :func:`results_table` — solver variants × protocols, each cell the grade and the
+  probability of that grade (or, for refine, the u_num share); several campaigns of a protocol
+  are combined into the worst grade.
 * :func:`protocol_table` — every solver, variant, resolution and campaign of one protocol (the
   seed's Figure 28 for the cantilever).
 * :func:`configurations_table` — how each code takes parameters and solves (the seed's Table 1).
@@ -24,8 +25,9 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-GRADE_ORDER = {"pass": 0, "OK": 1, "fail": 2}
-"""Grades from best to worst."""
+GRADE_ORDER = {"pass": 0, "OK": 1, "refine": 2, "fail": 3}
+"""Grades from best to worst (refine: not validated, the numerical error decides; a fail is
+a definite inconsistency, so it is the worst)."""
 
 MISSING = "—"
 """Cell text of an absent value (rendered ``---`` in LaTeX)."""
@@ -89,9 +91,9 @@ class ScoreRow:
     variant : dict
         Full variant of the simulation.
     grade : str
-        pass, OK or fail.
+        pass, OK, fail or refine.
     probabilities : dict
-        Bootstrap probability of each grade. [-]
+        Probability of each grade under the data's uncertainty. [-]
     max_abs_E_over_uval : float
         Largest |E| / u_val over the points. [-]
     area_metric : float
@@ -106,7 +108,9 @@ class ScoreRow:
         Whether this is the solver's default variant.
     u_num_share : float
         Median share of the validation variance that is numerical, u_num²/u_val² (NaN where
-        the grade has none). [-]
+        the grade has none, or u_num is unknown). [-]
+    consistent_grade : str
+        The χ² test's own pass / OK / fail (what a refine grade would be within its band).
     """
 
     protocol: str
@@ -123,6 +127,7 @@ class ScoreRow:
     resolution_key: str | None = None
     default: bool = False
     u_num_share: float = float("nan")
+    consistent_grade: str = ""
 
 
 @dataclass(frozen=True)
@@ -159,6 +164,9 @@ class ConvergenceRow:
         Max error for a resolution to pass. [-]
     coarsest_passing : int
         Coarsest passing resolution (-1: none).
+    no_refine_from : str
+        Per protocol, the coarsest graded resolution from which no finer graded one is
+        ``refine`` (from the report's grades; "" when none were graded).
     """
 
     solver: str
@@ -168,6 +176,7 @@ class ConvergenceRow:
     observed_order: tuple[float, ...]
     tolerance: float
     coarsest_passing: int
+    no_refine_from: str = ""
 
 
 @dataclass(frozen=True)
@@ -216,8 +225,14 @@ def variant_text(variant: dict[str, Any], exclude: Iterable[str] = ()) -> str:
     return ", ".join(parts) if parts else MISSING
 
 
-def grade_cell(grade: str, probabilities: dict[str, float]) -> str:
-    """``grade (p)``: the grade and the bootstrap probability of that grade."""
+def grade_cell(grade: str, probabilities: dict[str, float],
+               u_num_share: float = float("nan")) -> str:
+    """``grade (p)``: the grade and its probability; for refine, ``refine (u_num 0.83)`` (the
+    u_num share of u_val²) or ``refine (u_num unknown)``."""
+    if grade == "refine":
+        if math.isnan(u_num_share):
+            return "refine (u_num unknown)"
+        return f"refine (u_num {u_num_share:.2f})"
     return f"{grade} ({probabilities[grade]:.2f})"
 
 
@@ -364,13 +379,15 @@ def results_table(rows: Sequence[ScoreRow], extra_notes: Sequence[str] = ()) -> 
                 cells.append(MISSING)
                 continue
             worst, count = combine_campaigns(found)
-            text = grade_cell(worst.grade, worst.probabilities)
+            text = grade_cell(worst.grade, worst.probabilities, worst.u_num_share)
             if count > 1:
                 multi = True
                 text += f", worst of {count} campaigns ({worst.campaign})"
             cells.append(text)
         body.append(tuple(cells))
-    notes = ["Cell: grade (bootstrap probability of that grade)."]
+    notes = ["Cell: grade (probability of that grade under the data's correlated"
+             " uncertainty); refine (u_num s): the solver's own numerical error is the share s"
+             " of u_val^2 (> 0.5), or unknown: refine before trusting it; never a pass."]
     if multi:
         notes.append("Where a protocol has several campaigns, the cell shows the worst grade"
                      " and the campaign it comes from.")
@@ -404,7 +421,9 @@ def protocol_table(rows: Sequence[ScoreRow], protocol: str) -> Table:
         if r.default:
             other = "default" if other == MISSING else f"{other} (default)"
         p = r.probabilities
-        body.append((r.solver, other, resolution, r.campaign, r.grade,
+        within = (f" (within band: {r.consistent_grade})"
+                  if r.grade == "refine" and r.consistent_grade else "")
+        body.append((r.solver, other, resolution, r.campaign, r.grade + within,
                      f"{p['pass']:.2f}", f"{p['OK']:.2f}", f"{p['fail']:.2f}",
                      fmt_number(r.max_abs_E_over_uval), fmt_number(r.area_metric, ".3f"),
                      fmt_number(r.u_num_share, ".2f"), str(r.n_points),
@@ -420,11 +439,13 @@ def protocol_table(rows: Sequence[ScoreRow], protocol: str) -> Table:
         Column("u_num share", r"$u_\mathrm{num}$ share", "r"),
         Column("points", "Points", "r"), Column("unconverged", "Unconverged", "r"),
     )
-    notes = ("Grade: pass / OK / fail by the grade rule; p: bootstrap probabilities of each"
-             " grade; area metric: u-pooling (0 = perfect).",
+    notes = ("Grade: pass / OK / fail / refine by the grade rule (chi2 with the correlated"
+             " covariance of E); p: probability of each grade for a fresh campaign; area metric:"
+             " u-pooling (0 = perfect).",
              "u_num share: median u_num^2/u_val^2, the part of the validation uncertainty that"
-             " is the solver's own discretisation error; a pass with a share above 0.5 is a"
-             " pass within the solver's numerical uncertainty: refine before trusting it.")
+             " is the solver's own discretisation error; above 0.5 (or u_num unknown, shown"
+             " as —) the grade is refine, never pass or OK; 'within band' is what the chi2"
+             " test alone says.")
     name = protocol.replace("_", " ").replace("-", " ").capitalize()
     return Table(protocol, f"{name}: every solver, variant, resolution and"
                  " campaign", columns, tuple(body), notes)
@@ -454,15 +475,20 @@ def convergence_summary_table(studies: Sequence[ConvergenceRow]) -> Table:
         body.append((s.solver, s.resolution_key, ", ".join(str(n) for n in s.resolutions),
                      fmt_number(s.max_error[-1], ".2e"), fmt_number(s.observed_order[-1], ".2f"),
                      fmt_number(s.tolerance, ".0e"),
-                     str(s.coarsest_passing) if s.coarsest_passing >= 0 else "none"))
+                     str(s.coarsest_passing) if s.coarsest_passing >= 0 else "none",
+                     s.no_refine_from or MISSING))
     columns = (Column("Solver", "Solver"), Column("Resolution", "Resolution"),
                Column("Resolutions", "Resolutions"),
                Column("finest max error", "Finest max error", "r"),
                Column("observed order", "Observed order", "r"),
                Column("tolerance", "Tolerance", "r"),
-               Column("coarsest passing", "Coarsest passing", "r"))
+               Column("coarsest passing", "Coarsest passing", "r"),
+               Column("no refine from", "No refine from"))
     notes = ("Error: max |error| of H/L and W/L against the elastica master curve over"
-             " Γ = 0.1 … 1000; observed order from the last refinement.",)
+             " Γ = 0.1 … 1000; observed order from the last refinement.",
+             "No refine from: per protocol, the coarsest graded resolution from which no"
+             " finer graded variant is 'refine' (u_num > half of u_val^2 or unknown), i.e."
+             " where the solver stops needing refinement on the report's campaigns.")
     return Table("convergence", "Convergence studies", columns, tuple(body), notes)
 
 
@@ -479,7 +505,9 @@ def convergence_table(study: ConvergenceRow) -> Table:
                Column(f"error <= {study.tolerance:g}",
                       rf"Error $\leq$ {escape_latex(format(study.tolerance, 'g'))}", "c"))
     passing = (str(study.coarsest_passing) if study.coarsest_passing >= 0 else "none")
-    notes = (f"Coarsest passing {study.resolution_key}: {passing}.",)
+    notes = (f"Coarsest passing {study.resolution_key}: {passing}.",
+             "Stops needing refine (graded campaigns) from:"
+             f" {study.no_refine_from or 'none graded'}.")
     key = "convergence-" + re.sub(r"[^A-Za-z0-9]+", "-", study.solver).strip("-")
     return Table(key, f"Convergence of {study.solver}", columns, body, notes)
 
@@ -499,3 +527,61 @@ def campaigns_table(campaigns: Sequence[CampaignRow]) -> Table:
         notes.append("Earlier versions of these campaigns (store campaigns "
                      + ", ".join(str(i) for i in superseded) + ") are superseded and not shown.")
     return Table("campaigns", "Campaigns", columns, tuple(body), tuple(notes))
+
+
+def no_refine_from(rows: Sequence[ScoreRow], solver: str) -> str:
+    """Per protocol, the coarsest graded resolution of a solver from which no finer graded
+    variant is ``refine``: ``"cantilever: 20; bend_twist: none (refine at 32)"``.
+
+    Parameters
+    ----------
+    rows : sequence of ScoreRow
+        The report's grades.
+    solver : str
+        The solver.
+
+    Returns
+    -------
+    str
+        "" when the solver has no graded resolution.
+    """
+    parts = []
+    mine = [r for r in rows if r.solver == solver and r.resolution_key
+            and r.resolution_key in r.variant]
+    for protocol in sorted({r.protocol for r in mine}):
+        graded: dict[float, bool] = {}
+        for r in mine:
+            if r.protocol == protocol:
+                n = float(r.variant[r.resolution_key])
+                graded[n] = graded.get(n, False) or r.grade == "refine"
+        resolutions = sorted(graded)
+        free = None
+        for n in reversed(resolutions):
+            if graded[n]:
+                break
+            free = n
+        text = MISSING if free is None else f"{free:g}"
+        if free is None:
+            text = f"none (refine at {resolutions[-1]:g})"
+        parts.append(f"{protocol}: {text}")
+    return "; ".join(parts)
+
+
+def refine_table(rows: Sequence[ScoreRow]) -> Table:
+    """Per solver with a resolution: from which graded resolution on it stops needing refine."""
+    body = []
+    for solver in sorted({r.solver for r in rows if r.resolution_key}):
+        key = next(r.resolution_key for r in rows if r.solver == solver and r.resolution_key)
+        text = no_refine_from(rows, solver)
+        for part in (text.split("; ") if text else []):
+            protocol, value = part.split(": ", 1)
+            graded = sorted({float(r.variant[key]) for r in rows if r.solver == solver
+                             and r.protocol == protocol and key in r.variant})
+            body.append((solver, protocol, key, ", ".join(f"{n:g}" for n in graded), value))
+    columns = (Column("Solver", "Solver"), Column("Protocol", "Protocol"),
+               Column("Resolution", "Resolution"), Column("Graded", "Graded"),
+               Column("no refine from", "No refine from"))
+    notes = ("No refine from: the coarsest graded resolution from which no finer graded"
+             " variant (any campaign) is 'refine' (u_num above half of u_val^2, or unknown).",)
+    return Table("refine", "Where each solver stops needing refinement", columns,
+                 tuple(body), notes)
