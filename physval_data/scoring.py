@@ -280,7 +280,7 @@ def judge(E: np.ndarray, u_other: np.ndarray, shared: np.ndarray, group: np.ndar
         u_val2 = u_other**2 + np.asarray(shared, float) ** 2 + u_num_used**2
         with np.errstate(invalid="ignore", divide="ignore"):
             ratio2 = np.where(np.isinf(u_num_used), 1.0, u_num_used**2 / u_val2)[converged]
-        share = float(np.max(ratio2)) if k else 1.0
+        share = float(np.max(ratio2)) if k else 0.0
         if share > REFINE_SHARE:
             reason = f"u_num is up to {share:.0%} of u_val^2 (> {REFINE_SHARE:.0%})"
         elif consistent != bare:

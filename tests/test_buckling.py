@@ -18,6 +18,7 @@ from physval_data.reference.buckling import (
     lateral_buckling_constant,
     reference_rows,
 )
+from physval_data.scoring import GRADES
 from physval_data.synth_rods3d import bend_twist_campaign, lateral_buckling_campaign
 from solvers.kirchhoff_rod_3d import solve_equilibrium
 from solvers.rod3d_protocols import KirchhoffRod3DSolver
@@ -122,8 +123,8 @@ def test_bundled_campaigns_simulate_and_grade():
     measured = _campaign("bend_twist/seed-vps-curly-rod")
     simulated = solver.run("bend_twist", bend_twist.sweep_inputs(measured), n_elements=16)
     score = bend_twist.grade(measured, simulated)
-    assert score.attrs["grade"] in ("pass", "OK", "fail")
-    assert sum(score.attrs[f"p_{g}"] for g in ("pass", "OK", "fail")) == pytest.approx(1.0)
+    assert score.attrs["grade"] in GRADES
+    assert sum(score.attrs[f"p_{g}"] for g in GRADES) == pytest.approx(1.0)
     lc = float(score["L_c"][0])
     assert 0.08 < lc < 0.13  # seed: between 9 and 9.6 cm; materials assumed
     measured = _campaign("lateral_buckling/synthetic-tilted-clamp-seed-plates")
@@ -131,7 +132,7 @@ def test_bundled_campaigns_simulate_and_grade():
     simulated = solver.run("lateral_buckling", inputs, n_elements=12)
     assert simulated["converged"].all()
     score = lateral_buckling.grade(measured, simulated)
-    assert score.attrs["grade"] in ("pass", "OK", "fail") and "tilt_grade" in score.attrs
+    assert score.attrs["grade"] in GRADES and "tilt_grade" in score.attrs
     assert float(score["L_lo"][0]) <= 0.21 and float(score["L_hi"][0]) >= 0.19
 
 
@@ -149,13 +150,27 @@ def _threshold_pair(lengths, shapes, lc, band):
     return measured, simulated
 
 
-@pytest.mark.parametrize("lc, band, expected", [(0.093, 0.001, "pass"), (0.098, 0.002, "OK"),
-                                                 (0.12, 0.002, "fail"), (np.inf, 0.0, "fail")])
+@pytest.mark.parametrize("lc, band, expected", [
+    (0.093, 0.001, "pass"),  # inside the bracket [0.09, 0.096]
+    (0.098, 0.002, "pass"),  # 1 s outside: consistent at u_val
+    (0.100, 0.0015, "OK"),  # 2.7 s outside: consistent only with s doubled
+    (0.12, 0.002, "fail"), (np.inf, 0.0, "fail")])
 def test_threshold_grade_rule(lc, band, expected):
     measured, simulated = _threshold_pair([0.085, 0.09, 0.096, 0.1], [0, 0, 1, 1], lc, band)
     score = bend_twist.grade(measured, simulated)
     assert score.attrs["grade"] == expected
     assert score.attrs[f"p_{expected}"] >= 0.5
+
+
+def test_threshold_refine_when_unum_dominates_or_is_unknown():
+    measured, simulated = _threshold_pair([0.085, 0.09, 0.096, 0.1], [0, 0, 1, 1], 0.093, 0.001)
+    simulated["transition_length_unum"] = ("point", np.full(4, 0.002))
+    score = bend_twist.grade(measured, simulated)
+    assert (score.attrs["grade"], score.attrs["consistent_grade"]) == ("refine", "pass")
+    unknown = simulated.drop_vars("transition_length_unum")
+    assert bend_twist.grade(measured, unknown).attrs["refine_reason"].startswith("u_num unknown")
+    simulated["transition_length_unum"] = ("point", np.full(4, np.inf))
+    assert bend_twist.grade(measured, simulated).attrs["grade"] == "refine"
 
 
 def test_no_transition_predicted_passes_when_none_observed():

@@ -209,9 +209,12 @@ def test_mujoco_output_is_graded_like_the_built_ins(mujoco, bundled):
     grades = {clamp: grade(measured, solver.run("cantilever", inputs, n_elements=20,
                                                   clamp=clamp))
               for clamp in ("centred", "inside")}
-    # measured: centred OK (max |E|/u_val 7.6), inside fail (12.7)
-    assert grades["centred"].attrs["grade"] in ("pass", "OK")
-    assert grades["inside"].attrs["grade"] == "fail"
+    # measured: centred OK (max |E|/u_val 7.6), inside fail (12.7); a bare run has no
+    # Richardson u_num, so its grade is refine (u_num unknown) and the test's own verdict is
+    # the consistent grade
+    assert grades["centred"].attrs["grade"] == "refine"
+    assert grades["centred"].attrs["consistent_grade"] in ("pass", "OK")
+    assert grades["inside"].attrs["consistent_grade"] == "fail"
     assert (grades["inside"].attrs["max_abs_E_over_uval"]
             > grades["centred"].attrs["max_abs_E_over_uval"])
 
@@ -222,4 +225,6 @@ def test_mujoco_centred_passes_at_n50(mujoco, bundled):
 
     measured, inputs = bundled
     ds = mujoco.MujocoSolver().run("cantilever", inputs, n_elements=50)
-    assert grade(measured, ds).attrs["grade"] == "pass"  # measured p_pass 0.975
+    # binomial rule: pass (p 0.975); the chi2 rule puts the exact model itself at OK on this
+    # campaign (a 4 % tail draw), so within its band the run is pass or OK
+    assert grade(measured, ds).attrs["consistent_grade"] in ("pass", "OK")

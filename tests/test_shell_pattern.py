@@ -47,7 +47,8 @@ def test_hinge_pattern_on_the_bundled_campaign(campaign, runs):
     for bending, simulated in runs.items():
         assert simulated.attrs["all_converged"] == 1
         score = grade(measured, simulated)
-        assert score.attrs["grade"] == "fail", bending
+        assert score.attrs["grade"] == "refine", bending  # a bare run: u_num unknown
+        assert score.attrs["consistent_grade"] == "fail", bending
         relative[bending] = float(np.median(score["E"] / score["D"]))
     assert relative["arcsim"] > 1.0  # H/W more than twice the data: 12x too soft
     assert relative["grinspun"] < -0.2  # too stiff with eq. (1) and k_B = D/2

@@ -185,11 +185,13 @@ def test_grades_coulomb_passes_viscous_fails_by_creep(small_campaign):
     assert coulomb.sizes["point"] == small_campaign.sizes["point"]
     assert {"tip_x", "series_Q", "series_P", "series_time"} <= set(coulomb.data_vars)
     grade = protocol.grade_stick_slip(small_campaign, coulomb)
-    assert grade.attrs["grade"] in ("pass", "OK"), grade.attrs["failed_criteria"]
+    # no resolution key, no Richardson run: u_num unknown, so refine, never a silent pass
+    assert grade.attrs["grade"] == "refine", grade.attrs["failed_criteria"]
+    assert grade.attrs["consistent_grade"] in ("pass", "OK")
     assert grade.attrs["failed_criteria"] == "none"
     assert grade.attrs["max_tip_slip_where_stuck"] < 1e-6
     again = protocol.grade_stick_slip(small_campaign, coulomb)
-    assert again.attrs == grade.attrs  # reproducible, probabilities included
+    assert repr(again.attrs) == repr(grade.attrs)  # reproducible (u_num_share NaN: unknown)
     for eta in ViscousFrictionSolver.variants["regularization"].values + (10.0,):
         viscous = ViscousFrictionSolver().run("stick_slip", inputs, regularization=eta, **FAST)
         score = protocol.grade_stick_slip(small_campaign, viscous)

@@ -285,7 +285,7 @@ def threshold_grade(measured: xr.Dataset, simulated: xr.Dataset, observed_3d: np
         miss = np.where(np.isnan(lc), np.inf,
                         np.where(distance == 0.0, 0.0, distance / band))
     verdict = judge(np.where(np.isnan(lc), np.nan, distance), np.hypot(sd_mat[first], sd_l),
-                    np.zeros(len(names)), np.array(names), unum, np.isfinite(lc))
+                    np.zeros(len(names)), np.array(names), unum, ~np.isnan(lc))
     if np.isnan(lc).any():
         verdict = replace(verdict, grade="fail" if verdict.grade != "refine" else "refine",
                           consistent_grade="fail", chi2=float("inf"))
