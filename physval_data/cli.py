@@ -205,9 +205,11 @@ def cmd_score(args: argparse.Namespace) -> int:
     else:
         for r in rows:
             p = r["probabilities"]
+            detail = (f"{r['refine_reason']}; within band {r['consistent_grade']}"
+                      if r["grade"] == "refine" else
+                      f"pass {p['pass']:.2f}, OK {p['OK']:.2f}, fail {p['fail']:.2f}")
             print(f"{r['solver']:<22} {json.dumps(r['variant']):<40} campaign {r['campaign']}:"
-                  f" {r['grade']:<4} (pass {p['pass']:.2f}, OK {p['OK']:.2f},"
-                  f" fail {p['fail']:.2f}) max|E|/u_val = {r['max_abs_E_over_uval']:.2f}")
+                  f" {r['grade']:<4} ({detail}) max|E|/u_val = {r['max_abs_E_over_uval']:.2f}")
     return 0
 
 

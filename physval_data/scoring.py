@@ -24,11 +24,12 @@ the same data. Under a correct model χ² ~ χ²(k), and
 * **OK**: χ² ≤ 4 q (consistent with every sd doubled, C → 4 C);
 * **fail**: neither;
 * **refine**: the solver's own numerical error decides, so refine before trusting it; such a
-  variant is never pass or OK. That is when u_num²/u_val² exceeds one half at some answered
-  point, or when the verdict rests on u_num (the χ² test without u_num gives a worse grade
-  than with it: the coarse solution would not stand on its own), or when u_num is unknown (no
-  Richardson half-resolution run, or NaN at an answered point). With the second condition a
-  coarser variant cannot gain a grade from its own wider band.
+  variant is never pass or OK. That is when the u_num share of u_val² (median of
+  u_num²/u_val² over the answered points) exceeds one half, or when the verdict rests on
+  u_num (the χ² test without u_num gives a worse grade than with it: the coarse solution would
+  not stand on its own), or when u_num is unknown (no Richardson half-resolution run, or NaN
+  at an answered point). With the second condition a coarser variant cannot gain a grade from
+  its own wider band.
 
 A point where the solver did not converge is not in χ²; up to Binom95(n, 0.0455) of them (as
 many points as Gaussian noise puts beyond 2 u_val 19 times in 20) are tolerated, more fail.
@@ -41,7 +42,7 @@ b = √λ is not known, only the observed χ²: with a flat prior on b its poste
 for a fresh campaign (:func:`verdict_probabilities`); p(refine) = 1 for a refine grade.
 Point resampling, which ignored that points of a sample move together, is gone. (Plugging in
 λ̂ = max(χ² − k, 0) instead was overconfident: campaigns given 0.8 passed 73 % of the time.)
-``u_num_share`` is the largest share u_num²/u_val² over the answered points.
+``u_num_share`` is the median share u_num²/u_val² over the answered points.
 
 The area metric is the u-pooling area (Ferson & Oberkampf): the
 1-Wasserstein distance between the values Φ(z_i) and the uniform distribution.
@@ -76,12 +77,14 @@ GRADE_RULE = (
     " + u_num^2) + per-sample rank-one material part a_s a_s^T (shared by the sample's points;"
     " = the chi2 profiled over one material offset per sample within its prior);"
     " pass: chi2 <= q = chi2_0.95(k); OK: chi2 <= 4q (sds doubled); fail otherwise;"
-    " refine (never pass/OK) when u_num^2/u_val^2 > 0.5 at a point, when the verdict rests"
+    " refine (never pass/OK) when median u_num^2/u_val^2 > 0.5, when the verdict rests"
     " on u_num (worse without it), or when u_num is unknown;"
     " more than Binom95(n, 0.0455) unconverged points fail; p(grade) for a fresh campaign:"
     " non-central chi2(k, b^2) averaged over the posterior of the bias size b (flat prior)."
 )
 UNKNOWN_UNUM = "u_num unknown: no Richardson half-resolution run"
+UNKNOWN_UNUM_OUTSIDE = ("u_num unknown: the results file gives no H_unum, W_unum (or"
+                        " H_over_L_unum, W_over_L_unum) columns")
 
 
 def covariance_chi2(E: np.ndarray, u_point: np.ndarray, shared: np.ndarray,
@@ -198,7 +201,7 @@ class Verdict:
         The χ² test's own pass / OK / fail (the grade a refine variant would get if its u_num
         were as stated and did not dominate).
     u_num_share : float
-        Largest share u_num²/u_val² over the answered points (NaN when u_num is unknown). [-]
+        Median share u_num²/u_val² over the answered points (NaN when u_num is unknown). [-]
     refine_reason : str
         Why the grade is refine ("" otherwise).
     grade_without_unum : str
@@ -222,7 +225,7 @@ class Verdict:
                 "consistent_grade": self.consistent_grade, "u_num_share": self.u_num_share,
                 "grade_without_unum": self.grade_without_unum,
                 "refine_reason": self.refine_reason or "none",
-                "u_num_known": int(self.refine_reason != UNKNOWN_UNUM)}
+                "u_num_known": int(not self.refine_reason.startswith("u_num unknown"))}
 
 
 def judge(E: np.ndarray, u_other: np.ndarray, shared: np.ndarray, group: np.ndarray,
@@ -280,9 +283,9 @@ def judge(E: np.ndarray, u_other: np.ndarray, shared: np.ndarray, group: np.ndar
         u_val2 = u_other**2 + np.asarray(shared, float) ** 2 + u_num_used**2
         with np.errstate(invalid="ignore", divide="ignore"):
             ratio2 = np.where(np.isinf(u_num_used), 1.0, u_num_used**2 / u_val2)[converged]
-        share = float(np.max(ratio2)) if k else 0.0
+        share = float(np.median(ratio2)) if k else 0.0
         if share > REFINE_SHARE:
-            reason = f"u_num is up to {share:.0%} of u_val^2 (> {REFINE_SHARE:.0%})"
+            reason = f"u_num is {share:.0%} of u_val^2 (median over points, > 50 %)"
         elif consistent != bare:
             reason = (f"the verdict rests on u_num: {consistent} with it, {bare} without")
     if reason:
@@ -385,8 +388,10 @@ def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.D
     u_val = np.sqrt(u_D**2 + u_input**2 + u_num_used**2)
     E = S - D
     z = E / u_val
+    unknown = (UNKNOWN_UNUM_OUTSIDE if int(simulated.attrs.get("outside", 0))
+               else UNKNOWN_UNUM)
     verdict = judge(E, np.hypot(u_D, u_point_input), u_shared,
-                    measured["sample_id"].to_numpy(), u_num, np.isfinite(E))
+                    measured["sample_id"].to_numpy(), u_num, np.isfinite(E), unknown)
     finite = np.abs(z[np.isfinite(z)])
     ds = xr.Dataset(coords={"point": measured["point"].to_numpy()})
     ds["sample_id"] = ("point", measured["sample_id"].to_numpy())

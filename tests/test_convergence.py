@@ -47,7 +47,7 @@ def test_kirchhoff_rod_at_5_elements_is_not_a_pass(ladder_grades):
     coarse = ladder_grades[5]
     assert coarse["grade"] != "pass"
     assert coarse["grade"] == "refine"
-    assert coarse["u_num_share"] > 0.5
+    assert coarse["refine_reason"].startswith("the verdict rests on u_num")
 
 
 def test_no_grade_improves_under_coarsening(ladder_grades):

@@ -114,7 +114,13 @@ def test_results_table_cells_come_from_the_score_datasets(store: Store,
     for solver, variant, cell in rows:
         attrs = scores[(solver, variant.removesuffix(" (default)"))]
         grade = attrs["grade"]
-        assert cell == f"{grade} ({float(attrs[f'p_{grade}']):.2f})"
+        if grade == "refine":
+            share = float(attrs["u_num_share"])
+            assert cell == tb.grade_cell(grade, {}, share, str(attrs["consistent_grade"]))
+            assert cell.startswith("refine (u_num ")
+            assert 'class="l grade-refine"' in (out / "index.html").read_text()
+        else:
+            assert cell == f"{grade} ({float(attrs[f'p_{grade}']):.2f})"
     assert rows[0][:2] == ["kirchhoff-rod", "n_elements=50 (default)"]
     assert [r[1] for r in rows[1:6]] == [f"n_elements={n}" for n in (5, 10, 20, 100, 200)]
 
@@ -129,7 +135,7 @@ def test_cantilever_table_lists_every_variant_resolution_and_campaign(
     assert set(by_resolution) == {f"n_elements={n}" for n in (5, 10, 20, 50, 100, 200)}
     for resolution, row in by_resolution.items():
         attrs = scores[("kirchhoff-rod", resolution)]
-        assert row[3] == _cantilever_label(out) and row[4] == attrs["grade"]
+        assert row[3] == _cantilever_label(out) and row[4].split(" ")[0] == attrs["grade"]
         assert row[8] == format(float(attrs["max_abs_E_over_uval"]), ".3g")
         assert row[9] == format(float(attrs["area_metric"]), ".3f")
         assert row[10] == format(float(attrs["u_num_share"]), ".2f")

@@ -197,7 +197,7 @@ THRESHOLD_RULE = (
     " bracket ends' length reading); miss d = distance of L_c from the bracket (0 inside);"
     " chi2 = sum over samples of (d/s)^2 (samples independent), k = samples;"
     " pass: chi2 <= chi2_0.95(k); OK: chi2 <= 4 chi2_0.95(k); fail otherwise or if a sample"
-    " has no prediction; refine when u_num^2/s^2 > 0.5 for a sample, when the verdict rests"
+    " has no prediction; refine when median u_num^2/s^2 > 0.5, when the verdict rests"
     " on u_num, or when u_num is unknown;"
     " p(grade) as the curve rule (posterior of the bias size, no redraw of the band)."
 )

@@ -455,7 +455,7 @@ def grade_stick_slip(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int =
     simulated : xarray.Dataset
         Output of a stick-slip solver (:func:`simulated_dataset`) on the same points.
     seed : int
-        Seed of the bootstrap.
+        Seed of the friction-coefficient draws (the stick/slide criteria probabilities).
     drift_tolerance : float
         Largest tip displacement of a sticking tip, over L. [-]
 

@@ -226,13 +226,14 @@ def variant_text(variant: dict[str, Any], exclude: Iterable[str] = ()) -> str:
 
 
 def grade_cell(grade: str, probabilities: dict[str, float],
-               u_num_share: float = float("nan")) -> str:
+               u_num_share: float = float("nan"), consistent_grade: str = "") -> str:
     """``grade (p)``: the grade and its probability; for refine, ``refine (u_num 0.83)`` (the
-    u_num share of u_val²) or ``refine (u_num unknown)``."""
+    u_num share of u_val²) or ``refine (u_num unknown)``, with the χ² test's own verdict
+    (``within band: pass``) when it is known."""
     if grade == "refine":
-        if math.isnan(u_num_share):
-            return "refine (u_num unknown)"
-        return f"refine (u_num {u_num_share:.2f})"
+        share = "unknown" if math.isnan(u_num_share) else f"{u_num_share:.2f}"
+        within = f", within band: {consistent_grade}" if consistent_grade else ""
+        return f"refine (u_num {share}{within})"
     return f"{grade} ({probabilities[grade]:.2f})"
 
 
@@ -379,15 +380,17 @@ def results_table(rows: Sequence[ScoreRow], extra_notes: Sequence[str] = ()) -> 
                 cells.append(MISSING)
                 continue
             worst, count = combine_campaigns(found)
-            text = grade_cell(worst.grade, worst.probabilities, worst.u_num_share)
+            text = grade_cell(worst.grade, worst.probabilities, worst.u_num_share,
+                              worst.consistent_grade)
             if count > 1:
                 multi = True
                 text += f", worst of {count} campaigns ({worst.campaign})"
             cells.append(text)
         body.append(tuple(cells))
     notes = ["Cell: grade (probability of that grade under the data's correlated"
-             " uncertainty); refine (u_num s): the solver's own numerical error is the share s"
-             " of u_val^2 (> 0.5), or unknown: refine before trusting it; never a pass."]
+             " uncertainty); refine (u_num s, within band g): the solver's own numerical error"
+             " decides (its median share s of u_val^2 is above 0.5, the verdict g holds only"
+             " with u_num, or u_num is unknown): refine before trusting it; never a pass."]
     if multi:
         notes.append("Where a protocol has several campaigns, the cell shows the worst grade"
                      " and the campaign it comes from.")
