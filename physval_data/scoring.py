@@ -158,7 +158,7 @@ def verdict_probabilities(chi2: np.ndarray | float, dof: int,
     chi2 = np.atleast_1d(np.asarray(chi2, dtype=float))
     q = float(chi2_quantile(dof))
     finite = np.isfinite(chi2)
-    safe = np.where(finite, chi2, dof)
+    safe = np.maximum(np.where(finite, chi2, dof), 1e-9)  # χ² = 0: density finite nearby
     top = np.sqrt(np.maximum(safe, dof)) + 12.0
     b = top[:, None] * np.linspace(0.0, 1.0, grid_points)[None, :]
     lam = np.maximum(b**2, 1e-9)
@@ -384,7 +384,7 @@ def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.D
     u_point_input, u_shared = input_parts(module, measured, name)
     u_input = np.hypot(u_point_input, u_shared)
     u_num = numerical_uncertainty_of(simulated, name)
-    u_num_used = np.zeros_like(S) if u_num is None else np.nan_to_num(u_num, nan=0.0)
+    u_num_used = np.zeros_like(S) if u_num is None else np.where(np.isnan(u_num), 0.0, u_num)
     u_val = np.sqrt(u_D**2 + u_input**2 + u_num_used**2)
     E = S - D
     z = E / u_val

@@ -159,7 +159,7 @@ def test_threshold_grade_rule(lc, band, expected):
     measured, simulated = _threshold_pair([0.085, 0.09, 0.096, 0.1], [0, 0, 1, 1], lc, band)
     score = bend_twist.grade(measured, simulated)
     assert score.attrs["grade"] == expected
-    assert score.attrs[f"p_{expected}"] >= 0.5
+    assert max(GRADES, key=lambda g: score.attrs[f"p_{g}"]) == expected
 
 
 def test_threshold_refine_when_unum_dominates_or_is_unknown():

@@ -278,7 +278,7 @@ def threshold_grade(measured: xr.Dataset, simulated: xr.Dataset, observed_3d: np
     sd_l = np.array([float(np.max(length_sd[sid == s], initial=0.0)) for s in names])
     unum = (simulated["transition_length_unum"].to_numpy().astype(float)[keep][first]
             if "transition_length_unum" in simulated else None)
-    unum_used = np.zeros(len(names)) if unum is None else np.nan_to_num(unum, nan=0.0)
+    unum_used = np.zeros(len(names)) if unum is None else np.where(np.isnan(unum), 0.0, unum)
     band = np.sqrt(sd_mat[first] ** 2 + unum_used**2 + sd_l**2)
     with np.errstate(invalid="ignore"):
         distance = np.where(lc < lo, lo - lc, np.where(lc > hi, lc - hi, 0.0))

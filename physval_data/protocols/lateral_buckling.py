@@ -173,7 +173,7 @@ def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.D
         u_d = measured["lateral_displacement_over_L_sd"].to_numpy()[tilted]
         unum_name = "lateral_displacement_over_L_unum"
         u_n = simulated[unum_name].to_numpy()[tilted] if unum_name in simulated else None
-        u_used = np.zeros_like(u_d) if u_n is None else np.nan_to_num(u_n, nan=0.0)
+        u_used = np.zeros_like(u_d) if u_n is None else np.where(np.isnan(u_n), 0.0, u_n)
         u_val = np.sqrt(u_d**2 + u_used**2)
         z = (S - D) / u_val
         tilt = judge(S - D, u_d, np.zeros_like(u_d), measured["sample_id"].to_numpy()[tilted],

@@ -509,7 +509,8 @@ def grade_stick_slip(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int =
     u_input = np.hypot(u_point_input, u_shared)
     S = simulated[SCORED_OBSERVABLE].to_numpy().astype(float)
     u_num_stated = numerical_uncertainty_of(simulated, SCORED_OBSERVABLE)
-    u_num = np.zeros(len(S)) if u_num_stated is None else np.nan_to_num(u_num_stated, nan=0.0)
+    u_num = (np.zeros(len(S)) if u_num_stated is None
+             else np.where(np.isnan(u_num_stated), 0.0, u_num_stated))
     u_val = np.sqrt(u_D**2 + u_input**2 + u_num**2)
     slip = np.abs(simulated["tip_slip_over_L"].to_numpy().astype(float))
     converged = simulated["converged"].to_numpy().astype(bool)
