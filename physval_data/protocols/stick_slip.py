@@ -430,11 +430,6 @@ def input_uncertainty_parts(measured: xr.Dataset, name: str = "Q_over_P"
     return np.abs(slope_dy * sd_dy), slope_gamma * sd_gamma
 
 
-def input_uncertainty(measured: xr.Dataset) -> np.ndarray:
-    """u_input of Q/P per point: both parts of :func:`input_uncertainty_parts` in quadrature."""
-    return np.hypot(*input_uncertainty_parts(measured))
-
-
 def model_sensitivity(measured: xr.Dataset, name: str = SCORED_OBSERVABLE) -> np.ndarray:
     """∂(Q/P)/∂(Δy/L) of the stuck reference at the measured points (for u_input).
 
