@@ -209,12 +209,13 @@ def test_mujoco_output_is_graded_like_the_built_ins(mujoco, bundled):
     grades = {clamp: grade(measured, solver.run("cantilever", inputs, n_elements=20,
                                                   clamp=clamp))
               for clamp in ("centred", "inside")}
-    # measured: centred OK (max |E|/u_val 7.6), inside fail (12.7); a bare run has no
-    # Richardson u_num, so its grade is refine (u_num unknown) and the test's own verdict is
-    # the consistent grade
+    # a bare run has no Richardson u_num, so its grade is refine (u_num unknown); the chi2
+    # test alone, at 20 elements without u_num, fails both (measured: chi2 313 centred, 1165
+    # inside, 4q = 223; max |E|/u_val 7.6 and 12.7): the clamp inside the first element is
+    # the worse by far
     assert grades["centred"].attrs["grade"] == "refine"
-    assert grades["centred"].attrs["consistent_grade"] in ("pass", "OK")
     assert grades["inside"].attrs["consistent_grade"] == "fail"
+    assert grades["inside"].attrs["chi2"] > 3 * grades["centred"].attrs["chi2"]
     assert (grades["inside"].attrs["max_abs_E_over_uval"]
             > grades["centred"].attrs["max_abs_E_over_uval"])
 
