@@ -29,7 +29,10 @@ the same data. Under a correct model χ² ~ χ²(k), and
   u_num (the χ² test without u_num gives a worse grade than with it: the coarse solution would
   not stand on its own), or when u_num is unknown (no Richardson half-resolution run, or NaN
   at an answered point). With the second condition a coarser variant cannot gain a grade from
-  its own wider band.
+  its own wider band. "Rests on u_num" needs u_num to lower χ² by more than one unit
+  (:data:`DECISIVE_CHI2`); a smaller drop across a boundary means the data sit on the boundary,
+  and the grade is the one without u_num (so a negligible u_num of a fine variant does not
+  turn its OK into refine).
 
 A point where the solver did not converge is not in χ²; up to Binom95(n, 0.0455) of them (as
 many points as Gaussian noise puts beyond 2 u_val 19 times in 20) are tolerated, more fail.
@@ -72,13 +75,17 @@ LEVEL = 0.95
 """Probability of a correct model passing (the χ² quantile of pass)."""
 REFINE_SHARE = 0.5
 """Median u_num²/u_val² above which the grade is ``refine``."""
+DECISIVE_CHI2 = 1.0
+"""Drop of χ² that u_num must bring to decide a verdict (one unit: a one-sd shift of one
+parameter); a smaller drop across a boundary leaves the grade without u_num."""
 GRADE_RULE = (
     f"{RULE_VERSION}: chi2 = E^T C^-1 E over the k answered points, C = diag(u_D^2 + u_length^2"
     " + u_num^2) + per-sample rank-one material part a_s a_s^T (shared by the sample's points;"
     " = the chi2 profiled over one material offset per sample within its prior);"
     " pass: chi2 <= q = chi2_0.95(k); OK: chi2 <= 4q (sds doubled); fail otherwise;"
     " refine (never pass/OK) when median u_num^2/u_val^2 > 0.5, when the verdict rests"
-    " on u_num (worse without it), or when u_num is unknown;"
+    " on u_num (worse without it, chi2 lowered by > 1), or when u_num is unknown; a smaller"
+    " drop across a boundary keeps the grade without u_num;"
     " more than Binom95(n, 0.0455) unconverged points fail; p(grade) for a fresh campaign:"
     " non-central chi2(k, b^2) averaged over the posterior of the bias size b (flat prior)."
 )
@@ -273,9 +280,15 @@ def judge(E: np.ndarray, u_other: np.ndarray, shared: np.ndarray, group: np.ndar
                                      shared[ok], np.asarray(group)[ok]))
 
     chi2 = chi2_with(u_num_used)
+    chi2_bare = chi2_with(np.zeros(n))
     consistent = str(verdict_from_chi2(chi2, max(k, 1)))
-    bare = str(verdict_from_chi2(chi2_with(np.zeros(n)), max(k, 1)))
-    probabilities = {**verdict_probabilities(chi2, max(k, 1)), "refine": 0.0}
+    bare = str(verdict_from_chi2(chi2_bare, max(k, 1)))
+    graded, graded_chi2 = consistent, chi2
+    if consistent != bare and not chi2_bare - chi2 > DECISIVE_CHI2:
+        # u_num moves chi2 by less than one unit across a boundary: the data sit on the
+        # boundary, u_num does not decide; the grade is the one without it
+        graded, graded_chi2 = bare, chi2_bare
+    probabilities = {**verdict_probabilities(graded_chi2, max(k, 1)), "refine": 0.0}
     reason, share = "", float("nan")
     if not known:
         reason = unknown_reason
@@ -286,11 +299,11 @@ def judge(E: np.ndarray, u_other: np.ndarray, shared: np.ndarray, group: np.ndar
         share = float(np.median(ratio2)) if k else 0.0
         if share > REFINE_SHARE:
             reason = f"u_num is {share:.0%} of u_val^2 (median over points, > 50 %)"
-        elif consistent != bare:
+        elif graded != bare:
             reason = (f"the verdict rests on u_num: {consistent} with it, {bare} without")
     if reason:
         probabilities = {g: float(g == "refine") for g in GRADES}
-    return Verdict("refine" if reason else consistent, probabilities, chi2, k, consistent,
+    return Verdict("refine" if reason else graded, probabilities, graded_chi2, k, consistent,
                    share, reason, bare)
 
 
