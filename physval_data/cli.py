@@ -225,16 +225,21 @@ def cmd_protocol(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     """The main job: ingest the bundled campaigns, run every built-in solver variant, score,
     study convergence, and write the report."""
-    from physval_data.pipeline import run_pipeline
+    from physval_data.pipeline import resolve_jobs, run_pipeline
     from physval_data.report.build import build_report
 
     store = _store(args)
-    result = run_pipeline(store, Path(args.experiments), jobs=args.jobs,
+    jobs, note = resolve_jobs(args.jobs) if args.scheduler is None else (1, None)
+    if note:
+        print(note, file=sys.stderr)
+    result = run_pipeline(store, Path(args.experiments), jobs=jobs,
                           scheduler=args.scheduler, progress=not args.quiet,
                           include=tuple(args.include or ()))
     for problem in result.problems:
         print(f"error: {problem}", file=sys.stderr)
-    written = build_report(store, Path(args.out))
+    if not args.quiet:
+        print("report: tables, figures, HTML", file=sys.stderr, flush=True)
+    written = build_report(store, Path(args.out), clock=result.clock)
     print(f"ingested {len(result.ingested)} campaign(s); simulated {result.simulated} sweep(s),"
           f" reused {result.reused}; {len(result.scores)} grade(s);"
           f" {len(result.diagnoses)} campaign diagnosis(es);"
@@ -428,7 +433,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("report", help="the main job: ingest, simulate, score, write reports/")
     p.add_argument("--out", default="reports")
     p.add_argument("--experiments", default="experiments")
-    p.add_argument("--jobs", type=int, default=1, help="dask.distributed worker processes")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="dask.distributed worker processes (default: 2 on a machine with two or"
+                        " more cores and dask installed, else 1 in this process; capped at the"
+                        " cores)")
     p.add_argument("--scheduler", help="address of an existing dask.distributed scheduler")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--include", action="append", metavar="SOLVER",

@@ -14,6 +14,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
+import sys
+import time
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,6 +36,7 @@ from physval_data.simulate import (
     store_simulation,
 )
 from physval_data.store import Store
+from physval_data.timing import StageClock
 
 CONVERGENCE_RESOLUTIONS = {
     "kirchhoff-rod": [5, 10, 20, 40, 80],
@@ -53,6 +57,8 @@ class PipelineResult:
     convergence: list[int] = field(default_factory=list)
     diagnoses: list[int] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
+    clock: StageClock = field(default_factory=StageClock)
+    recomputed: list[str] = field(default_factory=list)
 
 
 def campaign_folders(root: Path) -> list[Path]:
@@ -60,16 +66,86 @@ def campaign_folders(root: Path) -> list[Path]:
     return sorted(p.parent for p in Path(root).glob("*/*/campaign.toml"))
 
 
+def machine_cores() -> int:
+    """Cores this process may run on (its CPU affinity where the OS tells it)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def resolve_jobs(requested: int | None) -> tuple[int, str | None]:
+    """Worker processes for the sweeps, and a one-line note when the request was changed.
+
+    ``None`` (the CLI default) means both cores when the machine has two or more and
+    dask.distributed is installed, else one (in this process). A request above the machine's
+    cores is capped at the cores: more processes than cores only share them.
+
+    Parameters
+    ----------
+    requested : int, optional
+        ``--jobs`` as given (None: not given).
+
+    Returns
+    -------
+    jobs : int
+    note : str or None
+    """
+    cores = machine_cores()
+    if requested is None:
+        if cores < 2:
+            return 1, None
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            return 1, ("note: dask.distributed is not installed (extra [dist]): the sweeps run"
+                       " in this process")
+        return 2, None
+    if requested < 1:
+        raise PhysvalError(f"--jobs {requested}: give a number of worker processes >= 1")
+    if requested > cores:
+        return cores, (f"note: --jobs {requested} capped at {cores}, the cores of this"
+                       " machine")
+    return requested, None
+
+
+def task_label(task: SimulationTask) -> str:
+    """``solver key=value ...`` of a sweep task (its solver variant)."""
+    variant = " ".join(f"{k}={v}" for k, v in sorted(task.variant.items()))
+    return f"{task.solver} {variant}".strip()
+
+
+def timed_compute(task: SimulationTask) -> tuple[Any, float]:
+    """:func:`compute_simulation` and its wall-clock seconds (on the process that ran it)."""
+    start = time.perf_counter()
+    dataset = compute_simulation(task)
+    return dataset, time.perf_counter() - start
+
+
 def run_tasks(tasks: list[SimulationTask], *, jobs: int = 1, scheduler: str | None = None,
-              progress: bool = True) -> Iterable[tuple[SimulationTask, Any]]:
-    """Compute simulation tasks locally or on dask.distributed; yields (task, dataset)."""
+              progress: bool = True,
+              clock: StageClock | None = None) -> Iterable[tuple[SimulationTask, Any]]:
+    """Compute simulation tasks locally or on dask.distributed; yields (task, dataset).
+
+    The seconds of each task (measured where it ran) go to ``clock`` as stage ``sweep``,
+    labelled ``<solver variant> | <protocol> C<campaign>``.
+    """
     if not tasks:
         return
-    bar = tqdm(total=len(tasks), desc="simulating", unit="sweep", disable=not progress)
+    clock = clock if clock is not None else StageClock()
+    bar = tqdm(total=len(tasks), desc="sweeps", unit="sweep", disable=not progress)
+
+    def done(task: SimulationTask, seconds: float) -> None:
+        clock.add("sweep", f"{task_label(task)} | {task.protocol} C{task.campaign_id}",
+                  seconds)
+        bar.set_postfix_str(task_label(task)[:40], refresh=False)
+        bar.update()
+
     if jobs <= 1 and scheduler is None:
         for task in tasks:
-            yield task, compute_simulation(task)
-            bar.update()
+            dataset, seconds = timed_compute(task)
+            done(task, seconds)
+            yield task, dataset
         bar.close()
         return
     try:
@@ -83,10 +159,11 @@ def run_tasks(tasks: list[SimulationTask], *, jobs: int = 1, scheduler: str | No
                                dashboard_address=None)
     client = Client(scheduler if scheduler is not None else cluster)
     try:
-        futures = {client.submit(compute_simulation, task, pure=False): task for task in tasks}
+        futures = {client.submit(timed_compute, task, pure=False): task for task in tasks}
         for future in as_completed(futures):
-            yield futures[future], future.result()
-            bar.update()
+            dataset, seconds = future.result()
+            done(futures[future], seconds)
+            yield futures[future], dataset
     finally:
         bar.close()
         client.close()
@@ -101,9 +178,10 @@ def _convergence_digest(solver_name: str, resolutions: list[int]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def run_convergence(store: Store, progress: bool = True,
-                    names: list[str] | None = None) -> list[int]:
+def run_convergence(store: Store, progress: bool = True, names: list[str] | None = None,
+                    clock: StageClock | None = None) -> list[int]:
     """Convergence study of every cantilever solver with a resolution (stored, reused)."""
+    clock = clock if clock is not None else StageClock()
     ids = []
     solvers = [s for s in registry().for_protocol("cantilever")
                if getattr(s, "resolution", None) and s.name in CONVERGENCE_RESOLUTIONS
@@ -116,7 +194,8 @@ def run_convergence(store: Store, progress: bool = True,
         if found is not None:
             ids.append(found.id)
             continue
-        study = convergence_study(solver, resolutions)
+        with clock.stage("convergence", solver.name):
+            study = convergence_study(solver, resolutions)
         ids.append(store.put_result(study, "convergence", campaign_id=None, solver=solver.name,
                                     variant=variant, input_digest=digest).id)
     return ids
@@ -125,7 +204,8 @@ def run_convergence(store: Store, progress: bool = True,
 def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs: int = 1,
                  scheduler: str | None = None, progress: bool = True,
                  solvers: list[str] | None = None,
-                 include: tuple[str, ...] = (), diagnose: bool = True) -> PipelineResult:
+                 include: tuple[str, ...] = (), diagnose: bool = True,
+                 clock: StageClock | None = None) -> PipelineResult:
     """Ingest, simulate every variant of every built-in solver, score, study convergence,
     diagnose every campaign against its reference.
 
@@ -148,17 +228,54 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
     diagnose : bool
         Store the diagnosis of every measured campaign (kind ``diagnosis``, reused while the
         campaign and the diagnosis code are unchanged).
+    clock : StageClock, optional
+        Where the stage timings go (default: a new one, ``result.clock``).
 
     Returns
     -------
     PipelineResult
     """
-    result = PipelineResult()
-    for folder in campaign_folders(experiments):
-        try:
-            result.ingested.append(ingest_campaign(folder, store).put.message)
-        except CampaignError as exc:
-            result.problems.extend(str(p) for p in exc.problems)
+    result = PipelineResult(clock=clock if clock is not None else StageClock())
+    clock = result.clock
+    with clock.stage("ingest"):
+        folders = campaign_folders(experiments)
+        for folder in tqdm(folders, desc="ingest", unit="campaign", disable=not progress):
+            try:
+                with clock.stage("ingest", folder.name):
+                    result.ingested.append(ingest_campaign(folder, store).put.message)
+            except CampaignError as exc:
+                result.problems.extend(str(p) for p in exc.problems)
+    with clock.stage("planning"):
+        tasks = _plan(store, result, solvers, include)
+    with clock.stage("sweep"):
+        for task, dataset in run_tasks(tasks, jobs=jobs, scheduler=scheduler,
+                                       progress=progress, clock=clock):
+            store_simulation(store, task, dataset)
+            result.simulated += 1
+    protocols = sorted({e.protocol for e in store.entries(kind="measured")})
+    with clock.stage("scoring"):
+        for protocol in tqdm(protocols, desc="scoring", unit="protocol",
+                             disable=not progress):
+            if store.entries(protocol=protocol, kind="simulated"):
+                with clock.stage("scoring", protocol):
+                    result.scores.extend(score_protocol(store, protocol))
+    with clock.stage("convergence"):
+        result.convergence = run_convergence(store, progress=progress, names=solvers,
+                                             clock=clock)
+    if diagnose:
+        from physval_data.diagnosis.stored import diagnose_store
+
+        if progress:
+            print("diagnosis: every campaign against its reference (reused when unchanged)",
+                  file=sys.stderr, flush=True)
+        with clock.stage("diagnosis"):
+            result.diagnoses = diagnose_store(store)
+    return result
+
+
+def _plan(store: Store, result: PipelineResult, solvers: list[str] | None,
+          include: tuple[str, ...]) -> list[SimulationTask]:
+    """The sweeps to compute (stored results with unchanged inputs are counted as reused)."""
     tasks = []
     protocols = sorted({e.protocol for e in store.entries(kind="measured")})
     for protocol in protocols:
@@ -174,15 +291,4 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
                         result.reused += 1
                     else:
                         tasks.append(planned)
-    for task, dataset in run_tasks(tasks, jobs=jobs, scheduler=scheduler, progress=progress):
-        store_simulation(store, task, dataset)
-        result.simulated += 1
-    for protocol in protocols:
-        if store.entries(protocol=protocol, kind="simulated"):
-            result.scores.extend(score_protocol(store, protocol))
-    result.convergence = run_convergence(store, progress=progress, names=solvers)
-    if diagnose:
-        from physval_data.diagnosis.stored import diagnose_store
-
-        result.diagnoses = diagnose_store(store)
-    return result
+    return tasks

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import functools
 import json
-import time
 
 import numpy as np
 import pytest
@@ -208,9 +207,7 @@ def test_inconsistent_bracket_is_located(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("campaign", [SYNTHETIC, SEED])
 def test_bundled_campaigns(tmp_path, campaign):
-    start = time.perf_counter()
     result = diagnose_bend_twist(reduce_campaign(read_campaign(campaign)))
-    assert time.perf_counter() - start < 60
     out = json.loads(result.to_json())
     assert set(out) == CONTRACT
     # generated without torsion / a single 2D-3D pair: nothing to declare

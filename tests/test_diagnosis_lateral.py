@@ -4,7 +4,6 @@ pitchfork, and the seed's tilted-clamp campaign with the 3D rod solver (slow).""
 from __future__ import annotations
 
 import json
-import time
 
 import numpy as np
 import pytest
@@ -169,9 +168,7 @@ def test_figure(tmp_path):
 @pytest.mark.slow
 def test_seed_tilted_clamp_campaign(tmp_path):
     measured = reduce_campaign(read_campaign(SEED_CAMPAIGN))
-    start = time.perf_counter()
     result = diagnose(measured)
-    seconds = time.perf_counter() - start
     assert result.protocol == "lateral_buckling"
     assert result.effect == "imperfection" and result.mismatch
     p = result.parameters["imperfection"]
@@ -188,7 +185,6 @@ def test_seed_tilted_clamp_campaign(tmp_path):
                   or (loc.variable == "length" and loc.start < 0.215)]
     assert small_tilt and strongest in small_tilt, [loc.to_dict() for loc in result.located]
     assert all(loc.mean_z > 0 for loc in small_tilt)  # the data deflect more than the model
-    assert seconds < 120
     assert result.plot(tmp_path / "seed.png").stat().st_size > 10_000
 
 

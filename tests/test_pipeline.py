@@ -1,31 +1,113 @@
-"""The main job's sweep: reuse of unchanged results, and the same grades through dask."""
+"""The main job's sweep: reuse of unchanged results, the same grades and tables cold, warm and
+through dask, the jobs rule, corrupted cached results, and (slow) the full pipeline with the
+campaign diagnoses."""
 
 from __future__ import annotations
 
+import shutil
+from pathlib import Path
+
 import pytest
 
-from physval_data.pipeline import run_pipeline
+from physval_data.pipeline import machine_cores, resolve_jobs, run_pipeline
+from physval_data.report import tables as tb
+from physval_data.report.build import build_report, collect, make_tables
 from physval_data.store import Store
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def test_pipeline_reuses_unchanged_results(tmp_path):
     store = Store(tmp_path / "store")
+    first = run_pipeline(store, solvers=["kirchhoff-rod"], progress=False, diagnose=False)
+    assert first.simulated == 6 and first.reused == 0
+    again = run_pipeline(store, solvers=["kirchhoff-rod"], progress=False, diagnose=False)
+    assert again.simulated == 0 and again.reused == 6
+    assert [r["grade"] for r in again.scores] == [r["grade"] for r in first.scores]
+    assert store.check() == []
+    stages = first.clock.totals()
+    assert {"ingest", "planning", "sweep", "scoring", "convergence"} <= set(stages)
+    assert "diagnosis" not in stages
+    assert len(first.clock.items("sweep")) == 6 and not again.clock.items("sweep")
+
+
+@pytest.mark.slow
+def test_full_pipeline_diagnoses_every_campaign_and_reuses_it(tmp_path):
+    store = Store(tmp_path / "store")
     first = run_pipeline(store, solvers=["kirchhoff-rod"], progress=False)
     assert first.simulated == 6 and first.reused == 0
+    n_campaigns = len(store.entries(kind="measured"))
+    assert len(first.diagnoses) == n_campaigns
     again = run_pipeline(store, solvers=["kirchhoff-rod"], progress=False)
     assert again.simulated == 0 and again.reused == 6
+    assert again.diagnoses == first.diagnoses
     assert [r["grade"] for r in again.scores] == [r["grade"] for r in first.scores]
     assert store.check() == []
 
 
-def test_dask_local_cluster_gives_identical_grades(tmp_path):
+def _tables(out: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(out.glob("*.md")) + sorted(out.glob("*.tex"))}
+
+
+def _cantilever_experiments(tmp_path: Path) -> Path:
+    experiments = tmp_path / "experiments"
+    shutil.copytree(REPO / "experiments" / "cantilever", experiments / "cantilever")
+    return experiments
+
+
+def _grades(rows):
+    return sorted((r["solver"], str(r["variant"]), r["grade"], r["probabilities"]["pass"],
+                   round(r["max_abs_E_over_uval"], 12)) for r in rows)
+
+
+def _markdown_tables(store: Store) -> list[str]:
+    """The report's tables read from the store (without the figures and the simulator
+    diagnosis table, which the slow test below covers)."""
+    return [tb.markdown(t) for t in make_tables(collect(store))]
+
+
+def test_grades_and_tables_identical_cold_warm_and_parallel(tmp_path):
     pytest.importorskip("distributed", reason="dask.distributed (extra [dist]) not installed")
-    serial = run_pipeline(Store(tmp_path / "a"), solvers=["kirchhoff-rod"], progress=False)
-    parallel = run_pipeline(Store(tmp_path / "b"), solvers=["kirchhoff-rod"], jobs=2,
-                            progress=False)
+    experiments = _cantilever_experiments(tmp_path)
+    serial = Store(tmp_path / "a")
+    cold = run_pipeline(serial, experiments, solvers=["kirchhoff-rod"], progress=False,
+                        diagnose=False)
+    cold_tables = _markdown_tables(serial)
+    warm = run_pipeline(serial, experiments, solvers=["kirchhoff-rod"], progress=False,
+                        diagnose=False)
+    assert warm.simulated == 0 and warm.reused == cold.simulated == 6
+    parallel_store = Store(tmp_path / "b")
+    parallel = run_pipeline(parallel_store, experiments, solvers=["kirchhoff-rod"], jobs=2,
+                            progress=False, diagnose=False)
+    assert _grades(cold.scores) == _grades(warm.scores) == _grades(parallel.scores)
+    assert len(cold_tables) >= 4 and any("n_elements" in t for t in cold_tables)
+    assert _markdown_tables(serial) == cold_tables
+    assert _markdown_tables(parallel_store) == cold_tables
 
-    def key(rows):
-        return sorted((r["solver"], str(r["variant"]), r["grade"], r["probabilities"]["pass"],
-                       round(r["max_abs_E_over_uval"], 12)) for r in rows)
 
-    assert key(serial.scores) == key(parallel.scores)
+@pytest.mark.slow
+def test_report_tables_byte_identical_cold_warm_and_parallel(tmp_path):
+    pytest.importorskip("distributed", reason="dask.distributed (extra [dist]) not installed")
+    experiments = _cantilever_experiments(tmp_path)
+    serial = Store(tmp_path / "a")
+    run_pipeline(serial, experiments, solvers=["kirchhoff-rod"], progress=False, diagnose=False)
+    build_report(serial, tmp_path / "cold")
+    run_pipeline(serial, experiments, solvers=["kirchhoff-rod"], progress=False, diagnose=False)
+    build_report(serial, tmp_path / "warm")
+    parallel = Store(tmp_path / "b")
+    run_pipeline(parallel, experiments, solvers=["kirchhoff-rod"], jobs=2, progress=False,
+                 diagnose=False)
+    build_report(parallel, tmp_path / "parallel")
+    cold = _tables(tmp_path / "cold")
+    assert "results.md" in cold and "diagnosis.md" in cold
+    assert _tables(tmp_path / "warm") == cold
+    assert _tables(tmp_path / "parallel") == cold
+
+
+def test_jobs_above_the_cores_are_capped_with_a_note():
+    cores = machine_cores()
+    jobs, note = resolve_jobs(cores + 6)
+    assert jobs == cores and note and f"--jobs {cores + 6} capped at {cores}" in note
+    assert resolve_jobs(1) == (1, None)
+    default, _ = resolve_jobs(None)
+    assert 1 <= default <= min(2, cores)

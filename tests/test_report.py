@@ -33,12 +33,12 @@ OUTSIDE = "outside-fortran"
 
 
 # -- fixtures -----------------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def store(tmp_path_factory: pytest.TempPathFactory) -> Store:
-    """kirchhoff-rod on the bundled campaign, plus an outside code scored from its results on
+def _scored_store(folder: Path, diagnose: bool) -> Store:
+    """kirchhoff-rod on the bundled campaigns, plus an outside code scored from its results on
     only part of the points (5 not applicable) with partly stated configuration attrs."""
-    store = Store(tmp_path_factory.mktemp("report") / "store")
-    run_pipeline(store, REPO / "experiments", solvers=["kirchhoff-rod"], progress=False)
+    store = Store(folder / "store")
+    run_pipeline(store, REPO / "experiments", solvers=["kirchhoff-rod"], progress=False,
+                 diagnose=diagnose)
     measured = store.entries(kind="measured", protocol="cantilever")[0]
     source = next(e for e in store.entries(kind="simulated", solver="kirchhoff-rod")
                   if e.variant == {"n_elements": 5})
@@ -56,9 +56,29 @@ def store(tmp_path_factory: pytest.TempPathFactory) -> Store:
 
 
 @pytest.fixture(scope="module")
+def store(tmp_path_factory: pytest.TempPathFactory) -> Store:
+    """The scored store without the campaign diagnoses (the fast tier)."""
+    return _scored_store(tmp_path_factory.mktemp("report"), diagnose=False)
+
+
+@pytest.fixture(scope="module")
 def report(store: Store, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[Path]]:
     out = tmp_path_factory.mktemp("out") / "reports"
     return out, build_report(store, out)
+
+
+@pytest.fixture(scope="module")
+def diagnosed_store(tmp_path_factory: pytest.TempPathFactory) -> Store:
+    """The same store as the main job leaves it: every campaign diagnosed (minutes: the slow
+    tier)."""
+    return _scored_store(tmp_path_factory.mktemp("report-diagnosed"), diagnose=True)
+
+
+@pytest.fixture(scope="module")
+def diagnosed_report(diagnosed_store: Store,
+                     tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[Path]]:
+    out = tmp_path_factory.mktemp("out-diagnosed") / "reports"
+    return out, build_report(diagnosed_store, out)
 
 
 def _md_rows(path: Path) -> list[list[str]]:
@@ -82,16 +102,30 @@ def _latest_scores(store: Store) -> dict[tuple, dict]:
 
 
 # -- the files ----------------------------------------------------------------------------------
-def test_report_writes_every_table_and_figure(report: tuple[Path, list[Path]]) -> None:
+def _assert_every_table_and_figure(report: tuple[Path, list[Path]], stems: tuple[str, ...]
+                                   ) -> None:
     out, written = report
     assert written == sorted(written) and all(p.is_file() for p in written)
     names = {p.relative_to(out).as_posix() for p in written}
-    for stem in ("results", "cantilever", "configurations", "convergence", "campaigns",
-                 "convergence-kirchhoff-rod", "campaign_diagnosis"):
+    for stem in stems:
         assert {f"{stem}.md", f"{stem}.tex"} <= names
     label = _cantilever_label(out)
     assert {"index.html", "report.md", "report.tex", f"figures/cantilever-{label}.png",
             f"figures/cantilever-{label}.pdf", "figures/convergence.png"} <= names
+
+
+TABLES = ("results", "cantilever", "configurations", "convergence", "campaigns",
+          "convergence-kirchhoff-rod")
+
+
+def test_report_writes_every_table_and_figure(report: tuple[Path, list[Path]]) -> None:
+    _assert_every_table_and_figure(report, TABLES)
+
+
+@pytest.mark.slow
+def test_diagnosed_report_writes_every_table_and_figure(
+        diagnosed_report: tuple[Path, list[Path]]) -> None:
+    _assert_every_table_and_figure(diagnosed_report, TABLES + ("campaign_diagnosis",))
 
 
 def test_same_store_gives_byte_identical_files(store: Store, report: tuple[Path, list[Path]],
@@ -280,6 +314,20 @@ PROBE = """<script>window.addEventListener("load", () => {
 
 def test_html_report_renders_in_headless_chromium(store: Store, report: tuple[Path, list[Path]],
                                                   tmp_path: Path) -> None:
+    _check_html_in_chromium(store, report, tmp_path, min_diagnosis_figures=0)
+
+
+@pytest.mark.slow
+def test_diagnosed_html_report_renders_in_headless_chromium(
+        diagnosed_store: Store, diagnosed_report: tuple[Path, list[Path]], tmp_path: Path
+) -> None:
+    # the tilted-clamp campaign's imperfection gives at least one diagnosis figure
+    _check_html_in_chromium(diagnosed_store, diagnosed_report, tmp_path,
+                            min_diagnosis_figures=1)
+
+
+def _check_html_in_chromium(store: Store, report: tuple[Path, list[Path]], tmp_path: Path,
+                            min_diagnosis_figures: int) -> None:
     binary = _chromium()
     out, _ = report
     page = out / "index.html"
@@ -303,7 +351,7 @@ def test_html_report_renders_in_headless_chromium(store: Store, report: tuple[Pa
     assert dom.rows["configurations"] >= 4 and dom.rows["convergence"] >= 1
     n_diagnosis_figures = sum("figure_png" in store.get(e.id)
                               for e in store.entries(kind="diagnosis"))
-    assert n_diagnosis_figures >= 1  # the tilted-clamp campaign's imperfection
+    assert n_diagnosis_figures >= min_diagnosis_figures
     assert len(dom.images) == 2 + n_diagnosis_figures
     assert all(s.startswith("data:image/png;base64,") for s in dom.images)
     for src in dom.images:

@@ -39,6 +39,7 @@ from physval_data.report.diagnosis_table import (
 )
 from physval_data.report.html import render_html
 from physval_data.store import Entry, Store
+from physval_data.timing import StageClock
 
 UNKNOWN = "unknown"
 
@@ -298,7 +299,7 @@ def _diagnosis_figures(diagnoses: list[tuple], folder: Path) -> list[tuple[str, 
     return out
 
 
-def build_report(store: Store, out: Path) -> list[Path]:
+def build_report(store: Store, out: Path, clock: StageClock | None = None) -> list[Path]:
     """Write the report of a store into a folder.
 
     Parameters
@@ -307,6 +308,8 @@ def build_report(store: Store, out: Path) -> list[Path]:
         The store (only read).
     out : pathlib.Path
         Output folder (created; files of the same names are overwritten).
+    clock : StageClock, optional
+        Where the timings of the stages ``tables``, ``figures`` and ``html`` go.
 
     Returns
     -------
@@ -315,15 +318,19 @@ def build_report(store: Store, out: Path) -> list[Path]:
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    data = collect(store)
-    tables = make_tables(data)
-    cantilever = [c.campaign_id for c in data.campaigns if c.protocol == "cantilever"]
-    if cantilever and store.entries(protocol="cantilever", kind="simulated"):
-        tables.insert(len(tables) - 1, diagnosis_table(store, campaigns=cantilever))
-    diagnoses = stored_diagnoses(store, [(data.measured_ids[c.campaign_id], c.label)
-                                         for c in data.campaigns])
-    if diagnoses:
-        tables.insert(len(tables) - 1, campaign_diagnosis_table(diagnoses))
+    clock = clock if clock is not None else StageClock()
+    with clock.stage("tables"):
+        with clock.stage("tables", "read the store"):
+            data = collect(store)
+            tables = make_tables(data)
+        cantilever = [c.campaign_id for c in data.campaigns if c.protocol == "cantilever"]
+        if cantilever and store.entries(protocol="cantilever", kind="simulated"):
+            with clock.stage("tables", "simulator diagnosis table"):
+                tables.insert(len(tables) - 1, diagnosis_table(store, campaigns=cantilever))
+        diagnoses = stored_diagnoses(store, [(data.measured_ids[c.campaign_id], c.label)
+                                             for c in data.campaigns])
+        if diagnoses:
+            tables.insert(len(tables) - 1, campaign_diagnosis_table(diagnoses))
     notes = notices(data)
     written: list[Path] = []
 
@@ -332,15 +339,18 @@ def build_report(store: Store, out: Path) -> list[Path]:
         path.write_text(text, encoding="utf-8", newline="\n")
         written.append(path)
 
-    for table in tables:
-        write(f"{table.key}.md", tb.markdown(table))
-        write(f"{table.key}.tex", tb.latex(table))
-    head = "# physval report\n\n" + "".join(f"> {n}\n\n" for n in notes)
-    write("report.md", head + "\n".join(tb.markdown(t) for t in tables))
-    write("report.tex", tb.latex_document(tables, notes))
-    figures = _figures(store, data, out / "figures")
-    figures.extend(_diagnosis_figures(diagnoses, out / "figures"))
-    for _, png in figures:
-        written.extend(sorted(png.parent.glob(png.stem + ".*")))
-    write("index.html", render_html(tables, notes, figures))
+    with clock.stage("tables", "Markdown and LaTeX"):
+        for table in tables:
+            write(f"{table.key}.md", tb.markdown(table))
+            write(f"{table.key}.tex", tb.latex(table))
+        head = "# physval report\n\n" + "".join(f"> {n}\n\n" for n in notes)
+        write("report.md", head + "\n".join(tb.markdown(t) for t in tables))
+        write("report.tex", tb.latex_document(tables, notes))
+    with clock.stage("figures"):
+        figures = _figures(store, data, out / "figures")
+        figures.extend(_diagnosis_figures(diagnoses, out / "figures"))
+        for _, png in figures:
+            written.extend(sorted(png.parent.glob(png.stem + ".*")))
+    with clock.stage("html"):
+        write("index.html", render_html(tables, notes, figures))
     return sorted(set(written))
