@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,7 +23,7 @@ import physval_data
 from physval_data.errors import PhysvalError
 from physval_data.protocols import PROTOCOL_MODULES
 from physval_data.registry import Solver, registry
-from physval_data.store import Entry, Store
+from physval_data.store import Entry, Store, file_sha256
 
 
 def input_digest(inputs, solver: Solver, variant: dict[str, Any]) -> str:
@@ -61,20 +62,31 @@ class SimulationTask:
     variant: dict[str, Any]
     inputs: pd.DataFrame
     digest: str
+    corrupted: int | None = None
+    """Id of the stored result with these inputs whose file no longer matches its sha256
+    (recomputed into that id, never read)."""
 
 
 def plan_simulation(store: Store, measured: Entry, solver: Solver,
                     variant: dict[str, Any]) -> SimulationTask | int:
-    """The task to run, or the id of the stored result with identical inputs (reuse)."""
+    """The task to run, or the id of the stored result with identical inputs (reuse).
+
+    A stored result whose file no longer matches its catalog sha256 is not reused: the task
+    recomputes it (``task.corrupted`` names it).
+    """
     variant = solver.resolve_variant(variant)
     inputs = PROTOCOL_MODULES[measured.protocol].sweep_inputs(store.get(measured.id))
     digest = input_digest(inputs, solver, variant)
     found = store.find("simulated", measured.protocol, solver.name, variant, digest,
                        [measured.id])
+    corrupted = None
     if found is not None:
-        return found.id
+        path = store.path / found.file
+        if path.is_file() and file_sha256(path) == found.sha256:
+            return found.id
+        corrupted = found.id
     return SimulationTask(measured.id, measured.campaign_id, measured.protocol, solver.name,
-                          variant, inputs, digest)
+                          variant, inputs, digest, corrupted)
 
 
 def compute_simulation(task: SimulationTask) -> xr.Dataset:
@@ -91,7 +103,14 @@ def compute_simulation(task: SimulationTask) -> xr.Dataset:
 
 
 def store_simulation(store: Store, task: SimulationTask, simulated: xr.Dataset) -> int:
-    """Put a computed simulation into the store (the client side of a sweep)."""
+    """Put a computed simulation into the store (the client side of a sweep); a recomputed
+    corrupted result replaces its file under its id, with one line on stderr."""
+    if task.corrupted is not None:
+        store.replace_corrupted(task.corrupted, simulated)
+        print(f"warning: dataset {task.corrupted} ({task.solver}"
+              f" {json.dumps(task.variant, sort_keys=True)}) did not match its sha256:"
+              " recomputed, the corrupted file was not used", file=sys.stderr)
+        return task.corrupted
     return store.put_result(simulated, "simulated", campaign_id=task.campaign_id,
                             solver=task.solver, variant=task.variant, input_digest=task.digest,
                             parents=[task.measured_id]).id

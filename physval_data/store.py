@@ -317,6 +317,37 @@ class Store:
         _fsync_dir(self.path / "datasets")
         return dataset_id
 
+    def replace_corrupted(self, dataset_id: int, dataset: xr.Dataset) -> str:
+        """Replace the file of a dataset that no longer matches its catalog sha256 by a
+        recomputed one (same id, kind and inputs; the catalog takes the new sha256).
+
+        Parameters
+        ----------
+        dataset_id : int
+            The corrupted dataset.
+        dataset : xarray.Dataset
+            Its recomputed content.
+
+        Returns
+        -------
+        str
+            The new sha256.
+        """
+        entry = self.entry(dataset_id)
+        path = self.path / entry.file
+        if path.is_file() and file_sha256(path) == entry.sha256:
+            raise StoreError(f"dataset {dataset_id} is not corrupted: nothing replaced")
+        tmp = self._write_temporary(dataset)
+        try:
+            sha = file_sha256(tmp)
+            with self._write() as con:
+                con.execute("UPDATE datasets SET sha256 = ? WHERE id = ?", (sha, dataset_id))
+                os.replace(tmp, path)
+                _fsync_dir(path.parent)
+        finally:
+            tmp.unlink(missing_ok=True)
+        return sha
+
     # -- reading -----------------------------------------------------------------------------
     def entries(self, *, protocol: str | None = None, kind: str | None = None,
                 solver: str | None = None, campaign_id: int | None = None) -> list[Entry]:

@@ -17,7 +17,7 @@ from physval_data.store import Store
 REPO = Path(__file__).resolve().parents[1]
 
 
-def test_pipeline_reuses_unchanged_results(tmp_path):
+def test_pipeline_reuses_unchanged_results_and_recomputes_a_corrupted_one(tmp_path, capsys):
     store = Store(tmp_path / "store")
     first = run_pipeline(store, solvers=["kirchhoff-rod"], progress=False, diagnose=False)
     assert first.simulated == 6 and first.reused == 0
@@ -29,6 +29,23 @@ def test_pipeline_reuses_unchanged_results(tmp_path):
     assert {"ingest", "planning", "sweep", "scoring", "convergence"} <= set(stages)
     assert "diagnosis" not in stages
     assert len(first.clock.items("sweep")) == 6 and not again.clock.items("sweep")
+
+    # a cached result whose file no longer matches its digest: detected, recomputed, one line
+    victim = store.entries(kind="simulated", solver="kirchhoff-rod")[2]
+    path = store.path / victim.file
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+    assert store.check() != []
+    capsys.readouterr()
+    third = run_pipeline(store, solvers=["kirchhoff-rod"], progress=False, diagnose=False)
+    warnings = [line for line in capsys.readouterr().err.splitlines()
+                if "did not match its sha256" in line]
+    assert len(warnings) == 1 and f"dataset {victim.id} " in warnings[0]
+    assert third.simulated == 1 and third.reused == 5
+    assert store.check() == []
+    assert sorted((r["solver"], str(r["variant"]), r["grade"]) for r in third.scores) == sorted(
+        (r["solver"], str(r["variant"]), r["grade"]) for r in first.scores)
 
 
 @pytest.mark.slow
