@@ -238,7 +238,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     for problem in result.problems:
         print(f"error: {problem}", file=sys.stderr)
     if not args.quiet:
-        print("report: tables, figures, HTML", file=sys.stderr, flush=True)
+        print("[6/6] report: tables, figures, HTML", file=sys.stderr, flush=True)
     written = build_report(store, Path(args.out), clock=result.clock)
     print(f"ingested {len(result.ingested)} campaign(s); simulated {result.simulated} sweep(s),"
           f" reused {result.reused}; {len(result.scores)} grade(s);"

@@ -27,6 +27,7 @@ from tqdm import tqdm
 from physval_data.convergence import convergence_study
 from physval_data.errors import CampaignError, PhysvalError
 from physval_data.ingest import ingest_campaign
+from physval_data.protocols import PROTOCOL_MODULES
 from physval_data.registry import registry
 from physval_data.scoring import score_protocol
 from physval_data.simulate import (
@@ -44,6 +45,11 @@ CONVERGENCE_RESOLUTIONS = {
     "discrete-shell": [10, 20, 40],
 }
 """Resolutions of each built-in solver's convergence study (the seed's Figures 1-7)."""
+
+
+STAGES = 6
+"""Stages the progress display numbers: ingest, sweeps, scoring, convergence, diagnosis, and
+the report (tables, figures, HTML; written by ``physval report``)."""
 
 
 @dataclass
@@ -133,7 +139,8 @@ def run_tasks(tasks: list[SimulationTask], *, jobs: int = 1, scheduler: str | No
     if not tasks:
         return
     clock = clock if clock is not None else StageClock()
-    bar = tqdm(total=len(tasks), desc="sweeps", unit="sweep", disable=not progress)
+    bar = tqdm(total=len(tasks), desc=f"[2/{STAGES}] sweeps", unit="sweep",
+               disable=not progress)
 
     def done(task: SimulationTask, seconds: float) -> None:
         clock.add("sweep", f"{task_label(task)} | {task.protocol} C{task.campaign_id}",
@@ -186,7 +193,7 @@ def run_convergence(store: Store, progress: bool = True, names: list[str] | None
     solvers = [s for s in registry().for_protocol("cantilever")
                if getattr(s, "resolution", None) and s.name in CONVERGENCE_RESOLUTIONS
                and (names is None or s.name in names)]
-    for solver in tqdm(solvers, desc="convergence", disable=not progress):
+    for solver in tqdm(solvers, desc=f"[4/{STAGES}] convergence", disable=not progress):
         resolutions = CONVERGENCE_RESOLUTIONS.get(solver.name, [10, 20, 40])
         digest = _convergence_digest(solver.name, resolutions)
         variant = {"resolutions": resolutions}
@@ -239,7 +246,8 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
     clock = result.clock
     with clock.stage("ingest"):
         folders = campaign_folders(experiments)
-        for folder in tqdm(folders, desc="ingest", unit="campaign", disable=not progress):
+        for folder in tqdm(folders, desc=f"[1/{STAGES}] ingest", unit="campaign",
+                           disable=not progress):
             try:
                 with clock.stage("ingest", folder.name):
                     result.ingested.append(ingest_campaign(folder, store).put.message)
@@ -254,7 +262,7 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
             result.simulated += 1
     protocols = sorted({e.protocol for e in store.entries(kind="measured")})
     with clock.stage("scoring"):
-        for protocol in tqdm(protocols, desc="scoring", unit="protocol",
+        for protocol in tqdm(protocols, desc=f"[3/{STAGES}] scoring", unit="protocol",
                              disable=not progress):
             if store.entries(protocol=protocol, kind="simulated"):
                 with clock.stage("scoring", protocol):
@@ -266,7 +274,8 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
         from physval_data.diagnosis.stored import diagnose_store
 
         if progress:
-            print("diagnosis: every campaign against its reference (reused when unchanged)",
+            print(f"[5/{STAGES}] diagnosis: every campaign against its reference (reused when"
+                  " unchanged)",
                   file=sys.stderr, flush=True)
         with clock.stage("diagnosis"):
             result.diagnoses = diagnose_store(store)
@@ -277,6 +286,7 @@ def _plan(store: Store, result: PipelineResult, solvers: list[str] | None,
           include: tuple[str, ...]) -> list[SimulationTask]:
     """The sweeps to compute (stored results with unchanged inputs are counted as reused)."""
     tasks = []
+    inputs: dict[int, Any] = {}  # sweep inputs per measured dataset, read once
     protocols = sorted({e.protocol for e in store.entries(kind="measured")})
     for protocol in protocols:
         for solver in registry().for_protocol(protocol):
@@ -285,8 +295,12 @@ def _plan(store: Store, result: PipelineResult, solvers: list[str] | None,
             if solvers is None and not solver.in_report and solver.name not in include:
                 continue
             for measured in store.entries(protocol=protocol, kind="measured"):
+                if measured.id not in inputs:
+                    inputs[measured.id] = PROTOCOL_MODULES[protocol].sweep_inputs(
+                        store.get(measured.id))
                 for variant in solver.sweep_variants():
-                    planned = plan_simulation(store, measured, solver, variant)
+                    planned = plan_simulation(store, measured, solver, variant,
+                                              inputs[measured.id].copy())
                     if isinstance(planned, int):
                         result.reused += 1
                     else:

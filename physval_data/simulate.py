@@ -67,15 +67,17 @@ class SimulationTask:
     (recomputed into that id, never read)."""
 
 
-def plan_simulation(store: Store, measured: Entry, solver: Solver,
-                    variant: dict[str, Any]) -> SimulationTask | int:
+def plan_simulation(store: Store, measured: Entry, solver: Solver, variant: dict[str, Any],
+                    inputs: pd.DataFrame | None = None) -> SimulationTask | int:
     """The task to run, or the id of the stored result with identical inputs (reuse).
 
     A stored result whose file no longer matches its catalog sha256 is not reused: the task
-    recomputes it (``task.corrupted`` names it).
+    recomputes it (``task.corrupted`` names it). ``inputs``: the measured dataset's sweep
+    inputs when the caller already has them (read from the store otherwise).
     """
     variant = solver.resolve_variant(variant)
-    inputs = PROTOCOL_MODULES[measured.protocol].sweep_inputs(store.get(measured.id))
+    if inputs is None:
+        inputs = PROTOCOL_MODULES[measured.protocol].sweep_inputs(store.get(measured.id))
     digest = input_digest(inputs, solver, variant)
     found = store.find("simulated", measured.protocol, solver.name, variant, digest,
                        [measured.id])
