@@ -68,23 +68,30 @@ def edit_one_campaign(experiments: Path) -> None:
 
 
 def print_run(name: str, total: float, clock: StageClock) -> None:
-    print(f"\n== {name}: {total:.1f} s")
+    print(f"\n== {name}: {total:.1f} s wall")
+    print(f"  {'stage':<12} {'wall':>8}    share {'cpu':>8}")
+    cpu = clock.cpu_totals()
     for stage, seconds in clock.totals().items():
-        print(f"  {stage:<12} {seconds:8.1f} s  {seconds / total:6.1%}")
-    variants: dict[str, float] = {}
+        print(f"  {stage:<12} {seconds:8.1f} s  {seconds / total:6.1%} {cpu[stage]:8.1f} s")
+    variants: dict[str, list[float]] = {}
+    cpu_items = clock.cpu_items("sweep")
     for label, seconds in clock.items("sweep").items():
         key = label.split(" | ")[0]
-        variants[key] = variants.get(key, 0.0) + seconds
+        acc = variants.setdefault(key, [0.0, 0.0])
+        acc[0] += seconds
+        acc[1] += cpu_items[label]
     if variants:
-        print("  sweeps per solver variant (process seconds, share of the run's total):")
-        for key, seconds in sorted(variants.items(), key=lambda kv: -kv[1]):
-            print(f"    {key:<52} {seconds:8.1f} s  {seconds / total:6.1%}")
-    for stage in ("convergence", "diagnosis", "tables"):
-        items = clock.items(stage)
+        print("  sweeps per solver variant, summed over campaigns (wall on the process that"
+              " ran them, share of the run's wall total, cpu):")
+        for key, (seconds, used) in sorted(variants.items(), key=lambda kv: -kv[1][0]):
+            print(f"    {key:<52} {seconds:8.1f} s  {seconds / total:6.1%} {used:8.1f} s")
+    for stage in ("ingest", "convergence", "scoring", "tables"):
+        items, cpu_items = clock.items(stage), clock.cpu_items(stage)
         if items:
-            print(f"  {stage} items:")
+            print(f"  {stage}, per item:")
             for key, seconds in items.items():
-                print(f"    {key:<52} {seconds:8.1f} s  {seconds / total:6.1%}")
+                print(f"    {key:<52} {seconds:8.1f} s  {seconds / total:6.1%}"
+                      f" {cpu_items[key]:8.1f} s")
 
 
 def main() -> None:

@@ -121,11 +121,12 @@ def task_label(task: SimulationTask) -> str:
     return f"{task.solver} {variant}".strip()
 
 
-def timed_compute(task: SimulationTask) -> tuple[Any, float]:
-    """:func:`compute_simulation` and its wall-clock seconds (on the process that ran it)."""
-    start = time.perf_counter()
+def timed_compute(task: SimulationTask) -> tuple[Any, float, float]:
+    """:func:`compute_simulation`, its wall-clock and CPU seconds (on the process that ran
+    it)."""
+    start, cpu = time.perf_counter(), time.process_time()
     dataset = compute_simulation(task)
-    return dataset, time.perf_counter() - start
+    return dataset, time.perf_counter() - start, time.process_time() - cpu
 
 
 def run_tasks(tasks: list[SimulationTask], *, jobs: int = 1, scheduler: str | None = None,
@@ -142,16 +143,16 @@ def run_tasks(tasks: list[SimulationTask], *, jobs: int = 1, scheduler: str | No
     bar = tqdm(total=len(tasks), desc=f"[2/{STAGES}] sweeps", unit="sweep",
                disable=not progress)
 
-    def done(task: SimulationTask, seconds: float) -> None:
+    def done(task: SimulationTask, seconds: float, cpu: float) -> None:
         clock.add("sweep", f"{task_label(task)} | {task.protocol} C{task.campaign_id}",
-                  seconds)
+                  seconds, cpu)
         bar.set_postfix_str(task_label(task)[:40], refresh=False)
         bar.update()
 
     if jobs <= 1 and scheduler is None:
         for task in tasks:
-            dataset, seconds = timed_compute(task)
-            done(task, seconds)
+            dataset, seconds, cpu = timed_compute(task)
+            done(task, seconds, cpu)
             yield task, dataset
         bar.close()
         return
@@ -168,8 +169,8 @@ def run_tasks(tasks: list[SimulationTask], *, jobs: int = 1, scheduler: str | No
     try:
         futures = {client.submit(timed_compute, task, pure=False): task for task in tasks}
         for future in as_completed(futures):
-            dataset, seconds = future.result()
-            done(futures[future], seconds)
+            dataset, seconds, cpu = future.result()
+            done(futures[future], seconds, cpu)
             yield futures[future], dataset
     finally:
         bar.close()

@@ -25,11 +25,15 @@ class Timing:
         What inside the stage (a solver variant, a campaign; empty for the whole stage).
     seconds : float
         Wall-clock duration. [s]
+    cpu : float
+        CPU time of the process that did the work over the same span (NaN if not measured);
+        on a shared machine ``seconds`` grows with the load, ``cpu`` much less. [s]
     """
 
     stage: str
     label: str
     seconds: float
+    cpu: float = float("nan")
 
 
 @dataclass
@@ -41,15 +45,32 @@ class StageClock:
     @contextmanager
     def stage(self, stage: str, label: str = "") -> Iterator[None]:
         """Time the enclosed block as ``(stage, label)``."""
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         try:
             yield
         finally:
-            self.add(stage, label, time.perf_counter() - start)
+            self.add(stage, label, time.perf_counter() - start, time.process_time() - cpu)
 
-    def add(self, stage: str, label: str, seconds: float) -> None:
-        """Record a duration measured elsewhere (e.g. on a worker). [s]"""
-        self.records.append(Timing(stage, label, float(seconds)))
+    def add(self, stage: str, label: str, seconds: float, cpu: float = float("nan")) -> None:
+        """Record a duration (wall, and CPU when known) measured elsewhere, e.g. on a
+        worker. [s]"""
+        self.records.append(Timing(stage, label, float(seconds), float(cpu)))
+
+    def cpu_totals(self) -> dict[str, float]:
+        """CPU seconds of this process per stage (whole-stage records), like :meth:`totals`."""
+        out: dict[str, float] = {}
+        for r in self.records:
+            if not r.label:
+                out[r.stage] = out.get(r.stage, 0.0) + r.cpu
+        return out
+
+    def cpu_items(self, stage: str) -> dict[str, float]:
+        """CPU seconds per label inside a stage, like :meth:`items`."""
+        out: dict[str, float] = {}
+        for r in self.records:
+            if r.stage == stage and r.label:
+                out[r.label] = out.get(r.label, 0.0) + r.cpu
+        return out
 
     def totals(self) -> dict[str, float]:
         """Seconds per stage, from its whole-stage record (label ``""``), in first-seen order."""
