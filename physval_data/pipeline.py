@@ -257,10 +257,16 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
     with clock.stage("planning"):
         tasks = _plan(store, result, solvers, include)
     with clock.stage("sweep"):
+        # stored in plan order whatever the order the workers finish in, so that dataset ids
+        # (and everything sorted by them) are the same serial and parallel
+        order = {id(task): k for k, task in enumerate(tasks)}
+        finished: dict[int, tuple[SimulationTask, Any]] = {}
         for task, dataset in run_tasks(tasks, jobs=jobs, scheduler=scheduler,
                                        progress=progress, clock=clock):
-            store_simulation(store, task, dataset)
-            result.simulated += 1
+            finished[order[id(task)]] = (task, dataset)
+            while result.simulated in finished:
+                store_simulation(store, *finished.pop(result.simulated))
+                result.simulated += 1
     protocols = sorted({e.protocol for e in store.entries(kind="measured")})
     with clock.stage("scoring"):
         for protocol in tqdm(protocols, desc=f"[3/{STAGES}] scoring", unit="protocol",

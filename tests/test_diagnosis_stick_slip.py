@@ -100,7 +100,7 @@ def test_json_contract(hidden_friction):
     assert "friction_coefficient" in extras["nuisances"]["none"]
 
 
-@pytest.mark.parametrize("seed", [3, 4])
+@pytest.mark.parametrize("seed", [3, pytest.param(4, marks=pytest.mark.slow)])
 def test_null_campaign_gives_none(tmp_path, seed):
     result = diagnose_stick_slip(_reduced(tmp_path, seed))
     assert not result.mismatch and result.effect == "none"
@@ -117,6 +117,7 @@ def test_null_campaign_that_slides_gives_none(tmp_path):
     assert abs(result.fit_before.mu - 0.2) < 0.02
 
 
+@pytest.mark.slow
 def test_a_true_mu_above_every_stuck_ratio_is_invisible(tmp_path):
     """Stated 0.45, true 0.35 at 85 deg: |Q/P| never exceeds ≈ 0.28, nothing slides, and the
     data only say μ ≥ 0.28 — the diagnosis must not invent a friction error."""
@@ -128,6 +129,7 @@ def test_a_true_mu_above_every_stuck_ratio_is_invisible(tmp_path):
     assert not np.isfinite(lower.sd) and 0.2 < lower.value < 0.35
 
 
+@pytest.mark.slow
 def test_clamp_angle_offset_is_named_and_recovered(tmp_path):
     truth = np.radians(0.4)
     result = diagnose_stick_slip(_reduced(tmp_path, 7, clamp_angle_offset_deg=0.4))
@@ -171,6 +173,7 @@ def test_figure(tmp_path, hidden_friction):
     assert "friction_coefficient" in result.format()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("true_mu", "expected"), [(None, "none"), (0.35, "friction_coefficient")])
 def test_quasi_static_sliding_readings(tmp_path, true_mu, expected):
     """At 60 deg the strips slide quasi-statically from just after first contact (the stuck

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 pytest.importorskip("mujoco", reason="MuJoCo (extra [peers]) is not installed")
+pytestmark = pytest.mark.slow  # a peer code's sweeps: the slow tier
 
 from physval_data.diagnosis import diagnose_simulated  # noqa: E402
 from physval_data.ingest import ingest_campaign  # noqa: E402

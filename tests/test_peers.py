@@ -201,6 +201,7 @@ def bundled(tmp_path_factory):
     return measured, cantilever.sweep_inputs(measured)
 
 
+@pytest.mark.slow
 def test_mujoco_output_is_graded_like_the_built_ins(mujoco, bundled):
     from physval_data.scoring import grade
 

@@ -41,6 +41,7 @@ def runs(campaign):
             for b in ("grinspun", "arcsim", "arcsim-fixed")}
 
 
+@pytest.mark.slow
 def test_hinge_pattern_on_the_bundled_campaign(campaign, runs):
     measured, _ = campaign
     relative = {}
