@@ -14,6 +14,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
+import sys
+import time
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +27,7 @@ from tqdm import tqdm
 from physval_data.convergence import convergence_study
 from physval_data.errors import CampaignError, PhysvalError
 from physval_data.ingest import ingest_campaign
+from physval_data.protocols import PROTOCOL_MODULES
 from physval_data.registry import registry
 from physval_data.scoring import score_protocol
 from physval_data.simulate import (
@@ -33,6 +37,7 @@ from physval_data.simulate import (
     store_simulation,
 )
 from physval_data.store import Store
+from physval_data.timing import StageClock
 
 CONVERGENCE_RESOLUTIONS = {
     "kirchhoff-rod": [5, 10, 20, 40, 80],
@@ -40,6 +45,11 @@ CONVERGENCE_RESOLUTIONS = {
     "discrete-shell": [10, 20, 40],
 }
 """Resolutions of each built-in solver's convergence study (the seed's Figures 1-7)."""
+
+
+STAGES = 6
+"""Stages the progress display numbers: ingest, sweeps, scoring, convergence, diagnosis, and
+the report (tables, figures, HTML; written by ``physval report``)."""
 
 
 @dataclass
@@ -53,6 +63,8 @@ class PipelineResult:
     convergence: list[int] = field(default_factory=list)
     diagnoses: list[int] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
+    clock: StageClock = field(default_factory=StageClock)
+    recomputed: list[str] = field(default_factory=list)
 
 
 def campaign_folders(root: Path) -> list[Path]:
@@ -60,16 +72,88 @@ def campaign_folders(root: Path) -> list[Path]:
     return sorted(p.parent for p in Path(root).glob("*/*/campaign.toml"))
 
 
+def machine_cores() -> int:
+    """Cores this process may run on (its CPU affinity where the OS tells it)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def resolve_jobs(requested: int | None) -> tuple[int, str | None]:
+    """Worker processes for the sweeps, and a one-line note when the request was changed.
+
+    ``None`` (the CLI default) means both cores when the machine has two or more and
+    dask.distributed is installed, else one (in this process). A request above the machine's
+    cores is capped at the cores: more processes than cores only share them.
+
+    Parameters
+    ----------
+    requested : int, optional
+        ``--jobs`` as given (None: not given).
+
+    Returns
+    -------
+    jobs : int
+    note : str or None
+    """
+    cores = machine_cores()
+    if requested is None:
+        if cores < 2:
+            return 1, None
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            return 1, ("note: dask.distributed is not installed (extra [dist]): the sweeps run"
+                       " in this process")
+        return 2, None
+    if requested < 1:
+        raise PhysvalError(f"--jobs {requested}: give a number of worker processes >= 1")
+    if requested > cores:
+        return cores, (f"note: --jobs {requested} capped at {cores}, the cores of this"
+                       " machine")
+    return requested, None
+
+
+def task_label(task: SimulationTask) -> str:
+    """``solver key=value ...`` of a sweep task (its solver variant)."""
+    variant = " ".join(f"{k}={v}" for k, v in sorted(task.variant.items()))
+    return f"{task.solver} {variant}".strip()
+
+
+def timed_compute(task: SimulationTask) -> tuple[Any, float, float]:
+    """:func:`compute_simulation`, its wall-clock and CPU seconds (on the process that ran
+    it)."""
+    start, cpu = time.perf_counter(), time.process_time()
+    dataset = compute_simulation(task)
+    return dataset, time.perf_counter() - start, time.process_time() - cpu
+
+
 def run_tasks(tasks: list[SimulationTask], *, jobs: int = 1, scheduler: str | None = None,
-              progress: bool = True) -> Iterable[tuple[SimulationTask, Any]]:
-    """Compute simulation tasks locally or on dask.distributed; yields (task, dataset)."""
+              progress: bool = True,
+              clock: StageClock | None = None) -> Iterable[tuple[SimulationTask, Any]]:
+    """Compute simulation tasks locally or on dask.distributed; yields (task, dataset).
+
+    The seconds of each task (measured where it ran) go to ``clock`` as stage ``sweep``,
+    labelled ``<solver variant> | <protocol> C<campaign>``.
+    """
     if not tasks:
         return
-    bar = tqdm(total=len(tasks), desc="simulating", unit="sweep", disable=not progress)
+    clock = clock if clock is not None else StageClock()
+    bar = tqdm(total=len(tasks), desc=f"[2/{STAGES}] sweeps", unit="sweep",
+               disable=not progress)
+
+    def done(task: SimulationTask, seconds: float, cpu: float) -> None:
+        clock.add("sweep", f"{task_label(task)} | {task.protocol} C{task.campaign_id}",
+                  seconds, cpu)
+        bar.set_postfix_str(task_label(task)[:40], refresh=False)
+        bar.update()
+
     if jobs <= 1 and scheduler is None:
         for task in tasks:
-            yield task, compute_simulation(task)
-            bar.update()
+            dataset, seconds, cpu = timed_compute(task)
+            done(task, seconds, cpu)
+            yield task, dataset
         bar.close()
         return
     try:
@@ -83,10 +167,11 @@ def run_tasks(tasks: list[SimulationTask], *, jobs: int = 1, scheduler: str | No
                                dashboard_address=None)
     client = Client(scheduler if scheduler is not None else cluster)
     try:
-        futures = {client.submit(compute_simulation, task, pure=False): task for task in tasks}
+        futures = {client.submit(timed_compute, task, pure=False): task for task in tasks}
         for future in as_completed(futures):
-            yield futures[future], future.result()
-            bar.update()
+            dataset, seconds, cpu = future.result()
+            done(futures[future], seconds, cpu)
+            yield futures[future], dataset
     finally:
         bar.close()
         client.close()
@@ -101,14 +186,15 @@ def _convergence_digest(solver_name: str, resolutions: list[int]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def run_convergence(store: Store, progress: bool = True,
-                    names: list[str] | None = None) -> list[int]:
+def run_convergence(store: Store, progress: bool = True, names: list[str] | None = None,
+                    clock: StageClock | None = None) -> list[int]:
     """Convergence study of every cantilever solver with a resolution (stored, reused)."""
+    clock = clock if clock is not None else StageClock()
     ids = []
     solvers = [s for s in registry().for_protocol("cantilever")
                if getattr(s, "resolution", None) and s.name in CONVERGENCE_RESOLUTIONS
                and (names is None or s.name in names)]
-    for solver in tqdm(solvers, desc="convergence", disable=not progress):
+    for solver in tqdm(solvers, desc=f"[4/{STAGES}] convergence", disable=not progress):
         resolutions = CONVERGENCE_RESOLUTIONS.get(solver.name, [10, 20, 40])
         digest = _convergence_digest(solver.name, resolutions)
         variant = {"resolutions": resolutions}
@@ -116,7 +202,8 @@ def run_convergence(store: Store, progress: bool = True,
         if found is not None:
             ids.append(found.id)
             continue
-        study = convergence_study(solver, resolutions)
+        with clock.stage("convergence", solver.name):
+            study = convergence_study(solver, resolutions)
         ids.append(store.put_result(study, "convergence", campaign_id=None, solver=solver.name,
                                     variant=variant, input_digest=digest).id)
     return ids
@@ -125,7 +212,8 @@ def run_convergence(store: Store, progress: bool = True,
 def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs: int = 1,
                  scheduler: str | None = None, progress: bool = True,
                  solvers: list[str] | None = None,
-                 include: tuple[str, ...] = (), diagnose: bool = True) -> PipelineResult:
+                 include: tuple[str, ...] = (), diagnose: bool = True,
+                 clock: StageClock | None = None) -> PipelineResult:
     """Ingest, simulate every variant of every built-in solver, score, study convergence,
     diagnose every campaign against its reference.
 
@@ -148,18 +236,64 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
     diagnose : bool
         Store the diagnosis of every measured campaign (kind ``diagnosis``, reused while the
         campaign and the diagnosis code are unchanged).
+    clock : StageClock, optional
+        Where the stage timings go (default: a new one, ``result.clock``).
 
     Returns
     -------
     PipelineResult
     """
-    result = PipelineResult()
-    for folder in campaign_folders(experiments):
-        try:
-            result.ingested.append(ingest_campaign(folder, store).put.message)
-        except CampaignError as exc:
-            result.problems.extend(str(p) for p in exc.problems)
+    result = PipelineResult(clock=clock if clock is not None else StageClock())
+    clock = result.clock
+    with clock.stage("ingest"):
+        folders = campaign_folders(experiments)
+        for folder in tqdm(folders, desc=f"[1/{STAGES}] ingest", unit="campaign",
+                           disable=not progress):
+            try:
+                with clock.stage("ingest", folder.name):
+                    result.ingested.append(ingest_campaign(folder, store).put.message)
+            except CampaignError as exc:
+                result.problems.extend(str(p) for p in exc.problems)
+    with clock.stage("planning"):
+        tasks = _plan(store, result, solvers, include)
+    with clock.stage("sweep"):
+        # stored in plan order whatever the order the workers finish in, so that dataset ids
+        # (and everything sorted by them) are the same serial and parallel
+        order = {id(task): k for k, task in enumerate(tasks)}
+        finished: dict[int, tuple[SimulationTask, Any]] = {}
+        for task, dataset in run_tasks(tasks, jobs=jobs, scheduler=scheduler,
+                                       progress=progress, clock=clock):
+            finished[order[id(task)]] = (task, dataset)
+            while result.simulated in finished:
+                store_simulation(store, *finished.pop(result.simulated))
+                result.simulated += 1
+    protocols = sorted({e.protocol for e in store.entries(kind="measured")})
+    with clock.stage("scoring"):
+        for protocol in tqdm(protocols, desc=f"[3/{STAGES}] scoring", unit="protocol",
+                             disable=not progress):
+            if store.entries(protocol=protocol, kind="simulated"):
+                with clock.stage("scoring", protocol):
+                    result.scores.extend(score_protocol(store, protocol))
+    with clock.stage("convergence"):
+        result.convergence = run_convergence(store, progress=progress, names=solvers,
+                                             clock=clock)
+    if diagnose:
+        from physval_data.diagnosis.stored import diagnose_store
+
+        if progress:
+            print(f"[5/{STAGES}] diagnosis: every campaign against its reference (reused when"
+                  " unchanged)",
+                  file=sys.stderr, flush=True)
+        with clock.stage("diagnosis"):
+            result.diagnoses = diagnose_store(store)
+    return result
+
+
+def _plan(store: Store, result: PipelineResult, solvers: list[str] | None,
+          include: tuple[str, ...]) -> list[SimulationTask]:
+    """The sweeps to compute (stored results with unchanged inputs are counted as reused)."""
     tasks = []
+    inputs: dict[int, Any] = {}  # sweep inputs per measured dataset, read once
     protocols = sorted({e.protocol for e in store.entries(kind="measured")})
     for protocol in protocols:
         for solver in registry().for_protocol(protocol):
@@ -168,21 +302,14 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
             if solvers is None and not solver.in_report and solver.name not in include:
                 continue
             for measured in store.entries(protocol=protocol, kind="measured"):
+                if measured.id not in inputs:
+                    inputs[measured.id] = PROTOCOL_MODULES[protocol].sweep_inputs(
+                        store.get(measured.id))
                 for variant in solver.sweep_variants():
-                    planned = plan_simulation(store, measured, solver, variant)
+                    planned = plan_simulation(store, measured, solver, variant,
+                                              inputs[measured.id].copy())
                     if isinstance(planned, int):
                         result.reused += 1
                     else:
                         tasks.append(planned)
-    for task, dataset in run_tasks(tasks, jobs=jobs, scheduler=scheduler, progress=progress):
-        store_simulation(store, task, dataset)
-        result.simulated += 1
-    for protocol in protocols:
-        if store.entries(protocol=protocol, kind="simulated"):
-            result.scores.extend(score_protocol(store, protocol))
-    result.convergence = run_convergence(store, progress=progress, names=solvers)
-    if diagnose:
-        from physval_data.diagnosis.stored import diagnose_store
-
-        result.diagnoses = diagnose_store(store)
-    return result
+    return tasks

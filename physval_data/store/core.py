@@ -434,6 +434,46 @@ class Store:
             parents=json.dumps(sorted(parents)), file=None, sha256=sha,
             created=created or _now(), submitter=self._submitted_by())).inserted_primary_key[0]
 
+    def replace_corrupted(self, dataset_id: int, dataset: xr.Dataset) -> str:
+        """Replace the bytes of a dataset that no longer match its catalog sha256 by a
+        recomputed dataset (same id, kind and inputs; the row takes the new sha256).
+
+        Parameters
+        ----------
+        dataset_id : int
+            The corrupted dataset.
+        dataset : xarray.Dataset
+            Its recomputed content.
+
+        Returns
+        -------
+        str
+            The new sha256.
+
+        Raises
+        ------
+        StoreError
+            If the dataset's file is intact (nothing to replace).
+        """
+        entry = self.entry(dataset_id)
+        old = self.file_path(entry)
+        if old.is_file() and file_sha256(old) == entry.sha256:
+            raise StoreError(f"dataset {dataset_id} is not corrupted: nothing replaced")
+        tmp, sha = self._write_temporary(dataset)
+        try:
+            with self._write(f"dataset:{dataset_id}") as con:
+                self.place(tmp, sha)
+                con.execute(datasets.update().where(datasets.c.id == int(dataset_id))
+                            .values(sha256=sha, file=None))
+                sharing = con.execute(sa.select(sa.func.count()).select_from(datasets).where(
+                    datasets.c.sha256 == entry.sha256)).scalar_one()
+                if old.is_file() and old != self.object_path(sha) and (
+                        sharing == 0 or old.parent.name == "datasets"):
+                    old.unlink()  # the corrupted bytes, referenced by no other row
+        finally:
+            tmp.unlink(missing_ok=True)
+        return sha
+
     # -- reading -----------------------------------------------------------------------------
     def _select(self) -> sa.Select:
         c = campaigns.c
