@@ -299,7 +299,7 @@ def _against_cantilever_solver(measured: xr.Dataset, solver_name: str,
                                 simulated["W_over_L"].to_numpy()[keep]]).astype(float)
     unum = np.column_stack([
         simulated[f"{name}_unum"].to_numpy()[keep].astype(float)
-        if f"{name}_unum" in simulated else np.zeros(int(keep.sum()))
+        if f"{name}_unum" in simulated else np.zeros(keep.size)
         for name in ("H_over_L", "W_over_L")])
     discrepancy = SolverGammaMap(data.sample_index, data.gamma, data.rest_curvature, solver_y)
     if not discrepancy.matched.all():
