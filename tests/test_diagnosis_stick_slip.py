@@ -47,7 +47,8 @@ def hidden_friction(tmp_path_factory):
 
 
 def test_catalogue_entries():
-    assert set(STICK_SLIP_EFFECTS) == {"friction_coefficient", "clamp_angle"}
+    assert set(STICK_SLIP_EFFECTS) == {"friction_coefficient", "clamp_angle",
+                                      "displacement_offset"}
     assert STICK_SLIP_EFFECTS["friction_coefficient"].prior == FRICTION_BOUNDS
     assert STICK_SLIP_EFFECTS["clamp_angle"].units == "rad"
     assert CLAMP_ANGLE_BOUNDS[0] < 0 < CLAMP_ANGLE_BOUNDS[1]

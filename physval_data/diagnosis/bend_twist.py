@@ -149,13 +149,20 @@ BEND_TWIST_EFFECTS: dict[str, NamedEffect] = {
         "rigidity_scale", "1",
         "campaign-wide factor on the bending rigidity B (l_g and kappa l_g scale as B^(1/3))",
         RIGIDITY_BOUNDS, 1.0, protocols=("bend_twist",), order=2),
+    "length_offset": NamedEffect(
+        "length_offset", "m",
+        "common offset of the free-length readings: the rods hang this much longer than "
+        "stated (positive: 3D at stated lengths shorter than the model's); fitted in "
+        "physval_data.diagnosis.bend_twist_effects", (-0.02, 0.02), 0.0,
+        protocols=("bend_twist",), order=3),
 }
 """The bend-twist catalogue, by name."""
 
 INTRINSIC_TORSION = BEND_TWIST_EFFECTS["intrinsic_torsion"]
 NATURAL_CURVATURE_SCALE = BEND_TWIST_EFFECTS["natural_curvature_scale"]
 RIGIDITY_SCALE = BEND_TWIST_EFFECTS["rigidity_scale"]
-# the three above are registered in the ``physval.effects`` entry-point group
+LENGTH_OFFSET = BEND_TWIST_EFFECTS["length_offset"]
+# the four above are registered in the ``physval.effects`` entry-point group
 
 
 @dataclass(frozen=True)
@@ -704,6 +711,7 @@ def diagnose_bend_twist(measured: xr.Dataset, solver=None, variant: dict | None 
     ConvergenceError
         If the reference transition cannot be solved.
     """
+    from physval_data.diagnosis.bend_twist_effects import ADDED_EFFECTS
     from physval_data.diagnosis.bend_twist_locate import locate_bend_twist
     from physval_data.diagnosis.report import (
         CRITERION,
@@ -719,6 +727,10 @@ def diagnose_bend_twist(measured: xr.Dataset, solver=None, variant: dict | None 
     fits, transitions, profiles = {"none": none}, {"none": none_lc}, {}
     predicted = {"none": tables.reference[0]}
     for name in BEND_TWIST_EFFECTS:
+        if name in ADDED_EFFECTS:
+            fits[name], transitions[name], profiles[name], predicted[name] = \
+                ADDED_EFFECTS[name](data, tables)
+            continue
         fits[name], transitions[name], profiles[name] = fit_effect(data, tables, name)
         predicted[name] = tables.at(name, fits[name].value)[0]
     delta = {name: float(none.bic - fit.bic) for name, fit in fits.items()}

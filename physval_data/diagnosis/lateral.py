@@ -78,11 +78,19 @@ LATERAL_EFFECTS: dict[str, NamedEffect] = {
         "solved at tilt alpha + m); positive leans the strip toward positive lateral "
         "displacement", IMPERFECTION_BOUNDS, note=IMPERFECTION_NOTE,
         protocols=("lateral_buckling",), order=0),
+    "rigidity_scale": NamedEffect(
+        "rigidity_scale", "1",
+        "campaign-wide factor c on the plate rigidity D of every strip (Gamma* = stated / c, "
+        "the threshold length scales as c^(1/3)); fitted in "
+        "physval_data.diagnosis.lateral_effects", (0.5, 2.0), 1.0,
+        note="with one sample it is the log-Gamma* nuisance freed from its material prior",
+        protocols=("lateral_buckling",), order=1),
 }
 """The lateral-buckling catalogue, by name (``physval_data.diagnosis.CATALOGUES``)."""
 
 IMPERFECTION = LATERAL_EFFECTS["imperfection"]
-"""Registered in the ``physval.effects`` entry-point group."""
+RIGIDITY_SCALE = LATERAL_EFFECTS["rigidity_scale"]
+# the two above are registered in the ``physval.effects`` entry-point group
 
 
 @dataclass(frozen=True)
@@ -617,9 +625,10 @@ class LateralDiagnosis(ContractJson):
     protocol : str
         ``"lateral_buckling"``.
     mismatch : bool
-        Whether ``imperfection`` was declared.
+        Whether an effect was declared.
     effect : str
-        ``"imperfection"`` or ``"none"``.
+        The declared effect (``"imperfection"``, ``"rigidity_scale"``), ``"none"`` or
+        ``"unexplained"``.
     parameters : dict
         ``{"imperfection": {value, sd, units}}`` when declared (degrees).
     located : list of LateralLocated
@@ -742,6 +751,7 @@ def diagnose_lateral(measured: xr.Dataset, solver=None, variant: dict | None = N
     ConvergenceError
         If the perfect strip cannot be solved at the campaign's readings.
     """
+    from physval_data.diagnosis.lateral_effects import ADDED_EFFECTS
     from physval_data.diagnosis.report import (
         CRITERION,
         DEGENERACY_THRESHOLD,
@@ -759,19 +769,25 @@ def diagnose_lateral(measured: xr.Dataset, solver=None, variant: dict | None = N
         noise, none = data.y_sd, first
     imperfect, profile = fit_imperfection(model, noise, none)
     fits = {"none": none, "imperfection": imperfect}
+    for name, fit_added in ADDED_EFFECTS.items():
+        fits[name] = fit_added(model, noise, none)
     delta = {name: float(none.bic - fit.bic) for name, fit in fits.items()}
     candidates = sorted(delta.items(), key=lambda item: -item[1])
-    mismatch = delta["imperfection"] > DETECTION_THRESHOLD
-    effect = "imperfection" if mismatch else "none"
+    best, best_delta = next((n, d) for n, d in candidates if n != "none")
+    mismatch = best_delta > DETECTION_THRESHOLD
+    effect = best if mismatch else "none"
+    degenerate = [n for n, d in candidates if mismatch and n not in ("none", effect)
+                  and best_delta - d < DEGENERACY_THRESHOLD]
     notes = list(data.notes)
     notes.append("noise: reading sd plus the stated tilt and length sds through the model "
                  "(at the reference fit), the same for every candidate" if propagate_inputs
                  else "noise: reading sds only (tilts and lengths taken as exact)")
     parameters = {}
-    if mismatch:
-        scale = max(1.0, np.sqrt(imperfect.chi2_per_dof))
-        parameters["imperfection"] = {"value": imperfect.value, "sd": imperfect.sd * scale,
-                                      "units": "deg"}
+    for name in ([effect, *degenerate] if mismatch else []):
+        scale = max(1.0, np.sqrt(fits[name].chi2_per_dof))
+        parameters[name] = {"value": fits[name].value, "sd": fits[name].sd * scale,
+                            "units": LATERAL_EFFECTS[name].units}
+    if "imperfection" in parameters:
         notes.append(f"imperfection: {IMPERFECTION_NOTE}")
     adequacy = {name: chi2_adequacy(fit) for name, fit in fits.items()}
     result = LateralDiagnosis(
@@ -779,9 +795,6 @@ def diagnose_lateral(measured: xr.Dataset, solver=None, variant: dict | None = N
         parameters=parameters, located=locate_lateral(data, none.z), fit_before=none,
         fit_after=fits[effect], fits=fits, candidates=candidates, profile=profile, data=data,
         noise=noise, seconds=time.perf_counter() - start, evaluations=model.evaluations,
-        notes=notes, criterion=CRITERION.replace(f"{DEGENERACY_THRESHOLD:g} of the best are "
-                                                 "reported as degenerate",
-                                                 f"{DEGENERACY_THRESHOLD:g} of the best are "
-                                                 "reported as degenerate (one effect here)"),
+        degenerate_with=degenerate, notes=notes, criterion=CRITERION,
         candidate_adequacy=adequacy)
     return settle_open_world(result, adequacy["none"], adequacy[effect])

@@ -81,8 +81,8 @@ def plot_lateral(self: LateralDiagnosis, path: str | Path) -> Path:
         axes[2, 0].set_xlabel("clamp tilt α from the vertical [deg]")
         axes[2, 1].set_xlabel("free length L [cm]")
         value = self.parameters.get(self.effect)
-        title = self.effect + (f" = {value['value']:.2f} ± {value['sd']:.2f} deg" if value
-                               else "")
+        title = self.effect + (f" = {value['value']:.2f} ± {value['sd']:.2f} {value['units']}"
+                               if value else "")
         fig.suptitle(f"Lateral buckling diagnosis: {title}; chi2/dof "
                      f"{before.chi2_per_dof:.2f} (dashed, perfect strip) → "
                      f"{after.chi2_per_dof:.2f} (solid)")

@@ -148,12 +148,19 @@ STICK_SLIP_EFFECTS: dict[str, NamedEffect] = {
         "clamp angle offset: the clamp points at the stated angle plus this below the "
         "horizontal (positive: further down toward the floor)", CLAMP_ANGLE_BOUNDS,
         protocols=("stick_slip",), order=1),
+    "displacement_offset": NamedEffect(
+        "displacement_offset", "1",
+        "zero offset of the clamp displacement, in units of L: the clamp is this much further "
+        "below first contact than read (positive: first contact was taken too late, too "
+        "low); fitted in physval_data.diagnosis.stick_slip_effects",
+        (-0.05, 0.05), protocols=("stick_slip",), order=2),
 }
 """The stick-slip catalogue, by name."""
 
 FRICTION_COEFFICIENT = STICK_SLIP_EFFECTS["friction_coefficient"]
 CLAMP_ANGLE = STICK_SLIP_EFFECTS["clamp_angle"]
-# the two above are registered in the ``physval.effects`` entry-point group
+DISPLACEMENT_OFFSET = STICK_SLIP_EFFECTS["displacement_offset"]
+# the three above are registered in the ``physval.effects`` entry-point group
 
 
 @dataclass(frozen=True)
@@ -742,6 +749,7 @@ def diagnose_stick_slip(measured: xr.Dataset, effects: list[str] | None = None
         DEGENERACY_THRESHOLD,
         DETECTION_THRESHOLD,
     )
+    from physval_data.diagnosis.stick_slip_effects import ADDED_EFFECTS
     from physval_data.diagnosis.stick_slip_locate import locate_stick_slip
 
     start = time.perf_counter()
@@ -754,6 +762,9 @@ def diagnose_stick_slip(measured: xr.Dataset, effects: list[str] | None = None
     none = fit_stick_slip(model, "none")
     fits = {"none": none}
     for name in effects:
+        if name in ADDED_EFFECTS:
+            fits[name] = ADDED_EFFECTS[name](model, none)
+            continue
         fit = fit_stick_slip(model, name, start=none)
         if fit.chi2 > none.chi2 and name == "clamp_angle":  # nested: δ = 0 is in the model
             fit = fit_stick_slip(model, name)
