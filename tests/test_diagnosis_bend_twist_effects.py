@@ -81,3 +81,28 @@ def test_null_campaigns_do_not_name_the_offset(tmp_path):
         alarms += none_chi2 - fit.chi2 - np.log(data.n_points) > DETECTION_THRESHOLD
         assert abs(fit.value) < 0.006, fit.value
     assert alarms <= 1
+
+
+def _torsion_and_offset(delta, **values):
+    """Stand-in transition with its natural torsion, in lengths read δ short. [m]"""
+    return fake_truth(**values, use_torsion=True) - delta
+
+
+def test_pair_with_torsion_recovers_both_members(tmp_path):
+    """τ0 = 2.5 1/m and δ = 15 mm at once: the torsion alone absorbs the offset (4.3 1/m) and
+    fits worse than the pair by Δχ² > ln n + DETECTION_THRESHOLD; the pair finds both."""
+    from physval_data.diagnosis.bend_twist import fit_effect
+    from physval_data.diagnosis.bend_twist_combinations import fit_offset_pair
+
+    measured = _campaign(tmp_path, 11, 2.5, model=functools.partial(_torsion_and_offset, 0.015),
+                         rods=MORE_RODS, lengths_per_rod=12)
+    data = bend_twist_data(measured)
+    tables = build_tables(data, FakeSolver())
+    pair, transitions, predicted = fit_offset_pair(data, tables, "intrinsic_torsion")
+    single = fit_effect(data, tables, "intrinsic_torsion")[0]
+    assert pair.effect == "intrinsic_torsion+length_offset" and pair.n_params == 2
+    (tau, delta), (tau_sd, delta_sd) = pair.values, pair.sds
+    assert abs(tau - 2.5) < 2 * tau_sd and abs(delta - 0.015) < 2 * delta_sd, pair.values
+    assert abs(single.value - 2.5) > 4 * tau_sd  # the single is biased by the offset
+    assert single.bic - pair.bic > DETECTION_THRESHOLD
+    assert transitions.shape == predicted.shape == (len(data.samples),)

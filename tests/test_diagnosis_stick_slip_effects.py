@@ -36,9 +36,10 @@ COARSE_STEP = 3e-3
 """Clamp step of the test campaigns. [m]"""
 
 
-def _coulomb_campaign(tmp_path, seed: int, offset: float):
+def _coulomb_campaign(tmp_path, seed: int, offset: float, angle_offset_deg: float = 0.0):
     """A never-sliding campaign (μ 0.45 stated and true) whose Q/P readings are the Coulomb
-    rod's at Δy + ``offset`` [L] (material at the stated values), plus the stated noise."""
+    rod's at Δy + ``offset`` [L] and the stated clamp angle plus ``angle_offset_deg``
+    (material at the stated values), plus the stated noise."""
     from solvers.friction import simulate_stick_slip
 
     folder = write_stick_slip_campaign(tmp_path / f"c{seed}", seed=seed, step=COARSE_STEP)
@@ -52,7 +53,8 @@ def _coulomb_campaign(tmp_path, seed: int, offset: float):
     for sample in dict.fromkeys(ids):
         rows = np.flatnonzero(ids == sample)
         run = simulate_stick_slip(float(inputs["gamma"].iloc[rows[0]]),
-                                  float(measured.attrs["setting_clamp_angle"]), 5.0,
+                                  float(measured.attrs["setting_clamp_angle"])
+                                  + np.radians(angle_offset_deg), 5.0,
                                   np.maximum(dy[rows] + offset, 0.0), law="coulomb",
                                   n_elements=20, step_time=3.0, dt=0.05)
         y[rows] = run.Q_over_P + sd[rows] * rng.standard_normal(rows.size)
@@ -100,3 +102,26 @@ def test_coulomb_rod_without_offset_gives_none(tmp_path):
     result = diagnose_stick_slip(_coulomb_campaign(tmp_path, 1, 0.0))
     assert not result.mismatch and result.effect == "none", result.format()
     assert dict(result.candidates)["displacement_offset"] < DETECTION_THRESHOLD
+
+
+@pytest.mark.slow
+def test_pair_recovers_a_clamp_angle_and_a_displacement_offset(tmp_path):
+    """+0.3 deg and 0.4 mm at once (Coulomb rod): each single absorbs part of the other and
+    is biased; the pair recovers both and fits better than either by the criterion."""
+    from physval_data.diagnosis.stick_slip import fit_stick_slip
+    from physval_data.diagnosis.stick_slip_combinations import fit_pair
+    from physval_data.diagnosis.stick_slip_effects import fit_displacement_offset
+
+    truth_angle, truth_offset = np.radians(0.3), 0.002
+    measured = _coulomb_campaign(tmp_path, 4, truth_offset, angle_offset_deg=0.3)
+    model = StickSlipModel(stick_slip_data(measured))
+    none = fit_stick_slip(model, "none")
+    singles = {"clamp_angle": fit_stick_slip(model, "clamp_angle", start=none),
+               "displacement_offset": fit_displacement_offset(model, none)}
+    pair = fit_pair(model, ("clamp_angle", "displacement_offset"), singles, none)
+    assert pair.effect == "clamp_angle+displacement_offset" and pair.n_params == 2
+    (angle, offset), (angle_sd, offset_sd) = pair.values, pair.sds
+    assert abs(angle - truth_angle) < 3 * angle_sd, (angle, angle_sd)
+    assert abs(offset - truth_offset) < 3 * offset_sd, (offset, offset_sd)
+    for single in singles.values():
+        assert single.bic - pair.bic > DETECTION_THRESHOLD

@@ -753,6 +753,16 @@ def diagnose_bend_twist(measured: xr.Dataset, solver=None, variant: dict | None 
         notes.append("few observations: a bracket per sample at most; the reference is tested "
                      "only against its material band")
     adequacy = {name: deviance_adequacy(data, fits[name]) for name in ("none", effect)}
+    if not adequacy[effect].adequate:  # two effects at once?
+        from physval_data.diagnosis.bend_twist_combinations import settle_pairs
+
+        paired, pair_parameters = settle_pairs(data, tables, fits, transitions, predicted,
+                                               adequacy, effect,
+                                               lambda fit: deviance_adequacy(data, fit))
+        candidates = sorted(((name, float(none.bic - fit.bic)) for name, fit in fits.items()),
+                            key=lambda item: -item[1])
+        if pair_parameters is not None:
+            effect, mismatch, parameters, degenerate = paired, True, pair_parameters, []
     result = BendTwistDiagnosis(
         protocol="bend_twist", mismatch=bool(mismatch), effect=effect, parameters=parameters,
         located=locate_bend_twist(data, tables, none), fit_before=none,

@@ -790,6 +790,11 @@ def diagnose_stick_slip(measured: xr.Dataset, effects: list[str] | None = None
         if effect == "friction_coefficient" and not np.isfinite(fits[effect].sd):
             notes.append(LOWER_BOUND_NOTE)
     adequacy = {name: chi2_adequacy(fit) for name, fit in fits.items()}
+    if not adequacy[effect].adequate:  # two effects at once?
+        from physval_data.diagnosis.stick_slip_combinations import settle_pairs
+
+        effect, mismatch, parameters, degenerate, candidates = settle_pairs(
+            model, fits, adequacy, effect, mismatch, parameters, degenerate, notes)
     result = StickSlipDiagnosis(
         protocol="stick_slip", mismatch=bool(mismatch), effect=effect, parameters=parameters,
         located=locate_stick_slip(model, none), fit_before=none, fit_after=fits[effect],
