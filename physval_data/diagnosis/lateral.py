@@ -46,16 +46,16 @@ import numpy as np
 import pandas as pd
 import scipy.optimize
 import xarray as xr
-from scipy.special import ndtri
 
 from physval_data.diagnosis.contract import ContractJson, NamedEffect, contract
 from physval_data.diagnosis.fit import FitResult
-from physval_data.diagnosis.locate import best_segment, runs_test
+from physval_data.diagnosis.lateral_locate import LateralLocated, locate_lateral
+from physval_data.diagnosis.locate import best_segment
 from physval_data.diagnosis.selection import Adequacy, chi2_adequacy, settle_open_world
 from physval_data.errors import ConvergenceError
 
 __all__ = ["IMPERFECTION_BOUNDS", "LATERAL_EFFECTS", "LateralData", "LateralDiagnosis",
-           "LateralLocated", "LateralModel", "diagnose_lateral",
+           "LateralLocated", "best_segment", "LateralModel", "diagnose_lateral",
            "fit_imperfection", "fit_reference", "lateral_data", "locate_lateral"]
 
 SOLVER = "kirchhoff-rod-3d"
@@ -511,106 +511,6 @@ def fit_imperfection(model: LateralModel, u: np.ndarray, reference: FitResult,
     if fit.chi2 > reference.chi2:  # nested: m = 0 is in the model
         fit = _result("imperfection", model, u, reference.eta, reference.model, 0.0, sd, 1)
     return fit, sorted((m, c) for m, c in profile.items() if np.isfinite(c))
-
-
-# --- locating ------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class LateralLocated:
-    """A systematic range of the reference fit's residuals.
-
-    Attributes
-    ----------
-    sample : str
-        Sample identifier.
-    variable : str
-        ``"tilt"`` (a tilt sweep at one length; range in deg) or ``"length"`` (the tilt-0
-        readings across lengths; range in m).
-    start, stop : float
-        First and last value of the range. [deg or m]
-    length : float or None
-        The sweep's length for ``"tilt"``. [m]
-    points : int
-        Readings in the range.
-    mean_z : float
-        Mean standardized residual (data − model). [sd]
-    statistic, threshold : float
-        ``|Σ z| / √points`` and the Bonferroni level it exceeded. [sd]
-    runs_p : float
-        Runs-test p-value of the whole series. [-]
-    """
-
-    sample: str
-    variable: str
-    start: float
-    stop: float
-    length: float | None
-    points: int
-    mean_z: float
-    statistic: float
-    threshold: float
-    runs_p: float
-
-    def to_dict(self) -> dict:
-        """Contract entry (``sample``, ``variable``, ``from``, ``to``) plus ``length``/``units``."""
-        out = {"sample": self.sample, "variable": self.variable, "from": float(self.start),
-               "to": float(self.stop), "units": "deg" if self.variable == "tilt" else "m"}
-        if self.length is not None:
-            out["length"] = float(self.length)
-        return out
-
-
-def locate_lateral(data: LateralData, z: np.ndarray, level: float = 0.01
-                   ) -> list[LateralLocated]:
-    """Systematic ranges: each tilt sweep (per sample and length, by tilt) and each sample's
-    tilt-0 readings by length, best-segment scan with a Bonferroni threshold (familywise
-    ``level``) over every segment of every series, as :func:`~physval_data.diagnosis.locate.
-    locate` does for the cantilever.
-
-    Parameters
-    ----------
-    data : LateralData
-        The campaign.
-    z : numpy.ndarray
-        Standardized residuals of the reference fit. [sd]
-    level : float
-        Familywise false-location probability. [-]
-
-    Returns
-    -------
-    list of LateralLocated
-        Strongest first.
-    """
-    series = []
-    flat = np.isclose(data.tilt, 0.0, atol=1e-9)
-    for k, sample in enumerate(data.samples):
-        mine = data.sample_index == k
-        for length in np.unique(data.length[mine]):
-            members = np.flatnonzero(mine & np.isclose(data.length, length))
-            if members.size >= 2:
-                order = members[np.argsort(data.tilt[members], kind="stable")]
-                series.append((sample, "tilt", float(length), order,
-                               np.degrees(data.tilt[order])))
-        members = np.flatnonzero(mine & flat)
-        if members.size >= 2:
-            order = members[np.argsort(data.length[members], kind="stable")]
-            series.append((sample, "length", None, order, data.length[order]))
-    sizes = [min(3, s[3].size) for s in series]
-    total = sum(max(0, (s[3].size - m + 1) * (s[3].size - m + 2) // 2)
-                for s, m in zip(series, sizes, strict=True))
-    if total == 0:
-        return []
-    threshold = float(ndtri(1 - level / (2 * total)))
-    found = []
-    for (sample, variable, length, order, x), m in zip(series, sizes, strict=True):
-        values = z[order]
-        i, j, stat = best_segment(values, m)
-        if stat > threshold:
-            found.append(LateralLocated(sample, variable, float(x[i]), float(x[j]), length,
-                                        j - i + 1, float(np.mean(values[i:j + 1])), stat,
-                                        threshold, runs_test(values)))
-    return sorted(found, key=lambda loc: -loc.statistic)
 
 
 # --- the diagnosis -------------------------------------------------------------------------------
