@@ -36,14 +36,16 @@ class RecordingSolver(FakeSolver):
         return super().run(protocol, inputs, misalignment=misalignment, **variant)
 
 
-def _softer_campaign(tmp_path, seed, factor, name="c"):
-    """The stand-in's campaign with every strip's true E ``factor`` times the stated one."""
+def _softer_campaign(tmp_path, seed, factor, name="c", misalignment_deg=0.0):
+    """The stand-in's campaign with every strip's true E ``factor`` times the stated one (and
+    a hidden clamp misalignment)."""
     def truth(**values):
         return fake_truth(**{**values, "young_modulus": values["young_modulus"] * factor})
 
     folder = tmp_path / name
     folder.mkdir()
-    for file, text in lateral_buckling_campaign(seed, truth, misalignment_deg=0.0).items():
+    for file, text in lateral_buckling_campaign(seed, truth,
+                                                misalignment_deg=misalignment_deg).items():
         (folder / file).write_text(text)
     return reduce_campaign(read_campaign(folder))
 
@@ -86,3 +88,36 @@ def test_null_does_not_name_the_rigidity_scale(tmp_path, seed):
     result = diagnose_lateral(_softer_campaign(tmp_path, seed, 1.0), solver=FakeSolver())
     assert result.effect == "none", result.format()
     assert dict(result.candidates)["rigidity_scale"] < DETECTION_THRESHOLD
+
+
+def test_pair_recovers_both_members(tmp_path):
+    """E +60 % and a 1 deg misalignment at once: the pair recovers both, and beats each single
+    by the criterion (the imperfection alone absorbs the threshold shift, χ² 47 against 32)."""
+    from physval_data.diagnosis.lateral import fit_imperfection, fit_reference, noise_sd
+    from physval_data.diagnosis.lateral_effects import fit_pair, fit_rigidity_scale
+
+    data = lateral_data(_softer_campaign(tmp_path, 5, 1.6, misalignment_deg=1.0))
+    model = LateralModel(data, FakeSolver())
+    first = fit_reference(model, data.y_sd, iterations=3)
+    u = noise_sd(model, first.eta)
+    none = fit_reference(model, u, iterations=2, eta0=first.eta)
+    singles = {"imperfection": fit_imperfection(model, u, none)[0],
+               "rigidity_scale": fit_rigidity_scale(model, u, none)}
+    pair = fit_pair(model, u, singles)
+    assert pair.effect == "imperfection+rigidity_scale" and pair.n_params == 2
+    (m, c), (m_sd, c_sd) = pair.values, pair.sds
+    assert abs(m - 1.0) < 2.5 * m_sd and abs(np.log(c / 1.6)) < 2.5 * c_sd / c, pair.values
+    for single in singles.values():
+        assert single.bic - pair.bic > DETECTION_THRESHOLD
+
+
+def test_inadequate_single_gives_way_to_the_pair(tmp_path):
+    """E +75 % and −1 deg: the imperfection alone is inadequate (p < 1 %), the pair is not."""
+    result = diagnose_lateral(_softer_campaign(tmp_path, 6, 1.75, misalignment_deg=-1.0),
+                              solver=FakeSolver())
+    assert result.effect == "imperfection+rigidity_scale", result.format()
+    assert not result.candidate_adequacy["imperfection"].adequate
+    assert result.adequacy_after.adequate
+    p = result.parameters
+    assert abs(p["imperfection"]["value"] + 1.0) < 2.5 * p["imperfection"]["sd"], p
+    assert set(p) == {"imperfection", "rigidity_scale"}

@@ -690,6 +690,14 @@ def diagnose_lateral(measured: xr.Dataset, solver=None, variant: dict | None = N
     if "imperfection" in parameters:
         notes.append(f"imperfection: {IMPERFECTION_NOTE}")
     adequacy = {name: chi2_adequacy(fit) for name, fit in fits.items()}
+    if not adequacy[effect].adequate:  # both effects at once?
+        from physval_data.diagnosis.lateral_effects import PAIR, settle_pair
+
+        pair_parameters = settle_pair(model, noise, fits, adequacy, effect, notes)
+        candidates = sorted(((name, float(none.bic - fit.bic)) for name, fit in fits.items()),
+                            key=lambda item: -item[1])
+        if pair_parameters is not None:
+            effect, mismatch, parameters, degenerate = PAIR, True, pair_parameters, []
     result = LateralDiagnosis(
         protocol="lateral_buckling", mismatch=bool(mismatch), effect=effect,
         parameters=parameters, located=locate_lateral(data, none.z), fit_before=none,

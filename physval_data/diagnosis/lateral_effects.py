@@ -25,6 +25,8 @@ when above 1 (as the imperfection's).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from physval_data.diagnosis.fit import FitResult
@@ -36,7 +38,8 @@ from physval_data.diagnosis.lateral import (
 )
 from physval_data.errors import ConvergenceError
 
-__all__ = ["ADDED_EFFECTS", "RIGIDITY_SCALE_BOUNDS", "ScaledRigidity", "fit_rigidity_scale"]
+__all__ = ["ADDED_EFFECTS", "PAIR", "RIGIDITY_SCALE_BOUNDS", "ScaledRigidity", "fit_pair",
+           "fit_rigidity_scale", "settle_pair"]
 
 RIGIDITY_SCALE_BOUNDS = LATERAL_EFFECTS["rigidity_scale"].prior
 """Prior range of the factor on the plate rigidity. [-]"""
@@ -69,7 +72,7 @@ class ScaledRigidity:
 
 
 def fit_rigidity_scale(model: LateralModel, u: np.ndarray, reference: FitResult,
-                       iterations: int = 5) -> FitResult:
+                       iterations: int = 5, misalignment: float = 0.0) -> FitResult:
     """Fit the campaign-wide rigidity factor c on top of the per-sample nuisances.
 
     With ``s = −ln c`` the model depends on ``η_k + s`` only, so the profile χ²(s) is
@@ -92,6 +95,8 @@ def fit_rigidity_scale(model: LateralModel, u: np.ndarray, reference: FitResult,
         The ``none`` fit (the start).
     iterations : int
         Largest number of updates of s.
+    misalignment : float
+        Clamp misalignment held fixed (0: the single effect; the pair's current value). [deg]
 
     Returns
     -------
@@ -113,7 +118,7 @@ def fit_rigidity_scale(model: LateralModel, u: np.ndarray, reference: FitResult,
             step = float(np.sum(weight * (shifted - s)) / np.sum(weight))
             s_new = float(np.clip(s + step, lo, hi))
             scaled = ScaledRigidity(model, s_new)
-            fit_eta, f, _ = _fit_eta(scaled, u, 0.0, shifted - s_new, iterations=1)
+            fit_eta, f, _ = _fit_eta(scaled, u, misalignment, shifted - s_new, iterations=1)
             shifted = fit_eta + s_new
             done = abs(s_new - s) < 0.02 * float(np.min(data.eta_sd[data.eta_sd > 0]))
             s = s_new
@@ -121,7 +126,7 @@ def fit_rigidity_scale(model: LateralModel, u: np.ndarray, reference: FitResult,
                 break
         scaled = ScaledRigidity(model, s)
         delta = 0.05 * np.maximum(data.eta_sd, 1e-3)
-        slope = (scaled(fit_eta + delta, 0.0) - f) / delta[data.sample_index]
+        slope = (scaled(fit_eta + delta, misalignment) - f) / delta[data.sample_index]
     except ConvergenceError:
         return _result("rigidity_scale", model, u, reference.eta, reference.model, 1.0,
                        np.inf, 1)
@@ -138,3 +143,65 @@ def fit_rigidity_scale(model: LateralModel, u: np.ndarray, reference: FitResult,
 
 ADDED_EFFECTS = {"rigidity_scale": fit_rigidity_scale}
 """Effect name -> fit(model, noise, reference fit) for the effects fitted in this module."""
+
+PAIR = "imperfection+rigidity_scale"
+"""The one pair of the lateral catalogue (catalogue order)."""
+
+
+def fit_pair(model: LateralModel, u: np.ndarray, singles: dict[str, FitResult],
+             rounds: int = 2) -> FitResult:
+    """Fit the clamp imperfection and the rigidity scale together, by alternating their
+    1-D fits (the imperfection's profile at the current scale, then the scale at the current
+    misalignment), from the rigidity single; ``rounds`` alternations.
+
+    Returns
+    -------
+    FitResult
+        ``effect`` :data:`PAIR`, ``values`` (m [deg], c [-]) and their ``sds`` (each
+        conditional on the other).
+    """
+    from physval_data.diagnosis.lateral import fit_imperfection
+
+    scale_fit = singles["rigidity_scale"]
+    m, m_sd = 0.0, float("inf")
+    for _ in range(rounds):
+        s = -np.log(scale_fit.value)
+        scaled = ScaledRigidity(model, s)
+        # the profile of m at this scale starts from its m = 0 point
+        eta, f, _ = _fit_eta(scaled, u, 0.0, np.asarray(scale_fit.eta), iterations=1)
+        imperfect, _ = fit_imperfection(scaled, u, _result("none", scaled, u, eta, f, np.nan,
+                                                           np.nan, 0))
+        m, m_sd = imperfect.value, imperfect.sd
+        at_m = _result("imperfection", model, u, imperfect.eta + s, imperfect.model, m, m_sd,
+                       1)
+        scale_fit = fit_rigidity_scale(model, u, at_m, misalignment=m)
+    s = -np.log(scale_fit.value)
+    pair = _result(PAIR, ScaledRigidity(model, s), u, scale_fit.eta, scale_fit.model,
+                   np.nan, np.nan, 2)
+    return dataclasses.replace(pair, values=(m, scale_fit.value), sds=(m_sd, scale_fit.sd))
+
+
+def settle_pair(model: LateralModel, u: np.ndarray, fits: dict, adequacy: dict, effect: str,
+                notes: list[str]) -> dict | None:
+    """Fit the pair (the settled single is inadequate); ``fits``/``adequacy`` receive it.
+
+    Returns the pair's contract ``parameters`` when it is declared (adequate and better than
+    the settled single by :data:`~physval_data.diagnosis.report.DETECTION_THRESHOLD` in BIC),
+    else None.
+    """
+    from physval_data.diagnosis.report import DETECTION_THRESHOLD
+    from physval_data.diagnosis.selection import chi2_adequacy
+
+    if not all(name in fits for name in PAIR.split("+")):
+        return None
+    try:
+        pair = fit_pair(model, u, fits)
+    except ConvergenceError as exc:
+        notes.append(f"{PAIR} not fitted: {exc}".split("\n")[0])
+        return None
+    fits[PAIR], adequacy[PAIR] = pair, chi2_adequacy(pair)
+    if not (adequacy[PAIR].adequate and fits[effect].bic - pair.bic > DETECTION_THRESHOLD):
+        return None
+    return {name: {"value": v, "sd": sd * max(1.0, np.sqrt(pair.chi2_per_dof)),
+                   "units": LATERAL_EFFECTS[name].units}
+            for name, v, sd in zip(PAIR.split("+"), pair.values, pair.sds, strict=True)}
