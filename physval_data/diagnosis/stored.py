@@ -24,7 +24,7 @@ from physval_data.store import Entry, Store
 __all__ = ["DIAGNOSIS_VERSION", "diagnose_store", "diagnosis_dataset", "diagnosis_digest",
            "is_current", "latest_measured", "read_diagnosis"]
 
-DIAGNOSIS_VERSION = "physval-diagnosis v4"
+DIAGNOSIS_VERSION = "physval-diagnosis v5"
 """Bumped whenever a catalogue, a fit or the selection rule changes (stored results of an
 older version are not reused)."""
 
