@@ -84,6 +84,11 @@ import xarray as xr
 from scipy.interpolate import PchipInterpolator
 from scipy.special import log_ndtr, ndtr
 
+from physval_data.diagnosis.bend_twist_readings import (
+    OBSERVATION_BLUR,
+    BendTwistData,
+    bend_twist_data,
+)
 from physval_data.diagnosis.contract import ContractJson, NamedEffect, contract
 from physval_data.diagnosis.fit import FitResult
 from physval_data.diagnosis.selection import (
@@ -112,9 +117,6 @@ CURVATURE_BOUNDS = (0.8, 1.2)
 
 RIGIDITY_BOUNDS = (0.8**3, 1.2**3)
 """Prior range of the campaign-wide factor on the bending rigidity (κ ℓ_g factor 0.8–1.2). [-]"""
-
-OBSERVATION_BLUR = 0.01
-"""Relative width of the 2D/3D call around the transition (added to the length sd). [-]"""
 
 TORSION_GRID = (0.0, 0.1, 0.4, 1.0, 2.0, 3.0, 4.5, 6.5, 10.0)
 """Natural torsions at which each sample's transition is solved. [1/m]"""
@@ -149,99 +151,20 @@ BEND_TWIST_EFFECTS: dict[str, NamedEffect] = {
         "rigidity_scale", "1",
         "campaign-wide factor on the bending rigidity B (l_g and kappa l_g scale as B^(1/3))",
         RIGIDITY_BOUNDS, 1.0, protocols=("bend_twist",), order=2),
+    "length_offset": NamedEffect(
+        "length_offset", "m",
+        "common offset of the free-length readings: the rods hang this much longer than "
+        "stated (positive: 3D at stated lengths shorter than the model's); fitted in "
+        "physval_data.diagnosis.bend_twist_effects", (-0.02, 0.02), 0.0,
+        protocols=("bend_twist",), order=3),
 }
 """The bend-twist catalogue, by name."""
 
 INTRINSIC_TORSION = BEND_TWIST_EFFECTS["intrinsic_torsion"]
 NATURAL_CURVATURE_SCALE = BEND_TWIST_EFFECTS["natural_curvature_scale"]
 RIGIDITY_SCALE = BEND_TWIST_EFFECTS["rigidity_scale"]
-# the three above are registered in the ``physval.effects`` entry-point group
-
-
-@dataclass(frozen=True)
-class BendTwistData:
-    """What a bend-twist diagnosis fits.
-
-    Attributes
-    ----------
-    inputs : pandas.DataFrame
-        Solver inputs of :func:`physval_data.protocols.bend_twist.sweep_inputs` (per point).
-    sample_rows : pandas.DataFrame
-        The first input row of each sample, in the order of ``samples``.
-    samples : tuple of str
-        Sample identifiers.
-    sample_index : numpy.ndarray
-        Index into ``samples`` per point. [-]
-    length : numpy.ndarray
-        Free length per point. [m]
-    is_3d : numpy.ndarray
-        Observed shape per point: 1 for 3D, 0 for planar. [-]
-    spread : numpy.ndarray
-        Probit width s per point: length sd and observation blur. [m]
-    notes : list of str
-        Remarks on how the data were read.
-    """
-
-    inputs: pd.DataFrame
-    sample_rows: pd.DataFrame
-    samples: tuple[str, ...]
-    sample_index: np.ndarray
-    length: np.ndarray
-    is_3d: np.ndarray
-    spread: np.ndarray
-    notes: list[str] = field(default_factory=list)
-
-    @property
-    def n_points(self) -> int:
-        """Number of observations."""
-        return int(self.length.size)
-
-
-def bend_twist_data(measured: xr.Dataset, blur: float = OBSERVATION_BLUR) -> BendTwistData:
-    """Read a reduced bend-twist dataset into the fit's data model.
-
-    Parameters
-    ----------
-    measured : xarray.Dataset
-        Output of :func:`physval_data.protocols.reduce_campaign` (``bend_twist``).
-    blur : float
-        Observation blur relative to the length. [-]
-
-    Returns
-    -------
-    BendTwistData
-
-    Raises
-    ------
-    ValueError
-        If the dataset is not a bend-twist one or has no observation.
-    """
-    from physval_data.protocols.bend_twist import sweep_inputs
-
-    if measured.attrs.get("protocol") != "bend_twist":
-        raise ValueError("bend_twist_data needs a bend_twist dataset")
-    inputs = sweep_inputs(measured).reset_index(drop=True)
-    if inputs.empty:
-        raise ValueError("the campaign has no observation")
-    samples = tuple(dict.fromkeys(inputs["sample_id"].astype(str)))
-    index = np.array([samples.index(s) for s in inputs["sample_id"].astype(str)])
-    length = inputs["length"].to_numpy(dtype=float)
-    length_sd = np.nan_to_num(inputs["length_sd"].to_numpy(dtype=float))
-    is_3d = measured["is_3d"].to_numpy().astype(int)
-    notes = []
-    if not np.any(length_sd > 0):
-        notes.append("no length sd stated: the probit width is the observation blur alone")
-    first = inputs.groupby("sample_id", sort=False).head(1).set_index("sample_id")
-    sample_rows = first.loc[list(samples)].reset_index()
-    stated = sample_rows["natural_torsion"].to_numpy(dtype=float)
-    if np.any(stated != 0):
-        notes.append("stated natural torsion " + ", ".join(
-            f"{s} {t:g} 1/m" for s, t in zip(samples, stated, strict=True))
-            + ": ignored by the reference (the solver's default), compare with intrinsic_torsion")
-    spread = np.sqrt(length_sd**2 + (blur * length) ** 2)
-    return BendTwistData(inputs=inputs, sample_rows=sample_rows, samples=samples,
-                         sample_index=index, length=length, is_3d=is_3d, spread=spread,
-                         notes=notes)
+LENGTH_OFFSET = BEND_TWIST_EFFECTS["length_offset"]
+# the four above are registered in the ``physval.effects`` entry-point group
 
 
 # --- transitions: tabulated once, interpolated ------------------------------------------------
@@ -704,6 +627,7 @@ def diagnose_bend_twist(measured: xr.Dataset, solver=None, variant: dict | None 
     ConvergenceError
         If the reference transition cannot be solved.
     """
+    from physval_data.diagnosis.bend_twist_effects import ADDED_EFFECTS
     from physval_data.diagnosis.bend_twist_locate import locate_bend_twist
     from physval_data.diagnosis.report import (
         CRITERION,
@@ -719,6 +643,10 @@ def diagnose_bend_twist(measured: xr.Dataset, solver=None, variant: dict | None 
     fits, transitions, profiles = {"none": none}, {"none": none_lc}, {}
     predicted = {"none": tables.reference[0]}
     for name in BEND_TWIST_EFFECTS:
+        if name in ADDED_EFFECTS:
+            fits[name], transitions[name], profiles[name], predicted[name] = \
+                ADDED_EFFECTS[name](data, tables)
+            continue
         fits[name], transitions[name], profiles[name] = fit_effect(data, tables, name)
         predicted[name] = tables.at(name, fits[name].value)[0]
     delta = {name: float(none.bic - fit.bic) for name, fit in fits.items()}
@@ -741,6 +669,18 @@ def diagnose_bend_twist(measured: xr.Dataset, solver=None, variant: dict | None 
         notes.append("few observations: a bracket per sample at most; the reference is tested "
                      "only against its material band")
     adequacy = {name: deviance_adequacy(data, fits[name], tables) for name in ("none", effect)}
+    if not adequacy[effect].adequate:  # two effects at once?
+        from physval_data.diagnosis.bend_twist_combinations import settle_pairs
+
+        paired, pair_parameters = settle_pairs(data, tables, fits, transitions, predicted,
+                                               adequacy, effect,
+                                               # pairs: scored without refit (a pair's
+                                               # value is not one table coordinate)
+                                               lambda fit: deviance_adequacy(data, fit))
+        candidates = sorted(((name, float(none.bic - fit.bic)) for name, fit in fits.items()),
+                            key=lambda item: -item[1])
+        if pair_parameters is not None:
+            effect, mismatch, parameters, degenerate = paired, True, pair_parameters, []
     result = BendTwistDiagnosis(
         protocol="bend_twist", mismatch=bool(mismatch), effect=effect, parameters=parameters,
         located=locate_bend_twist(data, tables, none), fit_before=none,

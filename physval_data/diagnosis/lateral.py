@@ -46,16 +46,16 @@ import numpy as np
 import pandas as pd
 import scipy.optimize
 import xarray as xr
-from scipy.special import ndtri
 
 from physval_data.diagnosis.contract import ContractJson, NamedEffect, contract
 from physval_data.diagnosis.fit import FitResult
-from physval_data.diagnosis.locate import best_segment, runs_test
+from physval_data.diagnosis.lateral_locate import LateralLocated, locate_lateral
+from physval_data.diagnosis.locate import best_segment
 from physval_data.diagnosis.selection import Adequacy, chi2_adequacy, settle_open_world
 from physval_data.errors import ConvergenceError
 
 __all__ = ["IMPERFECTION_BOUNDS", "LATERAL_EFFECTS", "LateralData", "LateralDiagnosis",
-           "LateralLocated", "LateralModel", "diagnose_lateral",
+           "LateralLocated", "best_segment", "LateralModel", "diagnose_lateral",
            "fit_imperfection", "fit_reference", "lateral_data", "locate_lateral"]
 
 SOLVER = "kirchhoff-rod-3d"
@@ -78,11 +78,19 @@ LATERAL_EFFECTS: dict[str, NamedEffect] = {
         "solved at tilt alpha + m); positive leans the strip toward positive lateral "
         "displacement", IMPERFECTION_BOUNDS, note=IMPERFECTION_NOTE,
         protocols=("lateral_buckling",), order=0),
+    "rigidity_scale": NamedEffect(
+        "rigidity_scale", "1",
+        "campaign-wide factor c on the plate rigidity D of every strip (Gamma* = stated / c, "
+        "the threshold length scales as c^(1/3)); fitted in "
+        "physval_data.diagnosis.lateral_effects", (0.5, 2.0), 1.0,
+        note="with one sample it is the log-Gamma* nuisance freed from its material prior",
+        protocols=("lateral_buckling",), order=1),
 }
 """The lateral-buckling catalogue, by name (``physval_data.diagnosis.CATALOGUES``)."""
 
 IMPERFECTION = LATERAL_EFFECTS["imperfection"]
-"""Registered in the ``physval.effects`` entry-point group."""
+RIGIDITY_SCALE = LATERAL_EFFECTS["rigidity_scale"]
+# the two above are registered in the ``physval.effects`` entry-point group
 
 
 @dataclass(frozen=True)
@@ -505,106 +513,6 @@ def fit_imperfection(model: LateralModel, u: np.ndarray, reference: FitResult,
     return fit, sorted((m, c) for m, c in profile.items() if np.isfinite(c))
 
 
-# --- locating ------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class LateralLocated:
-    """A systematic range of the reference fit's residuals.
-
-    Attributes
-    ----------
-    sample : str
-        Sample identifier.
-    variable : str
-        ``"tilt"`` (a tilt sweep at one length; range in deg) or ``"length"`` (the tilt-0
-        readings across lengths; range in m).
-    start, stop : float
-        First and last value of the range. [deg or m]
-    length : float or None
-        The sweep's length for ``"tilt"``. [m]
-    points : int
-        Readings in the range.
-    mean_z : float
-        Mean standardized residual (data − model). [sd]
-    statistic, threshold : float
-        ``|Σ z| / √points`` and the Bonferroni level it exceeded. [sd]
-    runs_p : float
-        Runs-test p-value of the whole series. [-]
-    """
-
-    sample: str
-    variable: str
-    start: float
-    stop: float
-    length: float | None
-    points: int
-    mean_z: float
-    statistic: float
-    threshold: float
-    runs_p: float
-
-    def to_dict(self) -> dict:
-        """Contract entry (``sample``, ``variable``, ``from``, ``to``) plus ``length``/``units``."""
-        out = {"sample": self.sample, "variable": self.variable, "from": float(self.start),
-               "to": float(self.stop), "units": "deg" if self.variable == "tilt" else "m"}
-        if self.length is not None:
-            out["length"] = float(self.length)
-        return out
-
-
-def locate_lateral(data: LateralData, z: np.ndarray, level: float = 0.01
-                   ) -> list[LateralLocated]:
-    """Systematic ranges: each tilt sweep (per sample and length, by tilt) and each sample's
-    tilt-0 readings by length, best-segment scan with a Bonferroni threshold (familywise
-    ``level``) over every segment of every series, as :func:`~physval_data.diagnosis.locate.
-    locate` does for the cantilever.
-
-    Parameters
-    ----------
-    data : LateralData
-        The campaign.
-    z : numpy.ndarray
-        Standardized residuals of the reference fit. [sd]
-    level : float
-        Familywise false-location probability. [-]
-
-    Returns
-    -------
-    list of LateralLocated
-        Strongest first.
-    """
-    series = []
-    flat = np.isclose(data.tilt, 0.0, atol=1e-9)
-    for k, sample in enumerate(data.samples):
-        mine = data.sample_index == k
-        for length in np.unique(data.length[mine]):
-            members = np.flatnonzero(mine & np.isclose(data.length, length))
-            if members.size >= 2:
-                order = members[np.argsort(data.tilt[members], kind="stable")]
-                series.append((sample, "tilt", float(length), order,
-                               np.degrees(data.tilt[order])))
-        members = np.flatnonzero(mine & flat)
-        if members.size >= 2:
-            order = members[np.argsort(data.length[members], kind="stable")]
-            series.append((sample, "length", None, order, data.length[order]))
-    sizes = [min(3, s[3].size) for s in series]
-    total = sum(max(0, (s[3].size - m + 1) * (s[3].size - m + 2) // 2)
-                for s, m in zip(series, sizes, strict=True))
-    if total == 0:
-        return []
-    threshold = float(ndtri(1 - level / (2 * total)))
-    found = []
-    for (sample, variable, length, order, x), m in zip(series, sizes, strict=True):
-        values = z[order]
-        i, j, stat = best_segment(values, m)
-        if stat > threshold:
-            found.append(LateralLocated(sample, variable, float(x[i]), float(x[j]), length,
-                                        j - i + 1, float(np.mean(values[i:j + 1])), stat,
-                                        threshold, runs_test(values)))
-    return sorted(found, key=lambda loc: -loc.statistic)
-
-
 # --- the diagnosis -------------------------------------------------------------------------------
 
 
@@ -617,9 +525,10 @@ class LateralDiagnosis(ContractJson):
     protocol : str
         ``"lateral_buckling"``.
     mismatch : bool
-        Whether ``imperfection`` was declared.
+        Whether an effect was declared.
     effect : str
-        ``"imperfection"`` or ``"none"``.
+        The declared effect (``"imperfection"``, ``"rigidity_scale"``), ``"none"`` or
+        ``"unexplained"``.
     parameters : dict
         ``{"imperfection": {value, sd, units}}`` when declared (degrees).
     located : list of LateralLocated
@@ -742,6 +651,7 @@ def diagnose_lateral(measured: xr.Dataset, solver=None, variant: dict | None = N
     ConvergenceError
         If the perfect strip cannot be solved at the campaign's readings.
     """
+    from physval_data.diagnosis.lateral_effects import ADDED_EFFECTS
     from physval_data.diagnosis.report import (
         CRITERION,
         DEGENERACY_THRESHOLD,
@@ -759,29 +669,40 @@ def diagnose_lateral(measured: xr.Dataset, solver=None, variant: dict | None = N
         noise, none = data.y_sd, first
     imperfect, profile = fit_imperfection(model, noise, none)
     fits = {"none": none, "imperfection": imperfect}
+    for name, fit_added in ADDED_EFFECTS.items():
+        fits[name] = fit_added(model, noise, none)
     delta = {name: float(none.bic - fit.bic) for name, fit in fits.items()}
     candidates = sorted(delta.items(), key=lambda item: -item[1])
-    mismatch = delta["imperfection"] > DETECTION_THRESHOLD
-    effect = "imperfection" if mismatch else "none"
+    best, best_delta = next((n, d) for n, d in candidates if n != "none")
+    mismatch = best_delta > DETECTION_THRESHOLD
+    effect = best if mismatch else "none"
+    degenerate = [n for n, d in candidates if mismatch and n not in ("none", effect)
+                  and best_delta - d < DEGENERACY_THRESHOLD]
     notes = list(data.notes)
     notes.append("noise: reading sd plus the stated tilt and length sds through the model "
                  "(at the reference fit), the same for every candidate" if propagate_inputs
                  else "noise: reading sds only (tilts and lengths taken as exact)")
     parameters = {}
-    if mismatch:
-        scale = max(1.0, np.sqrt(imperfect.chi2_per_dof))
-        parameters["imperfection"] = {"value": imperfect.value, "sd": imperfect.sd * scale,
-                                      "units": "deg"}
+    for name in ([effect, *degenerate] if mismatch else []):
+        scale = max(1.0, np.sqrt(fits[name].chi2_per_dof))
+        parameters[name] = {"value": fits[name].value, "sd": fits[name].sd * scale,
+                            "units": LATERAL_EFFECTS[name].units}
+    if "imperfection" in parameters:
         notes.append(f"imperfection: {IMPERFECTION_NOTE}")
     adequacy = {name: chi2_adequacy(fit) for name, fit in fits.items()}
+    if not adequacy[effect].adequate:  # both effects at once?
+        from physval_data.diagnosis.lateral_effects import PAIR, settle_pair
+
+        pair_parameters = settle_pair(model, noise, fits, adequacy, effect, notes)
+        candidates = sorted(((name, float(none.bic - fit.bic)) for name, fit in fits.items()),
+                            key=lambda item: -item[1])
+        if pair_parameters is not None:
+            effect, mismatch, parameters, degenerate = PAIR, True, pair_parameters, []
     result = LateralDiagnosis(
         protocol="lateral_buckling", mismatch=bool(mismatch), effect=effect,
         parameters=parameters, located=locate_lateral(data, none.z), fit_before=none,
         fit_after=fits[effect], fits=fits, candidates=candidates, profile=profile, data=data,
         noise=noise, seconds=time.perf_counter() - start, evaluations=model.evaluations,
-        notes=notes, criterion=CRITERION.replace(f"{DEGENERACY_THRESHOLD:g} of the best are "
-                                                 "reported as degenerate",
-                                                 f"{DEGENERACY_THRESHOLD:g} of the best are "
-                                                 "reported as degenerate (one effect here)"),
+        degenerate_with=degenerate, notes=notes, criterion=CRITERION,
         candidate_adequacy=adequacy)
     return settle_open_world(result, adequacy["none"], adequacy[effect])
