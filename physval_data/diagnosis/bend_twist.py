@@ -239,6 +239,10 @@ class TransitionTables:
         raise ValueError(f"unknown bend-twist effect {effect!r}")
 
 
+TABLE_EFFECTS = ("intrinsic_torsion", "natural_curvature_scale", "rigidity_scale")
+"""The effects :meth:`TransitionTables.at` reads from its tables."""
+
+
 def _table_rows(data: BendTwistData, column: str, values: tuple[float, ...]) -> pd.DataFrame:
     """One solver row per (sample, value), each its own ``sample_id``."""
     rows = []
@@ -719,6 +723,8 @@ def deviance_adequacy(data: BendTwistData, fit: FitResult, tables: TransitionTab
     """
     p3d = np.clip(np.asarray(fit.model, dtype=float), 1e-300, 1 - 1e-16)
     prior = float(fit.chi2 - fit.chi2_data)
+    if fit.effect not in ("none", "length_offset", *TABLE_EFFECTS):
+        tables = None  # a pair, or an effect the tables do not hold: score without refit
 
     def draw(rng: np.random.Generator) -> float:
         shapes = rng.random(p3d.size) < p3d
@@ -726,6 +732,9 @@ def deviance_adequacy(data: BendTwistData, fit: FitResult, tables: TransitionTab
             return prior + float(-2.0 * np.sum(np.where(shapes, np.log(p3d), np.log1p(-p3d))))
         replica = BendTwistData(data.inputs, data.sample_rows, data.samples, data.sample_index,
                                 data.length, shapes.astype(data.is_3d.dtype), data.spread)
+        if fit.effect == "length_offset":  # the readings shifted, the reference tables
+            moved = dataclasses.replace(replica, length=replica.length + fit.value)
+            return _fit_at(moved, tables, "none", fit.value, fit.n_params)[0].chi2
         return _fit_at(replica, tables, fit.effect, fit.value, fit.n_params)[0].chi2
 
     return bootstrap_adequacy(float(fit.chi2), draw, replicates)

@@ -348,7 +348,7 @@ def _fit_singles(data: CantileverData, white, none: FitResult, catalogue: dict,
 
 def diagnose_data(data: CantileverData, effects: list[str] | None = None,
                   catalogue: dict[str, Effect] | None = None,
-                  pairs: bool = True) -> Diagnosis:
+                  pairs: bool = True, scan: bool = True) -> Diagnosis:
     """Diagnose a campaign already read into the fit's data model.
 
     Every single effect is fitted; the best is declared when its ΔBIC over ``none`` exceeds
@@ -372,6 +372,10 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None,
         of the two is reported as ``length_offset``.
     pairs : bool
         Fit pairs of effects when the best single is not adequate (default).
+    scan : bool
+        Add the residual-structure scan to the χ² adequacy test (default). Simulated data
+        leave it out: their sd is the solver's Richardson estimate, not noise, and their
+        residual is a smooth discretisation error that the scan would always find.
 
     Returns
     -------
@@ -396,6 +400,8 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None,
     fits = {"none": none, **singles}
 
     def adequate(fit: FitResult) -> Adequacy:
+        if not scan:
+            return chi2_adequacy(fit)
         return combined_adequacy(chi2_adequacy(fit), scan_p_value(data, fit.z, fit.eta))
 
     adequacy = {name: adequate(fit) for name, fit in fits.items()}
@@ -575,7 +581,7 @@ def diagnose_simulated(simulated: xr.Dataset, measured: xr.Dataset | None = None
     catalogue = {**effects_for("cantilever"),
                  RELATIVE_LENGTH_OFFSET.name: RELATIVE_LENGTH_OFFSET}
     result = diagnose_data(data_from_simulated(simulated, measured, numerical_sd),
-                           catalogue=catalogue, pairs=False)
+                           catalogue=catalogue, pairs=False, scan=False)
     return _gate_consistent_simulation(result)
 
 
@@ -587,8 +593,9 @@ them while being physically negligible (a fraction of an element)."""
 
 
 def _gate_consistent_simulation(result: Diagnosis) -> Diagnosis:
-    """For simulated data: no mismatch when the reference fit is adequate (the same test as
-    every diagnosis's, :func:`~physval_data.diagnosis.selection.combined_adequacy`)."""
+    """For simulated data: no mismatch when the reference fit is adequate (the χ² test of
+    :func:`~physval_data.diagnosis.selection.chi2_adequacy`, which ``diagnose_data(...,
+    scan=False)`` applies to every candidate of simulated data)."""
     before = result.adequacy_before
     note = (f"simulated data: the reference's goodness of fit against the solver's own "
             f"numerical uncertainty p = {before.p_value:.3g}")
