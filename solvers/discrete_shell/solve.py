@@ -375,6 +375,47 @@ def simulate_cantilever_plate_sweep(
         by the length ratio, at the previous load factor Γ_prev/Γ) is used when the mesh
         topology is the same; otherwise the solve starts flat.
     """
+    return warm_started_sweep(
+        lengths, width,
+        lambda length, w: plate_mesh(length, w, kw.get("mesh_x", 40), kw.get("mesh", "regular"),
+                                     kw.get("seed", 0)),
+        lambda length: gravito_bending(length, thickness, density, young_modulus,
+                                       poisson_ratio, kw.get("gravity", 9.80665)),
+        lambda length, w, warm: simulate_cantilever_plate(
+            length, w, thickness, density, young_modulus, poisson_ratio,
+            _warm=None if warm is None else warm[0], **kw),
+        "discrete-shell")
+
+
+def warm_started_sweep(lengths: Sequence[float], width: float | Sequence[float] | None,
+                       mesh_of, gamma_of, solve, label: str) -> list[ShellSolution]:
+    """Solve lengths shortest first, each warm-started from the previous equilibrium.
+
+    The shared loop of the shell solvers' sweeps (discrete-shell, koiter-shell).
+
+    Parameters
+    ----------
+    lengths : sequence of float
+        Free lengths. [m]
+    width : float, sequence of float, or None
+        One width for all, one per length, or None for ``DEFAULT_WIDTH_RATIO`` L. [m]
+    mesh_of : callable
+        ``mesh_of(length, width) -> PlateMesh``, the mesh a solve at that length uses.
+    gamma_of : callable
+        ``gamma_of(length) -> Γ``.
+    solve : callable
+        ``solve(length, width, warm) -> ShellSolution``; ``warm`` is None or (positions,
+        load factor): the previous solution's displacement scaled by the length ratio, at
+        the previous load factor Γ_prev/Γ.
+    label : str
+        Solver name for the error message.
+
+    Returns
+    -------
+    list of ShellSolution
+        In the order of ``lengths``. A warm start is given when the mesh topology is the
+        same and Γ grew by less than 1/0.9.
+    """
     lengths = [float(v) for v in lengths]
     if width is None:
         widths = [DEFAULT_WIDTH_RATIO * v for v in lengths]
@@ -383,28 +424,20 @@ def simulate_cantilever_plate_sweep(
     else:
         widths = [float(v) for v in width]
         if len(widths) != len(lengths):
-            raise ValueError("width must be a scalar or have one value per length")
-    order = np.argsort(lengths, kind="stable")
+            raise ValueError(f"{label}: width must be a scalar or have one value per length")
     out: list[ShellSolution | None] = [None] * len(lengths)
-    prev = None  # (solution, length, rest, gamma)
-    g = kw.get("gravity", 9.80665)
-    for k in order:
+    prev = None  # (solution, length, rest)
+    for k in np.argsort(lengths, kind="stable"):
         length, w = lengths[k], widths[k]
+        mesh = mesh_of(length, w)
         warm = None
         if prev is not None:
-            sol_p, len_p, rest_p, gam_p = prev
-            pm = plate_mesh(length, w, kw.get("mesh_x", 40), kw.get("mesh", "regular"),
-                            kw.get("seed", 0))
-            if pm.triangles.shape == sol_p.triangles.shape and np.array_equal(
-                pm.triangles, sol_p.triangles
-            ):
-                gam = gravito_bending(length, thickness, density, young_modulus,
-                                      poisson_ratio, g)
-                if gam_p / gam > 0.9:  # close enough for Newton at full load
-                    warm = pm.rest + (sol_p.vertices - rest_p) * (length / len_p)
-        sol = simulate_cantilever_plate(length, w, thickness, density, young_modulus,
-                                        poisson_ratio, _warm=warm, **kw)
-        rest = plate_mesh(length, w, sol.mesh_x, sol.mesh, kw.get("seed", 0)).rest
-        prev = (sol, length, rest, sol.gamma)
+            sol_p, len_p, rest_p = prev
+            gam = gamma_of(length)
+            if np.array_equal(mesh.triangles, sol_p.triangles) and sol_p.gamma / gam > 0.9:
+                warm = (mesh.rest + (sol_p.vertices - rest_p) * (length / len_p),
+                        sol_p.gamma / gam)
+        sol = solve(length, w, warm)
+        prev = (sol, length, mesh.rest)
         out[k] = sol
     return [s for s in out if s is not None]

@@ -49,7 +49,12 @@ from solvers.discrete_shell.membrane import (
 from solvers.discrete_shell.mesh import MESH_KINDS, PlateMesh, assemble_blocks, lumped_masses
 from solvers.discrete_shell.mesh import plate_mesh as _plate_mesh
 from solvers.discrete_shell.predictor import elastica_guess
-from solvers.discrete_shell.solve import DEFAULT_WIDTH_RATIO, ShellSolution, gravito_bending
+from solvers.discrete_shell.solve import (
+    DEFAULT_WIDTH_RATIO,
+    ShellSolution,
+    gravito_bending,
+    warm_started_sweep,
+)
 
 from .bending import KoiterBending, koiter_bending, koiter_energy, koiter_gradient, koiter_hessian
 
@@ -300,32 +305,12 @@ def simulate_cantilever_koiter_sweep(
         neighbour two times shorter in Γ (the thin membrane makes Newton take damped steps of
         about h until it is within its quadratic range, whatever the start).
     """
-    lengths = [float(v) for v in lengths]
-    if width is None:
-        widths = [DEFAULT_WIDTH_RATIO * v for v in lengths]
-    elif np.ndim(width) == 0:
-        widths = [float(width)] * len(lengths)
-    else:
-        widths = [float(v) for v in width]
-        if len(widths) != len(lengths):
-            raise ValueError("koiter-shell: width must be a scalar or have one value per length")
-    gravity = kw.get("gravity", 9.80665)
-    out: list[ShellSolution | None] = [None] * len(lengths)
-    prev = None  # (solution, length, rest)
-    for k in np.argsort(lengths, kind="stable"):
-        length, w = lengths[k], widths[k]
-        pm = _plate_mesh(length, w, int(kw.get("mesh_x", 20)), kw.get("mesh", "regular"),
-                         kw.get("seed", 0))
-        warm = None
-        if prev is not None:
-            sol_p, len_p, rest_p = prev
-            gam = gravito_bending(length, thickness, density, young_modulus, poisson_ratio,
-                                  gravity)
-            if np.array_equal(pm.triangles, sol_p.triangles) and sol_p.gamma / gam > 0.9:
-                warm = (pm.rest + (sol_p.vertices - rest_p) * (length / len_p),
-                        sol_p.gamma / gam)
-        sol = simulate_cantilever_koiter(length, w, thickness, density, young_modulus,
-                                         poisson_ratio, _warm=warm, **kw)
-        prev = (sol, length, pm.rest)
-        out[k] = sol
-    return [s for s in out if s is not None]
+    return warm_started_sweep(
+        lengths, width,
+        lambda length, w: _plate_mesh(length, w, int(kw.get("mesh_x", 20)),
+                                      kw.get("mesh", "regular"), kw.get("seed", 0)),
+        lambda length: gravito_bending(length, thickness, density, young_modulus,
+                                       poisson_ratio, kw.get("gravity", 9.80665)),
+        lambda length, w, warm: simulate_cantilever_koiter(
+            length, w, thickness, density, young_modulus, poisson_ratio, _warm=warm, **kw),
+        "koiter-shell")
