@@ -13,7 +13,44 @@ from .mesh import MESH_KINDS
 from .solve import DEFAULT_WIDTH_RATIO, simulate_cantilever_plate_sweep
 
 
-class DiscreteShellSolver(Solver):
+class PlateStripSolver(Solver):
+    """Base of the triangle-mesh plate solvers (``discrete-shell``, ``koiter-shell``): strips
+    only, each sample's lengths solved by one warm-started sweep (:meth:`sweep`), with the
+    plate width of the ``width`` variant (``seed``: 0.4125 L; ``sample``: its own)."""
+
+    def sweep(self, lengths, width, sample, variant) -> list:
+        """Solve one sample: ``lengths`` [m], ``width`` [m] (scalar or per length), the
+        sample's first input row, the resolved variant; a list of ShellSolution."""
+        raise NotImplementedError
+
+    def applicable(self, protocol: str, inputs):
+        """Strips only: a circular rod is not a plate."""
+        return inputs["cross_section"] == "rectangle"
+
+    def run(self, protocol: str, inputs, **variant):
+        variant = self.resolve_variant(variant)
+        applicable = self.applicable(protocol, inputs)
+        if not applicable.all():
+            full = inputs
+            inputs = inputs[applicable]
+
+        def solve_sample(rows):
+            first = rows.iloc[0]
+            lengths = rows["length"].to_numpy()
+            width = (DEFAULT_WIDTH_RATIO * lengths if variant["width"] == "seed"
+                     else float(first["width"]))
+            return [(s.H, s.W) for s in self.sweep(lengths, width, first, variant)]
+
+        H, W, ok, messages = run_by_sample(inputs, solve_sample)
+        if not applicable.all():
+            H, W, ok = (_cantilever.expand(applicable, x, fill) for x, fill in
+                        ((H, np.nan), (W, np.nan), (ok, False)))
+            inputs = full
+        return _cantilever.simulated_dataset(inputs, H, W, ok, self.name, variant, messages,
+                                             applicable=applicable.to_numpy())
+
+
+class DiscreteShellSolver(PlateStripSolver):
     """``discrete-shell``: triangle-mesh plate, StVK membrane, hinge or quadratic bending,
     static Newton with a sparse Hessian (:func:`simulate_cantilever_plate`).
 
@@ -43,33 +80,10 @@ class DiscreteShellSolver(Solver):
     resolution = "mesh_x"
     order = 1.0
 
-    def applicable(self, protocol: str, inputs):
-        """Strips only: a circular rod is not a plate."""
-        return inputs["cross_section"] == "rectangle"
-
-    def run(self, protocol: str, inputs, **variant):
-        variant = self.resolve_variant(variant)
-        applicable = self.applicable(protocol, inputs)
-        if not applicable.all():
-            full = inputs
-            inputs = inputs[applicable]
-
-        def solve_sample(rows):
-            first = rows.iloc[0]
-            lengths = rows["length"].to_numpy()
-            width = (DEFAULT_WIDTH_RATIO * lengths if variant["width"] == "seed"
-                     else float(first["width"]))
-            solutions = simulate_cantilever_plate_sweep(
-                lengths, width, float(first["thickness"]), float(first["density"]),
-                float(first["young_modulus"]), float(first["poisson_ratio"]),
-                mesh_x=int(variant["mesh_x"]), bending=variant["bending"],
-                mesh=variant["mesh"], gravity=float(first["gravity"]))
-            return [(s.H, s.W) for s in solutions]
-
-        H, W, ok, messages = run_by_sample(inputs, solve_sample)
-        if not applicable.all():
-            H, W, ok = (_cantilever.expand(applicable, x, fill) for x, fill in
-                        ((H, np.nan), (W, np.nan), (ok, False)))
-            inputs = full
-        return _cantilever.simulated_dataset(inputs, H, W, ok, self.name, variant, messages,
-                                             applicable=applicable.to_numpy())
+    def sweep(self, lengths, width, sample, variant):
+        """The solutions of one sample's lengths (see :meth:`PlateStripSolver.sweep`)."""
+        return simulate_cantilever_plate_sweep(
+            lengths, width, float(sample["thickness"]), float(sample["density"]),
+            float(sample["young_modulus"]), float(sample["poisson_ratio"]),
+            mesh_x=int(variant["mesh_x"]), bending=variant["bending"],
+            mesh=variant["mesh"], gravity=float(sample["gravity"]))

@@ -2,17 +2,14 @@
 
 from __future__ import annotations
 
-import numpy as np
-
-from physval_data.protocols import cantilever as _cantilever
-from physval_data.registry import Solver, SolverInfo, Variant
-from solvers._sweep import run_by_sample
+from physval_data.registry import SolverInfo, Variant
 from solvers.discrete_shell.mesh import MESH_KINDS
+from solvers.discrete_shell.solver import PlateStripSolver
 
-from .solve import DEFAULT_WIDTH_RATIO, simulate_cantilever_koiter_sweep
+from .solve import simulate_cantilever_koiter_sweep
 
 
-class KoiterShellSolver(Solver):
+class KoiterShellSolver(PlateStripSolver):
     """``koiter-shell``: the discrete Koiter shell of seed eqs. (4)–(6) (Chen et al. 2018).
 
     StVK membrane from the discrete first fundamental form per face plus bending from the
@@ -55,33 +52,10 @@ class KoiterShellSolver(Solver):
                 f"variant mesh_x={variant['mesh_x']!r}: koiter-shell needs at least 3")
         return variant
 
-    def applicable(self, protocol: str, inputs):
-        """Strips only: a circular rod is not a plate."""
-        return inputs["cross_section"] == "rectangle"
-
-    def run(self, protocol: str, inputs, **variant):
-        variant = self.resolve_variant(variant)
-        applicable = self.applicable(protocol, inputs)
-        if not applicable.all():
-            full = inputs
-            inputs = inputs[applicable]
-
-        def solve_sample(rows):
-            first = rows.iloc[0]
-            lengths = rows["length"].to_numpy()
-            width = (DEFAULT_WIDTH_RATIO * lengths if variant["width"] == "seed"
-                     else float(first["width"]))
-            solutions = simulate_cantilever_koiter_sweep(
-                lengths, width, float(first["thickness"]), float(first["density"]),
-                float(first["young_modulus"]), float(first["poisson_ratio"]),
-                mesh_x=int(variant["mesh_x"]), mesh=variant["mesh"],
-                gravity=float(first["gravity"]))
-            return [(s.H, s.W) for s in solutions]
-
-        H, W, ok, messages = run_by_sample(inputs, solve_sample)
-        if not applicable.all():
-            H, W, ok = (_cantilever.expand(applicable, x, fill) for x, fill in
-                        ((H, np.nan), (W, np.nan), (ok, False)))
-            inputs = full
-        return _cantilever.simulated_dataset(inputs, H, W, ok, self.name, variant, messages,
-                                             applicable=applicable.to_numpy())
+    def sweep(self, lengths, width, sample, variant):
+        """The solutions of one sample's lengths (see :meth:`PlateStripSolver.sweep`)."""
+        return simulate_cantilever_koiter_sweep(
+            lengths, width, float(sample["thickness"]), float(sample["density"]),
+            float(sample["young_modulus"]), float(sample["poisson_ratio"]),
+            mesh_x=int(variant["mesh_x"]), mesh=variant["mesh"],
+            gravity=float(sample["gravity"]))
