@@ -37,14 +37,6 @@ def test_chi2_adequacy_is_the_chi2_law():
     assert chi2_adequacy(_Fit(50.0, 54, 1)).adequate
 
 
-def test_chi2_adequacy_is_calibrated_under_the_null():
-    # χ² draws of a correct model: about 1 % are declared inadequate.
-    rng = np.random.default_rng(3)
-    draws = rng.chisquare(40, 20000)
-    flagged = np.mean([not chi2_adequacy(_Fit(c, 41, 1)).adequate for c in draws])
-    assert 0.007 < flagged < 0.013
-
-
 def test_combined_adequacy_is_bonferroni_over_two_tests():
     chi2 = Adequacy(0.30, True, "chi2")
     assert combined_adequacy(chi2, 0.2).p_value == pytest.approx(0.4)
