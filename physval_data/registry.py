@@ -8,6 +8,7 @@ them by name.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib.metadata import entry_points
 from typing import Any, ClassVar
@@ -64,6 +65,10 @@ class SolverInfo:
     time: str = "static"
     adaptive: bool = False
     reference: str = ""
+    seed_codes: tuple[tuple[str, Mapping[str, Any]], ...] = ()
+    """Codes of the seed's Table 1 this solver stands for, each with the (partial) variant that
+    does: ``(("Arcsim", {"bending": "arcsim"}),)``. Read by the report's seed-codes table
+    (:mod:`physval_data.report.seed_codes`)."""
 
 
 class Solver:

@@ -78,8 +78,10 @@ def plan_simulation(store: Store, measured: Entry, solver: Solver, variant: dict
     """The task to run, or the id of the stored result with identical inputs (reuse).
 
     A stored result whose file no longer matches its catalog sha256 is not reused: the task
-    recomputes it (``task.corrupted`` names it). ``inputs``: the measured dataset's sweep
-    inputs when the caller already has them (read from the store otherwise).
+    recomputes it (``task.corrupted`` names it). A result with the same inputs stored for
+    another measured dataset (an earlier version of the campaign) is copied, not recomputed.
+    ``inputs``: the measured dataset's sweep inputs when the caller already has them (read from
+    the store otherwise).
     """
     variant = solver.resolve_variant(variant)
     if inputs is None:
@@ -89,12 +91,39 @@ def plan_simulation(store: Store, measured: Entry, solver: Solver, variant: dict
                        [measured.id])
     corrupted = None
     if found is not None:
-        path = store.path / found.file
-        if path.is_file() and file_sha256(path) == found.sha256:
+        if _intact(store, found):
             return found.id
         corrupted = found.id
+    else:
+        copied = _copy_same_inputs(store, measured, solver.name, variant, digest)
+        if copied is not None:
+            return copied
     return SimulationTask(measured.id, measured.campaign_id, measured.protocol, solver.name,
                           variant, inputs, digest, corrupted)
+
+
+def _intact(store: Store, entry: Entry) -> bool:
+    path = store.path / entry.file
+    return path.is_file() and file_sha256(path) == entry.sha256
+
+
+def _copy_same_inputs(store: Store, measured: Entry, solver: str, variant: dict[str, Any],
+                      digest: str) -> int | None:
+    """A stored simulation with exactly these inputs made for another measured dataset (an
+    earlier version of the campaign whose edit left the sweep inputs alone, e.g. a reading
+    corrected): stored again under this measured dataset, not recomputed. The digest covers
+    everything a simulation depends on (the sweep's physical cases, solver, variant, code
+    versions), so the copy is the result a new run would give. ``None`` when there is none."""
+    for entry in reversed(store.entries(kind="simulated", protocol=measured.protocol,
+                                        solver=solver)):
+        if entry.input_digest != digest or entry.variant != variant or not _intact(store, entry):
+            continue
+        simulated = store.get(entry.id)
+        simulated.attrs["measured_dataset"] = int(measured.id)
+        return store.put_result(simulated, "simulated", campaign_id=measured.campaign_id,
+                                solver=solver, variant=variant, input_digest=digest,
+                                parents=[measured.id]).id
+    return None
 
 
 def compute_simulation(task: SimulationTask) -> xr.Dataset:

@@ -559,7 +559,8 @@ class DiscreteElasticRodSolver(Solver):
                              description="time step in units of the rod's time scale 1/omega"),
     }
     info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
-                      reference="Bergou et al. 2008/2010")
+                      reference="Bergou et al. 2008/2010",
+                      seed_codes=(("Discrete Elastic Rod", {}),))
     resolution = "n_vertices"
     order = 2.0
     convergence_resolutions = (10, 20, 40, 80)

@@ -565,7 +565,8 @@ class CoulombFrictionSolver(_FrictionSolver):
     variants = dict(_COMMON)
     info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
                       reference="reduced-coordinate rod + exact per-step Coulomb contact "
-                                "(case enumeration, as So-Bogus solves it exactly in 2D)")
+                                "(case enumeration, as So-Bogus solves it exactly in 2D)",
+                      seed_codes=(("So-Bogus (+ Super-Helix 2D)", {}),))
 
 
 class ViscousFrictionSolver(_FrictionSolver):
@@ -578,7 +579,8 @@ class ViscousFrictionSolver(_FrictionSolver):
         10.0, values=(1.0, 100.0),
         description="viscous friction coefficient eta, tangential force -eta u_t [N s/m]"))
     info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
-                      reference="reduced-coordinate rod + regularized (viscous) friction")
+                      reference="reduced-coordinate rod + regularized (viscous) friction",
+                      seed_codes=(("Viscous Friction (+ Super-Helix 2D)", {}),))
 
     def _eta(self, variant, row) -> float:
         return float(variant["regularization"])

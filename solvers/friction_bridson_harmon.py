@@ -223,7 +223,8 @@ class BridsonHarmonSolver(_FrictionSolver):
     info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
                       reference="reduced-coordinate rod + penalty repulsion and Coulomb friction"
                                 " impulses clamped at mu times the normal impulse"
-                                " (Bridson et al. 2002)")
+                                " (Bridson et al. 2002)",
+                      seed_codes=(("Bridson-Harmon (+ Arcsim)", {}),))
 
     def contact_law(self, variant, length, bending, t_unit):
         """Penalty stiffness k [N/m] → k L³ / B."""

@@ -174,7 +174,8 @@ class ProjectiveFrictionSolver(_FrictionSolver):
                             " under heavier load), so its seven-variant sweep is well over 60 s")
     info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
                       reference="reduced-coordinate rod + local/global iteration with a Coulomb"
-                                "-cone local contact step (Ly et al. 2020)")
+                                "-cone local contact step (Ly et al. 2020)",
+                      seed_codes=(("Projective Friction", {}),))
 
     def contact_law(self, variant, length, bending, t_unit):
         """The iteration count is dimensionless."""

@@ -444,7 +444,8 @@ class KirchhoffRodSolver(Solver):
                               description="number of constant-curvature elements"),
     }
     info = SolverInfo(parameters="dimensional", time="static", adaptive=False,
-                      reference="reduced-coordinate Kirchhoff rod (Super-Clothoid-like statics)")
+                      reference="reduced-coordinate Kirchhoff rod (Super-Clothoid-like statics)",
+                      seed_codes=(("Super-Clothoid", {}),))
     resolution = "n_elements"
     order = 2.0
     convergence_resolutions = (5, 10, 20, 40, 80)

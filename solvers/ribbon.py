@@ -280,7 +280,8 @@ class RibbonSolver(Solver):
     }
     info = SolverInfo(parameters="dimensional", time="static", adaptive=False,
                       reference="Wunderlich / Sadowsky developable ribbon (Super-Ribbon "
-                                "analogue), reduced coordinates")
+                                "analogue), reduced coordinates",
+                      seed_codes=(("Super-Ribbon", {}),))
     resolution = "n_elements"
     order = _ORDER
 

@@ -9,6 +9,8 @@ self-consistency check on the reference's own discretisation and its u_num).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from physval_data.reference.rod3d_model import Rod3DReference
 
 __all__ = ["KirchhoffRod3DSolver"]
@@ -17,3 +19,5 @@ __all__ = ["KirchhoffRod3DSolver"]
 class KirchhoffRod3DSolver(Rod3DReference):
     """``kirchhoff-rod-3d``: the reference 3D Kirchhoff rod in reduced coordinates, registered
     as a solver."""
+
+    info = replace(Rod3DReference.info, seed_codes=(("Super-Helix", {}),))

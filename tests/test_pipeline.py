@@ -48,6 +48,50 @@ def test_pipeline_reuses_unchanged_results_and_recomputes_a_corrupted_one(tmp_pa
         (r["solver"], str(r["variant"]), r["grade"]) for r in first.scores)
 
 
+def _edit_first_row(experiments: Path, column: str, factor: float) -> None:
+    path = experiments / "cantilever" / "synthetic-pet-acetate-vps" / "measurements.csv"
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    at = next(i for i, name in enumerate(header) if name.startswith(column))
+    cells = lines[1].split(",")
+    cells[at] = f"{float(cells[at]) * factor:.6g}"
+    lines[1] = ",".join(cells)
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_an_edited_reading_reuses_the_sweeps_an_edited_length_reruns_them(tmp_path):
+    experiments = _cantilever_experiments(tmp_path)
+    store = Store(tmp_path / "store")
+    first = run_pipeline(store, experiments, solvers=["kirchhoff-rod"], progress=False,
+                         diagnose=False)
+    assert first.simulated == 6
+
+    # A corrected reading (W of the first row): a new campaign version, same sweep inputs.
+    _edit_first_row(experiments, "W", 1.001)
+    second = run_pipeline(store, experiments, solvers=["kirchhoff-rod"], progress=False,
+                          diagnose=False)
+    assert second.simulated == 0 and second.reused == 12  # v1's six, v2's six copied
+    old, new = (sorted(e.id for e in store.entries(kind="measured")))
+    copies = [e for e in store.entries(kind="simulated") if e.parents == [new]]
+    assert len(copies) == 6
+    for copy in copies:
+        (original,) = [e for e in store.entries(kind="simulated") if e.parents == [old]
+                       and e.variant == copy.variant]
+        a, b = store.get(original.id), store.get(copy.id)
+        assert b.attrs["measured_dataset"] == new and a.attrs["measured_dataset"] == old
+        for name in a.data_vars:
+            assert (a[name].to_numpy() == b[name].to_numpy()).all(), name
+    # The new version is scored (against its own reading) beside the old one.
+    assert sorted(r["campaign"] for r in second.scores).count(copies[0].campaign_id) == 6
+    assert store.check() == []
+
+    # An edited free length changes the sweep inputs: every sweep runs again.
+    _edit_first_row(experiments, "length", 1.01)
+    third = run_pipeline(store, experiments, solvers=["kirchhoff-rod"], progress=False,
+                         diagnose=False)
+    assert third.simulated == 6 and third.reused == 12
+
+
 @pytest.mark.slow
 def test_full_pipeline_diagnoses_every_campaign_and_reuses_it(tmp_path):
     store = Store(tmp_path / "store")

@@ -115,7 +115,7 @@ def _assert_every_table_and_figure(report: tuple[Path, list[Path]], stems: tuple
 
 
 TABLES = ("results", "cantilever", "configurations", "convergence", "campaigns",
-          "convergence-kirchhoff-rod")
+          "convergence-kirchhoff-rod", "seed_codes")
 
 
 def test_report_writes_every_table_and_figure(report: tuple[Path, list[Path]]) -> None:

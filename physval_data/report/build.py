@@ -28,18 +28,21 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from physval_data.protocols.registry import get_protocol
+from physval_data.protocols.registry import get_protocol, protocol_registry
 from physval_data.registry import registry
 from physval_data.report import figures as figs
 from physval_data.report import tables as tb
 from physval_data.report.diagnosis_table import (
     campaign_diagnosis_table,
+    diagnosed_effects,
     diagnosis_table,
+    solver_diagnoses,
     stored_diagnoses,
 )
 from physval_data.report.figure_cache import cached_figures
 from physval_data.report.figure_style import Run
 from physval_data.report.html import render_html
+from physval_data.report.seed_codes import seed_codes_table
 from physval_data.store import Entry, Store
 from physval_data.timing import StageClock
 
@@ -320,11 +323,16 @@ def build_report(store: Store, out: Path, clock: StageClock | None = None) -> li
             tables = make_tables(data)
         diagnosed = [c.campaign_id for c in data.campaigns
                      if get_protocol(c.protocol).offers("diagnose_simulated")]
+        solver_results = []
         if diagnosed:
             with clock.stage("tables", "simulator diagnosis table"):
-                table = diagnosis_table(store, campaigns=diagnosed)
+                solver_results = solver_diagnoses(store, campaigns=diagnosed)
+                table = diagnosis_table(solver_results)
             if table.rows:
                 tables.insert(len(tables) - 1, table)
+        protocols = [p.name for p in protocol_registry()]
+        tables.insert(len(tables) - 1, seed_codes_table(
+            data.scores, registry().solvers, diagnosed_effects(solver_results), protocols))
         diagnoses = stored_diagnoses(store, [(data.measured_ids[c.campaign_id], c.label)
                                              for c in data.campaigns])
         if diagnoses:

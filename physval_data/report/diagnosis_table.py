@@ -66,9 +66,8 @@ def _stored_or_computed(store: Store, protocol, entry) -> dict:
     return protocol.diagnose_simulated(store.get(entry.id), store.get(measured.id)).to_dict()
 
 
-def diagnosis_table(store: Store, campaigns: list[int] | None = None) -> tb.Table:
-    """Diagnose every simulated dataset whose protocol diagnoses them; one row per solver
-    variant and campaign.
+def solver_diagnoses(store: Store, campaigns: list[int] | None = None) -> list[tuple]:
+    """The diagnosis of every simulated dataset whose protocol diagnoses them.
 
     Parameters
     ----------
@@ -79,17 +78,42 @@ def diagnosis_table(store: Store, campaigns: list[int] | None = None) -> tb.Tabl
 
     Returns
     -------
+    list of tuple
+        (simulated entry, diagnosis JSON dict) per dataset, in store order.
+    """
+    entries = [(protocol, entry) for protocol in protocol_registry()
+               if protocol.offers("diagnose_simulated")
+               for entry in store.entries(protocol=protocol.name, kind="simulated")]
+    return [(entry, _stored_or_computed(store, protocol, entry)) for protocol, entry in entries
+            if campaigns is None or entry.campaign_id in campaigns]
+
+
+def diagnosed_effects(diagnoses: list[tuple]) -> dict[tuple[str, str], str]:
+    """(solver, variant text) → the effect its output is diagnosed as (several campaigns that
+    differ: their effects joined by "; ", in campaign order)."""
+    by_code: dict[tuple[str, str], dict[int, str]] = {}
+    for entry, result in diagnoses:
+        key = (entry.solver or "", tb.variant_text(entry.variant))
+        by_code.setdefault(key, {})[entry.campaign_id or 0] = str(result["effect"])
+    return {key: "; ".join(dict.fromkeys(effects[c] for c in sorted(effects)))
+            for key, effects in by_code.items()}
+
+
+def diagnosis_table(diagnoses: list[tuple]) -> tb.Table:
+    """One row per solver variant and campaign of :func:`solver_diagnoses`.
+
+    Parameters
+    ----------
+    diagnoses : list of tuple
+        (simulated entry, diagnosis JSON dict) pairs.
+
+    Returns
+    -------
     Table
         Key ``diagnosis``.
     """
     rows = []
-    entries = [(protocol, entry) for protocol in protocol_registry()
-               if protocol.offers("diagnose_simulated")
-               for entry in store.entries(protocol=protocol.name, kind="simulated")]
-    for protocol, entry in entries:
-        if campaigns is not None and entry.campaign_id not in campaigns:
-            continue
-        result = _stored_or_computed(store, protocol, entry)
+    for entry, result in diagnoses:
         best = result["candidates"][0]["delta_bic"] if result["candidates"] else None
         rows.append((
             (entry.solver or "", tb.variant_key(entry.variant), entry.campaign_id or 0),
