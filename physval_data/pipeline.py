@@ -8,6 +8,11 @@ the same tasks to an existing cluster unchanged. A task is a whole sweep (every 
 campaign for one solver variant, tens of points), which keeps dask's ~1 ms per-task overhead
 negligible. Workers only compute; the client writes to the store, so workers need no access to
 its directory.
+
+The campaign diagnoses (which need no simulation) run on the same workers as the sweeps, and
+are submitted first: they are the longest single tasks, and a worker that would otherwise idle
+at the end of the sweeps takes them from the start. They are stored after the sweeps, in
+campaign order, so dataset ids are the same serial and parallel.
 """
 
 from __future__ import annotations
@@ -24,6 +29,12 @@ from typing import Any
 
 from tqdm import tqdm
 
+from physval_data.diagnosis.stored import (
+    DiagnosisTask,
+    compute_diagnosis,
+    plan_diagnoses,
+    store_diagnosis,
+)
 from physval_data.errors import CampaignError, PhysvalError
 from physval_data.ingest import ingest_campaign
 from physval_data.protocols.registry import get_protocol, protocol_registry
@@ -107,36 +118,49 @@ def resolve_jobs(requested: int | None) -> tuple[int, str | None]:
     return requested, None
 
 
-def task_label(task: SimulationTask) -> str:
-    """``solver key=value ...`` of a sweep task (its solver variant)."""
+Task = SimulationTask | DiagnosisTask
+"""What a worker runs: a sweep or a campaign diagnosis."""
+
+
+def task_label(task: Task) -> str:
+    """``solver key=value ...`` of a sweep task (its solver variant); ``diagnosis <protocol>``
+    of a campaign diagnosis."""
+    if isinstance(task, DiagnosisTask):
+        return f"diagnosis {task.protocol}"
     variant = " ".join(f"{k}={v}" for k, v in sorted(task.variant.items()))
     return f"{task.solver} {variant}".strip()
 
 
-def timed_compute(task: SimulationTask) -> tuple[Any, float, float]:
-    """:func:`compute_simulation`, its wall-clock and CPU seconds (on the process that ran
-    it)."""
+def timed_compute(task: Task) -> tuple[Any, float, float]:
+    """:func:`compute_simulation` (or :func:`compute_diagnosis`), its wall-clock and CPU
+    seconds (on the process that ran it)."""
     start, cpu = time.perf_counter(), time.process_time()
-    dataset = compute_simulation(task)
+    if isinstance(task, DiagnosisTask):
+        dataset = compute_diagnosis(task)
+    else:
+        dataset = compute_simulation(task)
     return dataset, time.perf_counter() - start, time.process_time() - cpu
 
 
-def run_tasks(tasks: list[SimulationTask], *, jobs: int = 1, scheduler: str | None = None,
+def run_tasks(tasks: list[Task], *, jobs: int = 1, scheduler: str | None = None,
               progress: bool = True,
-              clock: StageClock | None = None) -> Iterable[tuple[SimulationTask, Any]]:
-    """Compute simulation tasks locally or on dask.distributed; yields (task, dataset).
+              clock: StageClock | None = None) -> Iterable[tuple[Task, Any]]:
+    """Compute sweep and diagnosis tasks locally or on dask.distributed; yields (task,
+    dataset) in the order they finish.
 
-    The seconds of each task (measured where it ran) go to ``clock`` as stage ``sweep``,
-    labelled ``<solver variant> | <protocol> C<campaign>``.
+    The seconds of each task (measured where it ran) go to ``clock`` as stage ``sweep`` (a
+    campaign diagnosis: ``diagnosis``), labelled ``<solver variant> | <protocol> C<campaign>``.
     """
     if not tasks:
         return
     clock = clock if clock is not None else StageClock()
-    bar = tqdm(total=len(tasks), desc=f"[2/{STAGES}] sweeps", unit="sweep",
-               disable=not progress)
+    diagnoses = any(isinstance(t, DiagnosisTask) for t in tasks)
+    bar = tqdm(total=len(tasks), unit="task", disable=not progress,
+               desc=f"[2/{STAGES}] sweeps" + (" and campaign diagnoses" if diagnoses else ""))
 
-    def done(task: SimulationTask, seconds: float, cpu: float) -> None:
-        clock.add("sweep", f"{task_label(task)} | {task.protocol} C{task.campaign_id}",
+    def done(task: Task, seconds: float, cpu: float) -> None:
+        stage = "diagnosis" if isinstance(task, DiagnosisTask) else "sweep"
+        clock.add(stage, f"{task_label(task)} | {task.protocol} C{task.campaign_id}",
                   seconds, cpu)
         bar.set_postfix_str(task_label(task)[:40], refresh=False)
         bar.update()
@@ -256,13 +280,19 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
                 result.problems.extend(str(p) for p in exc.problems)
     with clock.stage("planning"):
         tasks = _plan(store, result, solvers, include)
+        diagnosis_plan = plan_diagnoses(store)[0] if diagnose else []
+    diagnosis_tasks = [item for item in diagnosis_plan if isinstance(item, DiagnosisTask)]
+    diagnosed: dict[int, Any] = {}
     with clock.stage("sweep"):
         # stored in plan order whatever the order the workers finish in, so that dataset ids
         # (and everything sorted by them) are the same serial and parallel
         order = {id(task): k for k, task in enumerate(tasks)}
         finished: dict[int, tuple[SimulationTask, Any]] = {}
-        for task, dataset in run_tasks(tasks, jobs=jobs, scheduler=scheduler,
-                                       progress=progress, clock=clock):
+        for task, dataset in run_tasks(diagnosis_tasks + tasks, jobs=jobs,
+                                       scheduler=scheduler, progress=progress, clock=clock):
+            if isinstance(task, DiagnosisTask):
+                diagnosed[id(task)] = dataset
+                continue
             finished[order[id(task)]] = (task, dataset)
             while result.simulated in finished:
                 store_simulation(store, *finished.pop(result.simulated))
@@ -278,14 +308,16 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
         result.convergence = run_convergence(store, progress=progress, names=solvers,
                                              clock=clock, protocols=protocols)
     if diagnose:
-        from physval_data.diagnosis.stored import diagnose_simulated_store, diagnose_store
+        from physval_data.diagnosis.stored import diagnose_simulated_store
 
         if progress:
-            print(f"[5/{STAGES}] diagnosis: every campaign against its reference (reused when"
-                  " unchanged)",
+            print(f"[5/{STAGES}] diagnosis: every campaign (computed beside the sweeps) and"
+                  " every solver output against the reference (reused when unchanged)",
                   file=sys.stderr, flush=True)
         with clock.stage("diagnosis"):
-            result.diagnoses = diagnose_store(store)
+            result.diagnoses = [item if isinstance(item, int)
+                                else store_diagnosis(store, item, diagnosed[id(item)])
+                                for item in diagnosis_plan]
         with clock.stage("diagnosis", "solver outputs"):
             result.simulated_diagnoses = diagnose_simulated_store(store)
     return result

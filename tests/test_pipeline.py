@@ -92,6 +92,32 @@ def test_an_edited_reading_reuses_the_sweeps_an_edited_length_reruns_them(tmp_pa
     assert third.simulated == 6 and third.reused == 12
 
 
+def test_an_edited_reading_copies_the_solver_output_diagnoses(tmp_path, monkeypatch, capsys):
+    from physval_data.diagnosis.stored import diagnose_simulated_store, read_diagnosis
+    from physval_data.protocols.cantilever.protocol import CantileverProtocol
+
+    experiments = _cantilever_experiments(tmp_path)
+    store = Store(tmp_path / "store")
+    run_pipeline(store, experiments, solvers=["kirchhoff-rod"], progress=False, diagnose=False)
+    first = diagnose_simulated_store(store)
+    assert len(first) == 6
+    _edit_first_row(experiments, "W", 1.001)
+    run_pipeline(store, experiments, solvers=["kirchhoff-rod"], progress=False, diagnose=False)
+
+    def must_not_run(*args, **kwargs):
+        raise RuntimeError("recomputed")
+
+    monkeypatch.setattr(CantileverProtocol, "diagnose_simulated", must_not_run)
+    capsys.readouterr()
+    second = diagnose_simulated_store(store)
+    assert "recomputed" not in capsys.readouterr().err
+    assert len(second) == 6 and set(second).isdisjoint(first)
+    for new_id, old_id in zip(second, first, strict=True):
+        new, old = store.entry(new_id), store.entry(old_id)
+        assert new.variant == old.variant and new.parents != old.parents
+        assert read_diagnosis(store.get(new_id))[0] == read_diagnosis(store.get(old_id))[0]
+
+
 @pytest.mark.slow
 def test_full_pipeline_diagnoses_every_campaign_and_reuses_it(tmp_path):
     store = Store(tmp_path / "store")

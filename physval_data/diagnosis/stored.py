@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -21,9 +22,10 @@ import xarray as xr
 
 from physval_data.store import Entry, Store
 
-__all__ = ["DIAGNOSIS_VERSION", "diagnose_store", "diagnosis_dataset", "diagnosis_digest",
-           "diagnose_simulated_store", "is_current", "latest_measured", "read_diagnosis",
-           "simulated_digest"]
+__all__ = ["DIAGNOSIS_VERSION", "DiagnosisTask", "compute_diagnosis", "diagnose_store",
+           "diagnosis_dataset", "diagnosis_digest", "diagnose_simulated_store", "is_current",
+           "latest_measured", "plan_diagnoses", "read_diagnosis", "simulated_digest",
+           "store_diagnosis"]
 
 DIAGNOSIS_VERSION = "physval-diagnosis v5"
 """Bumped whenever a catalogue, a fit or the selection rule changes (stored results of an
@@ -52,8 +54,17 @@ def _digest(measured: Entry) -> str:
 
 
 def simulated_digest(measured: Entry, simulated: Entry) -> str:
-    """Input digest of the diagnosis of a solver's output (both sha256 and the version)."""
-    text = f"{DIAGNOSIS_VERSION}|simulated|{measured.sha256}|{simulated.sha256}"
+    """Input digest of the diagnosis of a solver's output and the version.
+
+    A built-in solver's output is identified by its own input digest, which covers everything
+    it was computed from (the sweep's physical cases — the sample geometry and material the
+    diagnosis reads from the measured dataset among them —, the solver, its variant and the
+    code versions): a campaign version that only corrected a reading shares it. Outside
+    results (no input digest) are identified by both files' sha256."""
+    if simulated.input_digest:
+        text = f"{DIAGNOSIS_VERSION}|simulated-inputs|{simulated.input_digest}"
+    else:
+        text = f"{DIAGNOSIS_VERSION}|simulated|{measured.sha256}|{simulated.sha256}"
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -118,8 +129,77 @@ def read_diagnosis(dataset: xr.Dataset) -> tuple[dict | None, str, bytes | None]
     return json.loads(str(dataset.attrs["json"])), "", figure
 
 
+@dataclass(frozen=True)
+class DiagnosisTask:
+    """One campaign to diagnose: everything a worker needs (picklable; no store access)."""
+
+    measured_id: int
+    campaign_id: int | None
+    protocol: str
+    digest: str
+    measured: xr.Dataset | None
+    """The measured dataset (None when the protocol has no diagnosis catalogue)."""
+
+
+def plan_diagnoses(store: Store) -> tuple[list[int | DiagnosisTask], int]:
+    """The campaign diagnoses to compute, in store order.
+
+    Returns
+    -------
+    plan : list
+        Per latest campaign version: the id of its current stored diagnosis (reused), or the
+        task that computes it.
+    reused : int
+        How many were reused.
+    """
+    from physval_data.protocols.registry import get_protocol
+
+    plan: list[int | DiagnosisTask] = []
+    for measured in latest_measured(store):
+        digest = _digest(measured)
+        found = store.find("diagnosis", measured.protocol, None, {}, digest, [measured.id])
+        if found is not None:  # only successful diagnoses carry the plain digest
+            plan.append(found.id)
+            continue
+        diagnosable = get_protocol(measured.protocol).diagnosable
+        plan.append(DiagnosisTask(measured.id, measured.campaign_id, measured.protocol, digest,
+                                  store.get(measured.id) if diagnosable else None))
+    return plan, sum(1 for item in plan if isinstance(item, int))
+
+
+def compute_diagnosis(task: DiagnosisTask) -> xr.Dataset:
+    """Diagnose one campaign (in this process or on a worker): its diagnosis dataset, or the
+    dataset of the error that prevented it (one line on stderr)."""
+    from physval_data.diagnosis import diagnose
+
+    if task.measured is None:
+        return diagnosis_dataset(task.protocol, error="no diagnosis catalogue")
+    try:
+        return diagnosis_dataset(task.protocol, diagnose(task.measured))
+    except Exception as exc:  # noqa: BLE001 - one campaign never stops the main job
+        ds = diagnosis_dataset(task.protocol,
+                               error=f"not diagnosed: {type(exc).__name__}: {exc}")
+        print(f"warning: dataset {task.measured_id} ({task.protocol}) {ds.attrs['error']}",
+              file=sys.stderr)
+        return ds
+
+
+def store_diagnosis(store: Store, task: DiagnosisTask, ds: xr.Dataset) -> int:
+    """Put a computed campaign diagnosis into the store; a failure gets a numbered digest, so
+    that it is tried again on the next run."""
+    digest = task.digest
+    if not int(ds.attrs.get("diagnosed", 0)):
+        tries = sum(1 for e in store.entries(kind="diagnosis")
+                    if e.parents == [task.measured_id]
+                    and str(e.input_digest).startswith(digest + FAILED))
+        digest = f"{digest}{FAILED}{tries + 1}"
+    return store.put_result(ds, "diagnosis", campaign_id=task.campaign_id, solver=None,
+                            variant={}, input_digest=digest, parents=[task.measured_id]).id
+
+
 def diagnose_store(store: Store, progress: bool = False) -> list[int]:
-    """Diagnose the latest version of every campaign that has no current stored diagnosis.
+    """Diagnose the latest version of every campaign that has no current stored diagnosis
+    (in this process; the main job runs :func:`compute_diagnosis` on its sweep workers).
 
     A campaign whose diagnosis fails (no sds, a reference that does not converge, or any other
     error) is stored with its error, so that the report says so instead of leaving it out; a
@@ -137,37 +217,16 @@ def diagnose_store(store: Store, progress: bool = False) -> list[int]:
     list of int
         The diagnosis dataset ids, one per measured dataset (reused or new).
     """
-    from physval_data.diagnosis import diagnose
-    from physval_data.protocols.registry import get_protocol
-
     ids = []
-    for measured in latest_measured(store):
-        digest = _digest(measured)
-        found = store.find("diagnosis", measured.protocol, None, {}, digest, [measured.id])
-        if found is not None:  # only successful diagnoses carry the plain digest
-            ids.append(found.id)
+    for item in plan_diagnoses(store)[0]:
+        if isinstance(item, int):
+            ids.append(item)
             continue
-        if not get_protocol(measured.protocol).diagnosable:
-            ds = diagnosis_dataset(measured.protocol, error="no diagnosis catalogue")
-        else:
-            try:
-                ds = diagnosis_dataset(measured.protocol, diagnose(store.get(measured.id)))
-            except Exception as exc:  # noqa: BLE001 - one campaign never stops the main job
-                ds = diagnosis_dataset(measured.protocol,
-                                       error=f"not diagnosed: {type(exc).__name__}: {exc}")
-                print(f"warning: dataset {measured.id} ({measured.protocol}) "
-                      f"{ds.attrs['error']}", file=sys.stderr)
+        ds = compute_diagnosis(item)
         if progress:
-            print(f"diagnosed dataset {measured.id} ({measured.protocol}): "
+            print(f"diagnosed dataset {item.measured_id} ({item.protocol}): "
                   f"{ds.attrs.get('effect', ds.attrs.get('error'))}")
-        if not int(ds.attrs.get("diagnosed", 0)):  # a failure is tried again on the next run
-            tries = sum(1 for e in store.entries(kind="diagnosis")
-                        if e.parents == [measured.id]
-                        and str(e.input_digest).startswith(digest + FAILED))
-            digest = f"{digest}{FAILED}{tries + 1}"
-        ids.append(store.put_result(ds, "diagnosis", campaign_id=measured.campaign_id,
-                                    solver=None, variant={}, input_digest=digest,
-                                    parents=[measured.id]).id)
+        ids.append(store_diagnosis(store, item, ds))
     return ids
 
 
@@ -197,6 +256,15 @@ def diagnose_simulated_store(store: Store) -> list[int]:
                            parents)
         if found is not None:
             ids.append(found.id)
+            continue
+        same = next((e for e in reversed(store.entries(kind="diagnosis", protocol=entry.protocol,
+                                                       solver=entry.solver))
+                     if e.input_digest == digest and e.variant == entry.variant), None)
+        if same is not None:  # the same solver output under an earlier campaign version
+            ids.append(store.put_result(store.get(same.id), "diagnosis",
+                                        campaign_id=entry.campaign_id, solver=entry.solver,
+                                        variant=entry.variant, input_digest=digest,
+                                        parents=parents).id)
             continue
         try:
             result = protocol.diagnose_simulated(store.get(entry.id), store.get(measured.id))
