@@ -81,6 +81,15 @@ def test_grades_are_read_for_the_exact_declared_variant_per_campaign() -> None:
                for r in table.rows)
 
 
+def test_a_solver_left_out_of_the_report_says_how_to_grade_it() -> None:
+    class Slow(_Toy):
+        in_report = False
+
+    table = seed_codes_table([], {"toy-arcsim": Slow}, {}, ["cantilever"])
+    (row,) = [r for r in table.rows if r[0] == "Arcsim"]
+    assert row[5] == "not in report (--include toy-arcsim)"
+
+
 def test_a_plugin_that_declares_an_invalid_variant_is_left_out() -> None:
     class Broken(_Toy):
         info = SolverInfo(seed_codes=(("Arcsim", {"bending": "no-such"}),))

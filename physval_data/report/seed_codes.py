@@ -104,12 +104,15 @@ class Analogue:
         Protocols the solver offers.
     setup : str
         Its parameters / time / adaptive, in the seed's words.
+    in_report : bool
+        Whether ``physval report`` runs it without being asked.
     """
 
     solver: str
     variant: dict[str, Any]
     protocols: tuple[str, ...]
     setup: str
+    in_report: bool = True
 
 
 def _setup(parameters: str, time: str, adaptive: bool | str) -> str:
@@ -144,7 +147,8 @@ def declared_analogues(solvers: Mapping[str, type]) -> dict[str, list[Analogue]]
                 continue
             out.setdefault(code, []).append(Analogue(
                 solver=name, variant=variant, protocols=tuple(cls.protocols),
-                setup=_setup(info.parameters, info.time, info.adaptive)))
+                setup=_setup(info.parameters, info.time, info.adaptive),
+                in_report=bool(getattr(cls, "in_report", True))))
     for analogues in out.values():
         analogues.sort(key=lambda a: (a.solver, tb.variant_key(a.variant)))
     return out
@@ -156,7 +160,7 @@ def _grades(analogue: Analogue, protocol: str, scores: Sequence[tb.ScoreRow]) ->
     rows = [s for s in scores if s.protocol == protocol and s.solver == analogue.solver
             and s.variant == analogue.variant]
     if not rows:
-        return "not run"
+        return "not run" if analogue.in_report else f"not in report (--include {analogue.solver})"
     rows.sort(key=lambda s: s.campaign_id)
     if len(rows) == 1:
         return rows[0].grade
@@ -218,8 +222,9 @@ def seed_codes_table(scores: Sequence[tb.ScoreRow], solvers: Mapping[str, type],
                " computed: the analogue is the solver configuration that declares the seed code"
                " (its variant completed with defaults), its grades are the stored scores of that"
                " exact variant per campaign (n/a: the solver does not offer the protocol; not"
-               " run: no stored score), and the diagnosis is the stored diagnosis of its"
-               " cantilever output against the exact reference.",
+               " run: no stored score; not in report: a solver too slow for the default"
+               " report, graded by 'physval report --include <solver>'), and the diagnosis is"
+               " the stored diagnosis of its cantilever output against the exact reference.",
                "An analogue is this repository's re-implementation of the method, not the"
                " seed's code: a grade here says how the method fares on the bundled (synthetic)"
                " campaigns, not how the original software does."),
