@@ -1,0 +1,396 @@
+"""Static sag of the clamped plate on an adaptively remeshed triangle mesh (Arcsim-style).
+
+The energy is the ``discrete-shell`` one (StVK membrane, :mod:`.membrane`; hinge bending,
+:mod:`.bending`; lumped gravity, :func:`.mesh.lumped_masses`), minimised by a damped sparse
+Newton (a shifted ``splu`` when the Hessian is indefinite, Armijo backtracking; converged when
+a full unshifted step has ``max |Δx| ≤ tol L``). What is new is the mesh:
+
+1. start from the coarse regular plate mesh of spacing ``ℓ_max`` (:func:`.mesh.plate_mesh`);
+   solve from the isometric elastica predictor (:mod:`.predictor`);
+2. remesh (:func:`.remesh.remesh`): curvature of the solved state per face → sizing
+   ``clip(Δn / κ, ℓ_min, ℓ_max)`` → longest-edge bisection where edges are too long, edge
+   collapse where they are much shorter than needed, Delaunay flips; new vertices take the
+   flat reference positions as rest state and the interpolated current positions;
+3. re-solve from the interpolated state (falling back to the predictor, then to load
+   continuation from the flat plate, if Newton fails from there);
+4. repeat 2–3 until a remeshing pass neither splits nor collapses an edge (the mesh has
+   settled); if it has not after ``max_stages`` solves, ConvergenceError.
+
+One integer, ``sizing`` = N, sets Arcsim's three sizing inputs: refine angle ``Δn = 1/N``
+rad, ``ℓ_min = L / (2N)``, ``ℓ_max = 4 L / N``; N → ∞ refines everywhere (ℓ_max → 0) and
+hardest where the plate bends most (the clamp). ``remesh="fixed"`` is the non-adaptive fix
+(the seed's "Argus non-adaptive"): the same solve on the fixed regular mesh with ``mesh_x = N``
+points along L, the ``discrete-shell`` mesh.
+
+Observed order (sizing 10 → 20 → 40, against the fixed regular mesh at ``mesh_x = 2N``,
+regular PET strips, Γ ∈ {0.1, 1, 10, 100, 1000}): see :data:`OBSERVED_ORDER`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from physval_data.errors import ConvergenceError
+
+from .bending import (
+    BENDING_MODELS,
+    bending_energy,
+    bending_gradient,
+    bending_hessian,
+    hinge_model,
+    plate_rigidity,
+)
+from .membrane import membrane_energy, membrane_gradient, membrane_hessian_blocks, membrane_model
+from .mesh import assemble_blocks, build_hinges, lumped_masses, plate_mesh
+from .predictor import cylinder_stiffness_ratio, elastica_guess
+from .remesh import RemeshStats, remesh
+from .solve import DEFAULT_WIDTH_RATIO, gravito_bending
+
+REMESH_MODES = ("adaptive", "fixed")
+LABEL = "adaptive-shell"
+OBSERVED_ORDER = 1.0
+"""Observed order of the adaptive solve against the fixed fine mesh, stated for u_num."""
+
+
+@dataclass(frozen=True)
+class AdaptiveSolution:
+    """Equilibrium of the clamped plate on its final (adapted) mesh.
+
+    Attributes
+    ----------
+    H, W : float
+        Drop and reach of the free edge's midpoint from the clamp. [m]
+    vertices, rest : numpy.ndarray
+        Equilibrium and flat rest positions of the final mesh, shape (n, 3). [m]
+    triangles : numpy.ndarray
+        Final faces, shape (m, 3).
+    n_vertices : int
+        Vertices of the final mesh (ghost strip included).
+    gamma : float
+        Γ = 12 (1 − ν²) ρ g L³ / (E h²). [-]
+    stages : int
+        Static solves (one per mesh).
+    splits, collapses, flips : int
+        Remeshing operations over all stages.
+    newton_iterations : int
+        Newton iterations over all stages.
+    sizing : int
+        The sizing resolution N.
+    remesh : str
+        ``"adaptive"`` or ``"fixed"``.
+    seconds : float
+        Wall-clock time. [s]
+    """
+
+    H: float
+    W: float
+    vertices: np.ndarray = field(repr=False)
+    rest: np.ndarray = field(repr=False)
+    triangles: np.ndarray = field(repr=False)
+    n_vertices: int
+    gamma: float
+    stages: int
+    splits: int
+    collapses: int
+    flips: int
+    newton_iterations: int
+    sizing: int
+    remesh: str
+    seconds: float
+
+
+@dataclass(frozen=True)
+class _Plate:
+    rest: np.ndarray
+    triangles: np.ndarray
+    membrane: object
+    bending: object
+    weight: np.ndarray  # m_i g [N]
+    free: np.ndarray
+    length: float
+    rigidity: float
+
+
+def sizing_parameters(sizing: int, length: float) -> tuple[float, float, float]:
+    """Arcsim's sizing inputs from the resolution N: (refine angle [rad], ℓ_min [m], ℓ_max [m]).
+
+    Parameters
+    ----------
+    sizing : int
+        N ≥ 1.
+    length : float
+        Free length L. [m]
+    """
+    if not (isinstance(sizing, int | np.integer) and sizing >= 1):
+        raise ValueError(f"variant sizing={sizing!r}: {LABEL} needs a positive integer sizing"
+                         " (refine angle 1/sizing rad)")
+    return 1.0 / sizing, length / (2.0 * sizing), 4.0 * length / sizing
+
+
+def _plate(rest, triangles, length, thickness, density, young_modulus, poisson_ratio,
+           bending, gravity) -> _Plate:
+    mem = membrane_model(rest, triangles, thickness, young_modulus, poisson_ratio)
+    d = plate_rigidity(young_modulus, thickness, poisson_ratio)
+    ben = hinge_model(rest, triangles, build_hinges(triangles), bending, d)
+    weight = gravity * lumped_masses(rest, triangles, density * thickness)
+    clamped = rest[:, 0] <= 1e-9 * length
+    return _Plate(rest, triangles, mem, ben, weight, np.flatnonzero(np.repeat(~clamped, 3)),
+                  length, d)
+
+
+def _energy(p: _Plate, x, lam):
+    return (membrane_energy(p.membrane, x) + bending_energy(p.bending, x)
+            + lam * float(np.dot(p.weight, x[:, 2])))
+
+
+def _gradient(p: _Plate, x, lam):
+    g = membrane_gradient(p.membrane, x) + bending_gradient(p.bending, x)
+    g[:, 2] += lam * p.weight
+    return g.ravel()[p.free]
+
+
+def _hessian(p: _Plate, x):
+    h = assemble_blocks(p.triangles, membrane_hessian_blocks(p.membrane, x), len(x))
+    h = h + bending_hessian(p.bending, x)
+    return h[p.free][:, p.free].tocsc()
+
+
+def _direction(h, g):
+    diag = h.diagonal()
+    base = 1e-3 * max(float(np.min(np.abs(diag))), 1e-300)
+    eye = sp.identity(h.shape[0], format="csc")
+    mu = 0.0
+    for _ in range(40):
+        try:
+            d = -spla.splu(h + mu * eye if mu else h).solve(g)
+            if np.all(np.isfinite(d)) and float(np.dot(g, d)) < 0.0:
+                return d, mu > 0.0
+        except RuntimeError:
+            pass
+        mu = base if mu == 0.0 else 10.0 * mu
+    raise ConvergenceError(f"{LABEL}: no descent direction even with a large Hessian shift")
+
+
+def _newton(p: _Plate, x, lam, tol, max_iter):
+    """Minimise at load factor lam. Returns (x, iterations, converged)."""
+    x = x.copy()
+    e = _energy(p, x, lam)
+    for it in range(1, max_iter + 1):
+        g = _gradient(p, x, lam)
+        d, shifted = _direction(_hessian(p, x), g)
+        step = float(np.max(np.abs(d))) / p.length
+        slope = float(np.dot(g, d))
+        alpha = 1.0
+        while True:
+            trial = x.ravel().copy()
+            trial[p.free] += alpha * d
+            xt = trial.reshape(x.shape)
+            et = _energy(p, xt, lam)
+            if et <= e + 1e-4 * alpha * slope + 1e-12 * abs(e):
+                break
+            alpha *= 0.5
+            if alpha < 1e-10:
+                return x, it, False
+        x, e = xt, et
+        if not shifted and alpha == 1.0 and step <= tol:
+            return x, it, True
+    return x, max_iter, False
+
+
+def _continuation(p: _Plate, gamma, tol, max_iter, min_step=1e-3, max_steps=200):
+    x, lam, iters, steps = p.rest.copy(), 0.0, 0, 0
+    dl = min(1.0, 4.0 / max(gamma, 1e-300))
+    while lam < 1.0:
+        steps += 1
+        if steps > max_steps:
+            raise ConvergenceError(f"{LABEL}: load continuation needs more than {max_steps}"
+                                   f" steps (reached load factor {lam:.4g})")
+        target = min(1.0, lam + dl)
+        x1, it, ok = _newton(p, x, target, tol, max_iter)
+        iters += it
+        if ok:
+            x, lam, dl = x1, target, min(2.0 * dl, 1.0)
+        else:
+            dl *= 0.5
+            if dl < min_step:
+                raise ConvergenceError(
+                    f"{LABEL}: Newton did not converge (tol {tol:g} on max|Δx|/L, {max_iter}"
+                    f" iterations) even with a load increment below {min_step:g}; reached"
+                    f" load factor {lam:.4g}")
+    return x, iters
+
+
+def _static(p: _Plate, start, gamma, tol, max_iter):
+    """Equilibrium from ``start`` (or the predictor), falling back as the module doc says."""
+    iters = 0
+    if start is not None:
+        x, it, ok = _newton(p, start, 1.0, tol, 4 * max_iter)
+        iters += it
+        if ok:
+            return x, iters
+    ratio = cylinder_stiffness_ratio(p.rest, p.bending, p.rigidity)
+    x, it, ok = _newton(p, elastica_guess(p.rest, p.length, gamma / ratio), 1.0, tol,
+                        4 * max_iter)
+    iters += it
+    if ok:
+        return x, iters
+    x, it = _continuation(p, gamma, tol, max_iter)
+    return x, iters + it
+
+
+def free_edge_midpoint(rest: np.ndarray, x: np.ndarray, triangles: np.ndarray,
+                       length: float) -> np.ndarray:
+    """Current position of the rest point ``(L, 0)``, interpolated on its free-edge edge. [m]"""
+    tol = 1e-9 * length
+    on_edge = np.abs(rest[:, 0] - length) <= tol
+    idx = np.flatnonzero(on_edge)
+    idx = idx[np.argsort(rest[idx, 1])]
+    y = rest[idx, 1]
+    k = int(np.clip(np.searchsorted(y, 0.0), 1, len(idx) - 1))
+    i, j = idx[k - 1], idx[k]
+    t = (0.0 - y[k - 1]) / (y[k] - y[k - 1])
+    return (1.0 - t) * x[i] + t * x[j]
+
+
+def simulate_adaptive_plate(
+    length: float,
+    width: float,
+    thickness: float,
+    density: float,
+    young_modulus: float,
+    poisson_ratio: float,
+    *,
+    sizing: int = 20,
+    remesh_mode: str = "adaptive",
+    bending: str = "grinspun",
+    gravity: float = 9.80665,
+    hysteresis: float = 0.5,
+    coarsen: bool = True,
+    max_stages: int = 8,
+    tol: float = 1e-9,
+    max_newton_iterations: int = 50,
+    sizing_override: tuple[float, float, float] | None = None,
+) -> AdaptiveSolution:
+    """Static sag of the clamped plate with Arcsim-style adaptive remeshing (module doc).
+
+    Parameters
+    ----------
+    length : float
+        Free length L. [m]
+    width : float
+        Width w. [m]
+    thickness : float
+        Thickness h. [m]
+    density : float
+        Mass density ρ. [kg/m³]
+    young_modulus : float
+        Young's modulus E. [Pa]
+    poisson_ratio : float
+        Poisson's ratio ν. [-]
+    sizing : int
+        Sizing resolution N ≥ 1 (:func:`sizing_parameters`); ``mesh_x`` of the fixed mesh.
+    remesh_mode : {"adaptive", "fixed"}
+        Adaptive remeshing, or the fixed regular mesh (the non-adaptive fix).
+    bending : str
+        One of :data:`.bending.BENDING_MODELS`.
+    gravity : float
+        Gravitational acceleration g. [m/s²]
+    hysteresis : float
+        Collapse margin (edges it creates have size ≤ 1 − hysteresis). [-]
+    coarsen : bool
+        Whether remeshing collapses edges.
+    max_stages : int
+        Static solves allowed before the mesh must have settled.
+    tol : float
+        Newton tolerance on ``max |Δx| / L``. [-]
+    max_newton_iterations : int
+        Newton iterations per load step (four times that from a start state).
+    sizing_override : tuple of float, optional
+        Explicit (refine angle [rad], ℓ_min [m], ℓ_max [m]) instead of those of ``sizing``
+        (e.g. ℓ_min = ℓ_max: uniform longest-edge bisection to ℓ_min, the adaptive code's own
+        fine mesh).
+
+    Returns
+    -------
+    AdaptiveSolution
+
+    Raises
+    ------
+    ValueError
+        Bad sizing, mode or bending (the message names the variant).
+    ConvergenceError
+        Newton fails on some stage, or the mesh has not settled after ``max_stages`` solves.
+    """
+    t0 = time.perf_counter()
+    refine_angle, size_min, size_max = sizing_parameters(sizing, length)
+    if sizing_override is not None:
+        refine_angle, size_min, size_max = sizing_override
+    if remesh_mode not in REMESH_MODES:
+        raise ValueError(f"variant remesh={remesh_mode!r}: {LABEL} expects one of"
+                         f" {', '.join(REMESH_MODES)}")
+    if bending not in BENDING_MODELS:
+        raise ValueError(f"variant bending={bending!r}: {LABEL} expects one of"
+                         f" {', '.join(BENDING_MODELS)}")
+    gamma = gravito_bending(length, thickness, density, young_modulus, poisson_ratio, gravity)
+    args = (length, thickness, density, young_modulus, poisson_ratio, bending, gravity)
+    if remesh_mode == "fixed":
+        pm = plate_mesh(length, width, max(2, sizing))
+    else:
+        pm = plate_mesh(length, width, max(2, math.ceil(length / size_max) + 1))
+    rest, tris = pm.rest, pm.triangles
+    p = _plate(rest, tris, *args)
+    x, iters = _static(p, None, gamma, tol, max_newton_iterations)
+    stages, totals = 1, RemeshStats(0, 0, 0)
+    while remesh_mode == "adaptive":
+        rest, x_start, tris, stats = remesh(rest, x, tris, refine_angle=refine_angle,
+                                            size_min=size_min, size_max=size_max,
+                                            hysteresis=hysteresis, coarsen=coarsen)
+        totals = RemeshStats(totals.splits + stats.splits, totals.collapses + stats.collapses,
+                             totals.flips + stats.flips)
+        if not stats.changed:
+            break
+        if stages >= max_stages:
+            raise ConvergenceError(f"{LABEL}: the mesh did not settle in {max_stages} solves"
+                                   f" (Γ = {gamma:.4g}, sizing {sizing})")
+        p = _plate(rest, tris, *args)
+        x, it = _static(p, x_start, gamma, tol, max_newton_iterations)
+        iters += it
+        stages += 1
+    tip = free_edge_midpoint(p.rest, x, p.triangles, length)
+    return AdaptiveSolution(float(-tip[2]), float(tip[0]), x, p.rest, p.triangles, len(x),
+                            gamma, stages, totals.splits, totals.collapses, totals.flips, iters,
+                            int(sizing), remesh_mode, time.perf_counter() - t0)
+
+
+def simulate_adaptive_plate_sweep(lengths: Sequence[float], width, thickness, density,
+                                  young_modulus, poisson_ratio, **kw) -> list[AdaptiveSolution]:
+    """One solve per length (each from the coarse mesh: results independent of the order).
+
+    Parameters
+    ----------
+    lengths : sequence of float
+        Free lengths. [m]
+    width : float, sequence of float, or None
+        One width, one per length, or None for ``0.4125 L``. [m]
+    thickness, density, young_modulus, poisson_ratio : float
+        As in :func:`simulate_adaptive_plate`.
+    **kw
+        Keyword arguments of :func:`simulate_adaptive_plate`.
+    """
+    lengths = [float(v) for v in lengths]
+    if width is None:
+        widths = [DEFAULT_WIDTH_RATIO * v for v in lengths]
+    elif np.ndim(width) == 0:
+        widths = [float(width)] * len(lengths)
+    else:
+        widths = [float(v) for v in width]
+    return [simulate_adaptive_plate(length, w, thickness, density, young_modulus,
+                                    poisson_ratio, **kw)
+            for length, w in zip(lengths, widths, strict=True)]
