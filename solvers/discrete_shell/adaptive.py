@@ -5,14 +5,18 @@ The energy is the ``discrete-shell`` one (StVK membrane, :mod:`.membrane`; hinge
 Newton (a shifted ``splu`` when the Hessian is indefinite, Armijo backtracking; converged when
 a full unshifted step has ``max |Δx| ≤ tol L``). What is new is the mesh:
 
-1. start from the coarse regular plate mesh of spacing ``ℓ_max`` (:func:`.mesh.plate_mesh`);
+1. start from the coarse regular plate mesh of spacing ≤ ``ℓ_max`` with near-square cells
+   (:func:`coarse_mesh_x`, :func:`.mesh.plate_mesh`);
    solve from the isometric elastica predictor (:mod:`.predictor`);
 2. remesh (:func:`.remesh.remesh`): curvature of the solved state per face → sizing
    ``clip(Δn / κ, ℓ_min, ℓ_max)`` → longest-edge bisection where edges are too long, edge
    collapse where they are much shorter than needed, Delaunay flips; new vertices take the
    flat reference positions as rest state and the interpolated current positions;
-3. re-solve from the interpolated state (falling back to the predictor, then to load
-   continuation from the flat plate, if Newton fails from there);
+3. re-solve on the new mesh from the isometric elastica predictor, falling back to the
+   interpolated state and then to load continuation from the flat plate. The interpolated state
+   is the fallback, not the start, because the midpoints of split edges sit on chords and
+   stretch the stiff membrane: measured at Γ = 10, sizing 10, Newton needs 53 iterations from
+   it against 14 from the predictor, to the same equilibrium (H equal to 1e-15);
 4. repeat 2–3 until a remeshing pass neither splits nor collapses an edge (the mesh has
    settled); if it has not after ``max_stages`` solves, ConvergenceError.
 
@@ -48,7 +52,7 @@ from .bending import (
     plate_rigidity,
 )
 from .membrane import membrane_energy, membrane_gradient, membrane_hessian_blocks, membrane_model
-from .mesh import assemble_blocks, build_hinges, lumped_masses, plate_mesh
+from .mesh import assemble_blocks, build_hinges, lumped_masses, n_across, plate_mesh
 from .predictor import cylinder_stiffness_ratio, elastica_guess
 from .remesh import RemeshStats, remesh
 from .solve import DEFAULT_WIDTH_RATIO, gravito_bending
@@ -132,6 +136,32 @@ def sizing_parameters(sizing: int, length: float) -> tuple[float, float, float]:
         raise ValueError(f"variant sizing={sizing!r}: {LABEL} needs a positive integer sizing"
                          " (refine angle 1/sizing rad)")
     return 1.0 / sizing, length / (2.0 * sizing), 4.0 * length / sizing
+
+
+def coarse_mesh_x(length: float, width: float, size_max: float) -> int:
+    """Points along L of the starting mesh: every edge ≤ ℓ_max, cells nearest to square.
+
+    The cells are ``L/(mesh_x − 1)`` by ``w/(n_across − 1)``; their diagonals are edges, so the
+    smallest ``mesh_x = m`` whose diagonal is ≤ ℓ_max is the coarsest start; among ``m`` to
+    ``1.5 m`` the one with the aspect ratio closest to 1 is taken. The hinge energy's stiffness
+    depends on the triangle shapes (measured, imposed cylinder after uniform bisection to
+    L/40 on a 0.4125 L wide plate: 2.96 × the continuum from cells of aspect 1.1, 3.44 × from
+    aspect 1.24), so bisection should start from near-square cells, as the fixed regular mesh
+    has.
+
+    Parameters
+    ----------
+    length, width, size_max : float
+        Free length, width, largest edge length. [m]
+    """
+    def cell(mesh_x: int) -> tuple[float, float]:
+        return length / (mesh_x - 1), width / (n_across(mesh_x, length, width) - 1)
+
+    first = next(m for m in range(2, 10 * math.ceil(length / size_max) + 10)
+                 if math.hypot(*cell(m)) <= size_max * (1.0 + 1e-9))
+    feasible = [m for m in range(first, int(1.5 * first) + 1)
+                if math.hypot(*cell(m)) <= size_max * (1.0 + 1e-9)]
+    return min(feasible, key=lambda m: abs(math.log(cell(m)[1] / cell(m)[0])))
 
 
 def _plate(rest, triangles, length, thickness, density, young_modulus, poisson_ratio,
@@ -227,20 +257,19 @@ def _continuation(p: _Plate, gamma, tol, max_iter, min_step=1e-3, max_steps=200)
     return x, iters
 
 
-def _static(p: _Plate, start, gamma, tol, max_iter):
-    """Equilibrium from ``start`` (or the predictor), falling back as the module doc says."""
-    iters = 0
-    if start is not None:
-        x, it, ok = _newton(p, start, 1.0, tol, 4 * max_iter)
+def _static(p: _Plate, interpolated, gamma, tol, max_iter):
+    """Equilibrium from the predictor, else from the interpolated state, else by continuation
+    (see the module doc)."""
+    ratio = cylinder_stiffness_ratio(p.rest, p.bending, p.rigidity)
+    x, iters, ok = _newton(p, elastica_guess(p.rest, p.length, gamma / ratio), 1.0, tol,
+                           4 * max_iter)
+    if ok:
+        return x, iters
+    if interpolated is not None:
+        x, it, ok = _newton(p, interpolated, 1.0, tol, 4 * max_iter)
         iters += it
         if ok:
             return x, iters
-    ratio = cylinder_stiffness_ratio(p.rest, p.bending, p.rigidity)
-    x, it, ok = _newton(p, elastica_guess(p.rest, p.length, gamma / ratio), 1.0, tol,
-                        4 * max_iter)
-    iters += it
-    if ok:
-        return x, iters
     x, it = _continuation(p, gamma, tol, max_iter)
     return x, iters + it
 
@@ -343,7 +372,7 @@ def simulate_adaptive_plate(
     if remesh_mode == "fixed":
         pm = plate_mesh(length, width, max(2, sizing))
     else:
-        pm = plate_mesh(length, width, max(2, math.ceil(length / size_max) + 1))
+        pm = plate_mesh(length, width, coarse_mesh_x(length, width, size_max))
     rest, tris = pm.rest, pm.triangles
     p = _plate(rest, tris, *args)
     x, iters = _static(p, None, gamma, tol, max_newton_iterations)
