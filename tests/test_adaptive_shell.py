@@ -210,3 +210,28 @@ def test_solver_on_cantilever_cases_flags_rods_not_applicable():
     ds = solver.run("cantilever", pd.concat([cases, rod], ignore_index=True), sizing=5)
     assert bool(ds["converged"][0]) and np.isfinite(float(ds["H_over_L"][0]))
     assert np.isnan(float(ds["H_over_L"][1]))
+
+
+def test_adaptive_mesh_is_stiffer_than_its_non_adaptive_fix():
+    """The finding (module doc of solvers.discrete_shell.adaptive): at Γ = 10 the adapted mesh
+    refines near the clamp and the hinge energy gets stiffer there; its H/L is more than 20 %
+    below the fixed regular mesh at the adaptive mesh's finest spacing (measured 0.305 against
+    0.450), both below the elastica's 0.700 (the hinge's known over-stiffness), and the adapted
+    mesh costs more than the regular one in an imposed cylinder (3.68 against 2.9)."""
+    from solvers.discrete_shell.bending import hinge_model
+    from solvers.discrete_shell.mesh import build_hinges
+    from solvers.discrete_shell.predictor import cylinder_stiffness_ratio
+
+    length = length_for(10.0)
+    adaptive = solve(10.0, sizing=10)
+    fixed = solve(10.0, sizing=20, remesh_mode="fixed")
+    exact = float(master_curve([10.0]).H_over_L[0])
+    assert adaptive.splits > 0 and adaptive.stages >= 2
+    assert adaptive.H < 0.8 * fixed.H < 0.8 * exact * length
+
+    def ratio(rest, tris):
+        model = hinge_model(rest, tris, build_hinges(tris), "grinspun", 1.0)
+        return cylinder_stiffness_ratio(rest, model, 1.0)
+
+    pm = plate_mesh(length, WL * length, 20)
+    assert ratio(adaptive.rest, adaptive.triangles) > 1.1 * ratio(pm.rest, pm.triangles)

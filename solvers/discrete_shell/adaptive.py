@@ -26,8 +26,21 @@ hardest where the plate bends most (the clamp). ``remesh="fixed"`` is the non-ad
 (the seed's "Argus non-adaptive"): the same solve on the fixed regular mesh with ``mesh_x = N``
 points along L, the ``discrete-shell`` mesh.
 
-Observed order (sizing 10 → 20 → 40, against the fixed regular mesh at ``mesh_x = 2N``,
-regular PET strips, Γ ∈ {0.1, 1, 10, 100, 1000}): see :data:`OBSERVED_ORDER`.
+What adaptivity costs (measured, ``benchmarks/bench_adaptive_shell.py accuracy``: PET strips,
+h = 0.25 mm, ν = 0.4, w = 0.4125 L, Γ ∈ {0.1, 1, 10, 100, 1000}, sizing N = 5, 10, 20; the
+fixed regular mesh at ``mesh_x = 2N``, the adaptive mesh's finest spacing everywhere): worst
+|error| of H/L, W/L against the elastica 0.285 / 0.395 / 0.374 adaptive, 0.244 / 0.250 / 0.254
+fixed; adaptive against fixed 0.040 / 0.145 / 0.121. **No convergence is observed** under
+refinement of the sizing tolerance: orders −0.47, 0.08 against the elastica, −1.85, 0.27
+against the fixed mesh. The adaptive plate is stiffer than the fixed one where it refines
+(Γ = 10: H/L 0.305 at N = 10 on 106 vertices against 0.450 fixed on 168 and 0.700 exact;
+Γ = 100, W/L 0.283 → 0.305 → 0.367 as N doubles, exact 0.159), because the hinge energy's
+stiffness depends on the triangulation: the mesh adapted at Γ = 10, N = 10 costs 3.68 × the
+continuum energy in an imposed cylinder against 2.9 × on the regular mesh, and its linear
+response (the same mesh at Γ = 0.1) is 1.76 × stiffer than the coarse regular mesh's. The
+Delaunay flips add to it (H/L 0.361 without them at Γ = 10, N = 10). The stated order
+:data:`OBSERVED_ORDER` = 1 (as ``discrete-shell``) only sets the Richardson u_num
+``|S_N − S_N/2|``; it is not an observed one.
 """
 
 from __future__ import annotations
@@ -60,7 +73,7 @@ from .solve import DEFAULT_WIDTH_RATIO, gravito_bending
 REMESH_MODES = ("adaptive", "fixed")
 LABEL = "adaptive-shell"
 OBSERVED_ORDER = 1.0
-"""Observed order of the adaptive solve against the fixed fine mesh, stated for u_num."""
+"""Order used for the Richardson u_num; none is observed (module doc: it does not converge)."""
 
 
 @dataclass(frozen=True)
@@ -302,6 +315,7 @@ def simulate_adaptive_plate(
     gravity: float = 9.80665,
     hysteresis: float = 0.5,
     coarsen: bool = True,
+    flip: bool = True,
     max_stages: int = 8,
     tol: float = 1e-9,
     max_newton_iterations: int = 50,
@@ -335,6 +349,8 @@ def simulate_adaptive_plate(
         Collapse margin (edges it creates have size ≤ 1 − hysteresis). [-]
     coarsen : bool
         Whether remeshing collapses edges.
+    flip : bool
+        Whether remeshing flips non-Delaunay edges (Arcsim does).
     max_stages : int
         Static solves allowed before the mesh must have settled.
     tol : float
@@ -380,7 +396,8 @@ def simulate_adaptive_plate(
     while remesh_mode == "adaptive":
         rest, x_start, tris, stats = remesh(rest, x, tris, refine_angle=refine_angle,
                                             size_min=size_min, size_max=size_max,
-                                            hysteresis=hysteresis, coarsen=coarsen)
+                                            hysteresis=hysteresis, coarsen=coarsen,
+                                            flip=flip)
         totals = RemeshStats(totals.splits + stats.splits, totals.collapses + stats.collapses,
                              totals.flips + stats.flips)
         if not stats.changed:

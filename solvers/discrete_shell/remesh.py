@@ -349,7 +349,7 @@ class _Editor:
 
 def remesh(rest: np.ndarray, x: np.ndarray, triangles: np.ndarray, *, refine_angle: float,
            size_min: float, size_max: float, hysteresis: float = 0.2,
-           coarsen: bool = True):
+           coarsen: bool = True, flip: bool = True):
     """One adaptive remeshing pass (see the module docstring): refine, coarsen, flip.
 
     Parameters
@@ -368,6 +368,8 @@ def remesh(rest: np.ndarray, x: np.ndarray, triangles: np.ndarray, *, refine_ang
         Collapses must leave edges of size ≤ 1 − hysteresis. [-]
     coarsen : bool
         Whether to collapse edges.
+    flip : bool
+        Whether to flip non-Delaunay edges.
 
     Returns
     -------
@@ -385,7 +387,8 @@ def remesh(rest: np.ndarray, x: np.ndarray, triangles: np.ndarray, *, refine_ang
     ed.refine()
     if coarsen:
         ed.coarsen()
-    ed.flip_delaunay()
+    if flip:
+        ed.flip_delaunay()
     new_rest, new_x, tris = ed.arrays()
     return new_rest, new_x, tris, RemeshStats(ed.splits, ed.collapses, ed.flips)
 
