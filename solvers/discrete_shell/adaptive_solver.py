@@ -28,6 +28,12 @@ class AdaptiveShellSolver(PlateStripSolver):
     ``sizing`` N sets the refine angle 1/N rad and edge lengths in [L/(2N), 4L/N];
     ``remesh=fixed`` is the non-adaptive fix on the regular mesh with N points along L.
     Cantilever strips only; elsewhere "not applicable" through ``protocols``.
+
+    No order is observed: refining the sizing makes the hinge stiffer on the graded meshes
+    (worst error against the elastica 0.29 / 0.39 / 0.37 at N = 5 / 10 / 20, the fixed mesh
+    0.24 / 0.25 / 0.25; :mod:`solvers.discrete_shell.adaptive`); ``order = 1`` only sets the
+    Richardson u_num. In the default report: the bundled campaign's default sweep with u_num's
+    run takes 66 s of CPU (300 s wall at load 17 on the shared 2-core machine).
     """
 
     name = "adaptive-shell"
