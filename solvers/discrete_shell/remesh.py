@@ -37,6 +37,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from physval_data.errors import ConvergenceError
+
 from .bending import dihedral_angles
 from .mesh import build_hinges
 
@@ -257,7 +259,8 @@ class _Editor:
             for _, a, b in todo:
                 if self.edge_faces(a, b) and self.size(a, b) > 1.0:
                     self.split_lepp(a, b)
-        raise RuntimeError("adaptive remeshing: refinement did not finish")
+        raise ConvergenceError(f"adaptive remeshing: refinement did not finish in {max_passes}"
+                               " passes")
 
     def can_collapse(self, b, a):
         """Whether merging vertex b into a keeps a valid, coarse-enough mesh."""
