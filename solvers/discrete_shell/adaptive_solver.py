@@ -49,7 +49,9 @@ class AdaptiveShellSolver(PlateStripSolver):
     }
     info = SolverInfo(parameters="dimensional", time="static", adaptive=True,
                       reference="Narain et al. 2012 (Arcsim) adaptive remeshing on the"
-                                " Grinspun et al. 2003 hinge")
+                                " Grinspun et al. 2003 hinge",
+                      seed_codes=(("Argus", {"remesh": "adaptive"}),
+                                  ("Argus Non Adaptive", {"remesh": "fixed"})))
     resolution = "sizing"
     order = OBSERVED_ORDER
     convergence_resolutions = (5, 10, 20)
