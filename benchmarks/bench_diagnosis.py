@@ -4,6 +4,11 @@ The bend-twist diagnoses of the two bundled bend-twist campaigns and the tilted-
 lateral-buckling diagnosis, each timed once, with its ratio to a baseline measured in the
 same run (the exact cantilever master curve at 200 points, repeated 20 times), so that a
 loaded machine shows up in both. Run on demand: ``python benchmarks/bench_diagnosis.py``.
+
+The lateral-buckling diagnosis is timed twice: with its default model (the reference rod's
+readings only, solves reused: :mod:`physval_data.protocols.lateral_buckling.rod_sweeps`) and
+with the solver's full ``run`` on every evaluation (how it was fitted before), with the
+speed-up and the largest change of the fitted parameters in units of their sds.
 """
 
 from __future__ import annotations
@@ -32,6 +37,19 @@ def baseline() -> float:
     return time.perf_counter() - start
 
 
+def lateral_with_solver_runs(measured):
+    """The lateral diagnosis with the solver's full ``run`` on every model evaluation."""
+    from physval_data.protocols.lateral_buckling.diagnose import diagnose_lateral
+    from physval_data.protocols.lateral_buckling.model import LateralModel
+
+    def full_runs(data):
+        model = LateralModel(data)
+        model.sweeps = None
+        return model
+
+    return diagnose_lateral(measured, model_factory=full_runs)
+
+
 def main() -> None:
     base = baseline()
     print(f"baseline (20 master curves of 200 points): {base:.2f} s")
@@ -42,6 +60,15 @@ def main() -> None:
         seconds = time.perf_counter() - start
         print(f"{folder}: {seconds:.1f} s ({seconds / base:.0f}x baseline), "
               f"effect {result.effect}")
+        if measured.attrs.get("protocol") == "lateral_buckling":
+            start = time.perf_counter()
+            full = lateral_with_solver_runs(measured)
+            slow = time.perf_counter() - start
+            shift = max((abs(p["value"] - full.parameters[name]["value"]) / p["sd"]
+                         for name, p in result.parameters.items()), default=0.0)
+            print(f"  with the solver's full run per evaluation: {slow:.1f} s "
+                  f"({slow / base:.0f}x baseline); speed-up {slow / seconds:.1f}x; effect "
+                  f"{full.effect}, largest parameter change {shift:.2g} sd")
 
 
 if __name__ == "__main__":

@@ -33,7 +33,7 @@ from scipy import stats
 __all__ = ["ADEQUACY_LEVEL", "CRITERION", "DEGENERACY_THRESHOLD", "DETECTION_THRESHOLD",
            "MARGINAL_LEVEL", "OUTSIDE_CATALOGUE", "UNEXPLAINED", "Adequacy", "FitResult",
            "Selection", "bootstrap_adequacy", "chi2_adequacy", "combined_adequacy",
-           "degenerate_with", "select_by_bic", "settle_open_world"]
+           "degenerate_with", "marginal_note", "select_by_bic", "settle_open_world"]
 
 ADEQUACY_LEVEL = 0.01
 """A model whose goodness-of-fit p-value is below this level is declared inadequate. [-]"""
@@ -294,6 +294,18 @@ def bootstrap_adequacy(statistic: float, draw: Callable[[np.random.Generator], f
     values = np.array([draw(rng) for _ in range(replicates)])
     p_value = float((1 + np.sum(values >= statistic)) / (1 + replicates))
     return Adequacy(p_value, p_value >= level, "bootstrap", level)
+
+
+def marginal_note(effect: str, mismatch: bool, settled: Adequacy | None) -> str | None:
+    """The note of a declared answer adequate at :data:`ADEQUACY_LEVEL` but not at
+    :data:`MARGINAL_LEVEL` (then reported degenerate with :data:`OUTSIDE_CATALOGUE`, as the
+    cantilever's diagnosis does); None otherwise."""
+    if not (mismatch and settled is not None and settled.adequate
+            and settled.p_value < MARGINAL_LEVEL):
+        return None
+    return (f"{effect}: adequate at the {settled.level:g} level but not at {MARGINAL_LEVEL:g} "
+            f"(p = {settled.p_value:.2g}): physics outside the catalogue fits as well as this "
+            "answer can be told from here")
 
 
 def settle_open_world(diagnosis: Any, before: Adequacy, after: Adequacy,

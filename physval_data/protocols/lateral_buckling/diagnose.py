@@ -51,9 +51,24 @@ import numpy as np
 import xarray as xr
 
 from physval_data.diagnosis.result import Diagnosis
-from physval_data.diagnosis.selection import chi2_adequacy, settle_open_world
-from physval_data.protocols.lateral_buckling.catalogue import IMPERFECTION_NOTE, LATERAL_EFFECTS
-from physval_data.protocols.lateral_buckling.fit import fit_imperfection, fit_reference, noise_sd
+from physval_data.diagnosis.selection import (
+    OUTSIDE_CATALOGUE,
+    chi2_adequacy,
+    marginal_note,
+    settle_open_world,
+)
+from physval_data.protocols.lateral_buckling.catalogue import (
+    IMPERFECTION_NOTE,
+    LateralEffect,
+    effect_spec,
+    registered_effects,
+)
+from physval_data.protocols.lateral_buckling.fit import (
+    fit_effect,
+    fit_imperfection,
+    fit_reference,
+    noise_sd,
+)
 from physval_data.protocols.lateral_buckling.locate import locate_lateral
 from physval_data.protocols.lateral_buckling.model import LateralData, LateralModel, lateral_data
 
@@ -127,6 +142,8 @@ class LateralDiagnosis(Diagnosis):
         lines += self.verdict_lines()
         for name, p in self.parameters.items():
             lines.append(f"  {name} = {p['value']:.3g} ± {p['sd']:.2g} {p['units']}")
+        if self.degenerate_with:
+            lines.append("  degenerate with: " + ", ".join(self.degenerate_with))
         if self.mismatch:
             lines.append(f"  after: chi2/dof = {self.fit_after.chi2_per_dof:.3g}")
         lines.append("  candidates (ΔBIC over none): " + ", ".join(
@@ -183,7 +200,7 @@ def diagnose_lateral(measured: xr.Dataset, solver=None, variant: dict | None = N
         If the perfect strip cannot be solved at the campaign's readings.
     """
     from physval_data.diagnosis.selection import CRITERION, select_by_bic
-    from physval_data.protocols.lateral_buckling.effects import ADDED_EFFECTS
+
     start = time.perf_counter()
     data = lateral_data(measured)
     model = (model_factory(data) if model_factory is not None
@@ -194,15 +211,12 @@ def diagnose_lateral(measured: xr.Dataset, solver=None, variant: dict | None = N
         none = fit_reference(model, noise, iterations=2, eta0=first.eta)
     else:
         noise, none = data.y_sd, first
-    imperfect, profile = fit_imperfection(model, noise, none)
-    fits = {"none": none, "imperfection": imperfect}
-    for name, fit_added in ADDED_EFFECTS.items():
-        fits[name] = fit_added(model, noise, none)
+    fits, profile, left_out = _fit_candidates(model, noise, none)
     chosen = select_by_bic(fits)
     candidates = chosen.candidates
     mismatch, effect = chosen.mismatch, chosen.effect
     degenerate = chosen.degenerate
-    notes = list(data.notes)
+    notes = list(data.notes) + left_out
     notes.append("noise: reading sd plus the stated tilt and length sds through the model "
                  "(at the reference fit), the same for every candidate" if propagate_inputs
                  else "noise: reading sds only (tilts and lengths taken as exact)")
@@ -210,7 +224,7 @@ def diagnose_lateral(measured: xr.Dataset, solver=None, variant: dict | None = N
     for name in ([effect, *degenerate] if mismatch else []):
         scale = max(1.0, np.sqrt(fits[name].chi2_per_dof))
         parameters[name] = {"value": fits[name].value, "sd": fits[name].sd * scale,
-                            "units": LATERAL_EFFECTS[name].units}
+                            "units": effect_spec(name).units}
     if "imperfection" in parameters:
         notes.append(f"imperfection: {IMPERFECTION_NOTE}")
     adequacy = {name: chi2_adequacy(fit) for name, fit in fits.items()}
@@ -222,6 +236,10 @@ def diagnose_lateral(measured: xr.Dataset, solver=None, variant: dict | None = N
                             key=lambda item: -item[1])
         if pair_parameters is not None:
             effect, mismatch, parameters, degenerate = PAIR, True, pair_parameters, []
+    marginal = marginal_note(effect, mismatch, adequacy[effect])
+    if marginal is not None:  # adequate, but only just: say it may be outside the catalogue
+        degenerate = [*degenerate, OUTSIDE_CATALOGUE]
+        notes.append(marginal)
     result = LateralDiagnosis(
         protocol="lateral_buckling", mismatch=bool(mismatch), effect=effect,
         parameters=parameters, located=locate_lateral(data, none.z), fit_before=none,
@@ -230,3 +248,35 @@ def diagnose_lateral(measured: xr.Dataset, solver=None, variant: dict | None = N
         model=model, degenerate_with=degenerate, notes=notes, criterion=CRITERION,
         candidate_adequacy=adequacy)
     return settle_open_world(result, adequacy["none"], adequacy[effect])
+
+
+def _fit_candidates(model: LateralModel, noise: np.ndarray, none
+                    ) -> tuple[dict, list[tuple[float, float]], list[str]]:
+    """Fit every registered effect: ``(fits by name with none, the imperfection's profile,
+    one-line notes on the effects left out)``.
+
+    The built-ins have their own fits (``imperfection`` the misalignment profile, the effects
+    of :data:`~physval_data.protocols.lateral_buckling.effects.ADDED_EFFECTS`); any other
+    registered effect is fitted when it is a :class:`LateralEffect` with an ``apply``
+    (:func:`~physval_data.protocols.lateral_buckling.fit.fit_effect`). One that raises, or
+    whose model is not finite, is left out with a note naming it; the others still run.
+    """
+    from physval_data.protocols.lateral_buckling.effects import ADDED_EFFECTS
+
+    fits, profile, left_out = {"none": none}, [], []
+    for name, spec in registered_effects().items():
+        if name == "imperfection":
+            fits[name], profile = fit_imperfection(model, noise, none)
+            continue
+        if name in ADDED_EFFECTS:
+            fits[name] = ADDED_EFFECTS[name](model, noise, none)
+            continue
+        if not isinstance(spec, LateralEffect) or spec.apply is None:
+            left_out.append(f"{name} left out: a lateral-buckling effect needs its physics (a "
+                            "LateralEffect with an apply)")
+            continue
+        try:
+            fits[name], _ = fit_effect(model, noise, none, spec)
+        except Exception as exc:  # noqa: BLE001 - a broken plug-in never stops the others
+            left_out.append(f"{name} left out: {type(exc).__name__}: {exc}".replace("\n", " "))
+    return fits, profile, left_out

@@ -14,7 +14,8 @@ from physval_data.errors import ConvergenceError
 from physval_data.protocols.lateral_buckling.catalogue import IMPERFECTION_BOUNDS
 from physval_data.protocols.lateral_buckling.model import LateralData, LateralModel
 
-__all__ = ["fit_imperfection", "fit_reference", "fit_result", "noise_sd", "profile_eta"]
+__all__ = ["EffectModel", "fit_effect", "fit_imperfection", "fit_profile", "fit_reference",
+           "fit_result", "noise_sd", "profile_eta"]
 
 def _objective(data: LateralData, u: np.ndarray, eta: np.ndarray, f: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray]:
@@ -188,9 +189,118 @@ def fit_imperfection(model: LateralModel, u: np.ndarray, reference: FitResult,
     profile : list of (m, χ²)
         Every profile point evaluated, sorted by m.
     """
-    lo, hi = IMPERFECTION_BOUNDS
-    etas: dict[float, np.ndarray] = {0.0: reference.eta}
-    profile: dict[float, float] = {0.0: reference.chi2}
+    return fit_profile(model, u, reference, "imperfection", IMPERFECTION_BOUNDS, 0.0, grid,
+                       xatol, max(0.1, 4 * xatol))
+
+
+class EffectModel:
+    """The lateral model with a catalogued effect's ``apply``, as a function of (η, value).
+
+    Parameters
+    ----------
+    base : LateralModel
+        The campaign's model (its cache and counters are shared).
+    effect : LateralEffect
+        The effect (its ``apply`` on the solver inputs).
+    misalignment : float
+        Clamp misalignment held fixed. [deg]
+    """
+
+    def __init__(self, base: LateralModel, effect, misalignment: float = 0.0):
+        self.base = base
+        self.effect = effect
+        self.misalignment = float(misalignment)
+        self.data = base.data
+
+    @property
+    def evaluations(self) -> int:
+        """Solver runs of the shared model."""
+        return self.base.evaluations
+
+    def __call__(self, eta: np.ndarray, value: float) -> np.ndarray:
+        """Model d/L per reading with the effect at ``value`` (the null value: the base)."""
+        if float(value) == float(self.effect.null):
+            return self.base(eta, self.misalignment)
+        return self.base(eta, self.misalignment, self.effect, value)
+
+
+def fit_effect(model: LateralModel, u: np.ndarray, reference: FitResult, effect
+               ) -> tuple[FitResult, list[tuple[float, float]]]:
+    """Fit a catalogued effect with an ``apply`` (a plug-in) as the imperfection is fitted.
+
+    The profile χ²(value) over the effect's prior, η re-fitted at each value, the reference
+    at the null value; the coarse grid at 15 % and 40 % of the way from the null value to each
+    bound (the imperfection's grid, ±0.75 and ±2 deg of ±5), Brent to 0.3 % of the prior's
+    width, the sd from the profile's curvature.
+
+    Parameters
+    ----------
+    model : LateralModel
+        The model.
+    u : numpy.ndarray
+        Total sd per reading. [-]
+    reference : FitResult
+        The ``none`` fit (the effect's null value).
+    effect : LateralEffect
+        The effect.
+
+    Returns
+    -------
+    fit : FitResult
+        ``value``/``sd`` in the effect's units.
+    profile : list of (value, χ²)
+        Every profile point evaluated.
+    """
+    lo, hi = (float(b) for b in effect.prior)
+    null = float(effect.null)
+    if not lo <= null <= hi:
+        raise ValueError(f"its null value {null:g} is outside its prior [{lo:g}, {hi:g}]")
+    grid = tuple(null + f * (bound - null) for bound in (lo, hi) for f in (0.4, 0.15))
+    width = hi - lo
+    fit, profile = fit_profile(EffectModel(model, effect), u, reference, effect.name,
+                               (lo, hi), null, tuple(sorted(grid)), 0.003 * width,
+                               0.012 * width)
+    if not (np.isfinite(fit.chi2) and np.all(np.isfinite(fit.model))):
+        raise ValueError("its model is not finite at the fitted value")
+    return fit, profile
+
+
+def fit_profile(model, u: np.ndarray, reference: FitResult, name: str,
+                bounds: tuple[float, float], null: float, grid: tuple[float, ...],
+                xatol: float, step: float) -> tuple[FitResult, list[tuple[float, float]]]:
+    """Fit one effect parameter by a bounded 1-D minimisation of the profile χ².
+
+    Parameters
+    ----------
+    model : callable
+        ``model(eta, value)`` -> d/L per reading, with ``data`` and ``evaluations`` (a
+        :class:`LateralModel`: the value is the misalignment; an :class:`EffectModel`).
+    u : numpy.ndarray
+        Total sd per reading. [-]
+    reference : FitResult
+        The ``none`` fit (the value ``null``: one point of the profile, and the warm start).
+    name : str
+        The effect's name.
+    bounds : tuple of float
+        Prior range of the value.
+    null : float
+        Value of the reference.
+    grid : tuple of float
+        Coarse values that bracket the minimum before Brent.
+    xatol : float
+        Absolute tolerance of Brent.
+    step : float
+        Smallest step of the three-point curvature for the sd.
+
+    Returns
+    -------
+    fit : FitResult
+    profile : list of (value, χ²)
+        Every profile point evaluated, sorted by value.
+    """
+    lo, hi = bounds
+    etas: dict[float, np.ndarray] = {null: reference.eta}
+    profile: dict[float, float] = {null: reference.chi2}
 
     def chi2_at(m: float) -> float:
         m = float(np.clip(m, lo, hi))
@@ -221,12 +331,12 @@ def fit_imperfection(model: LateralModel, u: np.ndarray, reference: FitResult,
     etas[m_hat] = eta
     chi_hat = float(sum(part.sum() for part in _objective(model.data, u, eta, f)))
     profile[m_hat] = chi_hat
-    h = max(0.1, 4 * xatol)
+    h = step
     up, down = chi2_at(min(hi, m_hat + h)), chi2_at(max(lo, m_hat - h))
     curvature = (up + down - 2 * chi_hat) / h**2
     sd = float(np.sqrt(2.0 / curvature)) if np.isfinite(curvature) and curvature > 0 \
         else float("inf")
-    fit = fit_result("imperfection", model, u, eta, f, m_hat, sd, 1)
-    if fit.chi2 > reference.chi2:  # nested: m = 0 is in the model
-        fit = fit_result("imperfection", model, u, reference.eta, reference.model, 0.0, sd, 1)
+    fit = fit_result(name, model, u, eta, f, m_hat, sd, 1)
+    if fit.chi2 > reference.chi2:  # nested: the null value is in the model
+        fit = fit_result(name, model, u, reference.eta, reference.model, null, sd, 1)
     return fit, sorted((m, c) for m, c in profile.items() if np.isfinite(c))

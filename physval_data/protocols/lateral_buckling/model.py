@@ -172,9 +172,9 @@ class LateralModel:
     """
 
     def __init__(self, data: LateralData, solver=None, variant: dict | None = None):
-        if solver is None:
-            from physval_data.reference.rod3d_model import Rod3DReference
+        from physval_data.reference.rod3d_model import Rod3DReference
 
+        if solver is None:
             solver = Rod3DReference()
         self.data = data
         self.solver = solver
@@ -182,6 +182,16 @@ class LateralModel:
         self.evaluations = 0
         self.seconds = 0.0
         self._cache: dict[tuple, np.ndarray] = {}
+        self.sweeps = None
+        """:class:`~physval_data.protocols.lateral_buckling.rod_sweeps.RodSweeps` when the
+        solver is the reference 3D rod (its ``run`` unchanged): the readings only, solves
+        reused; else None (the solver's ``run`` on every evaluation)."""
+        if (isinstance(solver, Rod3DReference)
+                and type(solver)._run_lateral is Rod3DReference._run_lateral):
+            from physval_data.protocols.lateral_buckling.rod_sweeps import RodSweeps
+
+            resolved = solver.resolve_variant(self.variant)
+            self.sweeps = RodSweeps(resolved["n_elements"], resolved["model"])
 
     def inputs(self, eta: np.ndarray) -> pd.DataFrame:
         """Solver inputs with Γ* scaled by exp(η) per sample (through the density)."""
@@ -191,7 +201,8 @@ class LateralModel:
             rows[name] = rows[name].to_numpy(dtype=float) * factor
         return rows
 
-    def __call__(self, eta: np.ndarray, misalignment: float) -> np.ndarray:
+    def __call__(self, eta: np.ndarray, misalignment: float, effect=None,
+                 value: float = 0.0) -> np.ndarray:
         """Model d/L per reading.
 
         Parameters
@@ -200,6 +211,11 @@ class LateralModel:
             log-Γ* factor per sample. [-]
         misalignment : float
             Clamp misalignment. [deg]
+        effect : LateralEffect, optional
+            A catalogued effect with an ``apply`` on the solver inputs
+            (:class:`~physval_data.protocols.lateral_buckling.catalogue.LateralEffect`).
+        value : float
+            Its parameter. [its units]
 
         Returns
         -------
@@ -210,21 +226,45 @@ class LateralModel:
         ------
         ConvergenceError
             If the solver did not converge at some reading.
+        ValueError
+            If the effect makes a numeric solver input non-finite.
         """
         eta = np.atleast_1d(np.asarray(eta, dtype=float))
-        key = (tuple(np.round(eta, 12)), round(float(misalignment), 12))
+        key = (tuple(np.round(eta, 12)), round(float(misalignment), 12),
+               None if effect is None else effect.name, round(float(value), 12))
         if key in self._cache:
             return self._cache[key]
+        rows = self.inputs(eta)
+        if effect is not None:
+            rows = _applied(effect, rows, float(value))
         start = time.perf_counter()
-        sim = self.solver.run("lateral_buckling", self.inputs(eta),
-                              misalignment=float(misalignment), **self.variant)
+        if self.sweeps is not None:
+            values = self.sweeps(rows, float(misalignment))
+            messages = ""
+        else:
+            sim = self.solver.run("lateral_buckling", rows,
+                                  misalignment=float(misalignment), **self.variant)
+            values = sim[OBSERVABLE].to_numpy().astype(float)
+            messages = sim.attrs.get("convergence_messages", "")
         self.seconds += time.perf_counter() - start
         self.evaluations += 1
-        values = sim[OBSERVABLE].to_numpy().astype(float)
         values = np.where(self.data.isolated, np.abs(values), values)
         if not np.all(np.isfinite(values)):
             raise ConvergenceError(
-                f"{SOLVER} did not converge at misalignment {misalignment:.4g} deg: "
-                f"{sim.attrs.get('convergence_messages', '')}")
+                f"{SOLVER} did not converge at misalignment {misalignment:.4g} deg: {messages}")
         self._cache[key] = values
         return values
+
+
+def _applied(effect, rows: pd.DataFrame, value: float) -> pd.DataFrame:
+    """The solver inputs with a catalogued effect applied (its ``apply``), checked finite."""
+    out = effect.apply(rows.copy(), value)
+    before = rows.select_dtypes("number")
+    if not isinstance(out, pd.DataFrame) or len(out) != len(rows) \
+            or not set(before.columns) <= set(out.columns):
+        raise ValueError("its apply must return the solver inputs (a DataFrame of the same rows)")
+    was = np.isfinite(before.to_numpy(dtype=float))
+    now = np.isfinite(out[before.columns].to_numpy(dtype=float))
+    if np.any(was & ~now):
+        raise ValueError(f"its solver inputs are not finite at {value:.4g} {effect.units}")
+    return out

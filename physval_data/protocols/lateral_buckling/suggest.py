@@ -132,11 +132,19 @@ def rival_predictions(diagnosis, model: LateralModel, names: list[str]
                       ) -> dict[str, np.ndarray]:
     """d/L of every row of ``model`` under each fitted rival (its η, misalignment and factor);
     a rival whose model cannot be solved there is left out."""
+    from physval_data.protocols.lateral_buckling.catalogue import LATERAL_EFFECTS, effect_spec
+
     out = {}
     for name in names:
-        misalignment, factor = _parameters(diagnosis, name)
-        eta = np.asarray(diagnosis.fits[name].eta, dtype=float) - np.log(factor)
+        fit = diagnosis.fits[name]
+        plugged = None if name == "none" or "+" in name or name in LATERAL_EFFECTS \
+            else effect_spec(name)
         try:
+            if plugged is not None:  # a plug-in: its apply at its fitted value
+                out[name] = model(np.asarray(fit.eta, dtype=float), 0.0, plugged, fit.value)
+                continue
+            misalignment, factor = _parameters(diagnosis, name)
+            eta = np.asarray(fit.eta, dtype=float) - np.log(factor)
             out[name] = model(eta, misalignment)
         except ConvergenceError:
             continue

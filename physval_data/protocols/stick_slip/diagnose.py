@@ -102,8 +102,19 @@ import numpy as np
 import xarray as xr
 
 from physval_data.diagnosis.result import Diagnosis
-from physval_data.diagnosis.selection import chi2_adequacy, settle_open_world
-from physval_data.protocols.stick_slip.catalogue import STICK_SLIP_EFFECTS, effect_input
+from physval_data.diagnosis.selection import (
+    OUTSIDE_CATALOGUE,
+    chi2_adequacy,
+    marginal_note,
+    settle_open_world,
+)
+from physval_data.protocols.stick_slip.catalogue import (
+    STICK_SLIP_EFFECTS,
+    StickSlipEffect,
+    effect_input,
+    effect_spec,
+    registered_effects,
+)
 from physval_data.protocols.stick_slip.fit import StickSlipFit, fit_stick_slip
 from physval_data.protocols.stick_slip.model import StickSlipModel
 from physval_data.protocols.stick_slip.readings import stick_slip_data
@@ -180,7 +191,19 @@ class StickSlipDiagnosis(Diagnosis):
 
 
 def _parameter(fit: StickSlipFit) -> dict:
-    return {"value": fit.value, "sd": fit.sd, "units": STICK_SLIP_EFFECTS[fit.effect].units}
+    return {"value": fit.value, "sd": fit.sd, "units": effect_spec(fit.effect).units}
+
+
+def _fit_built_in(model: StickSlipModel, name: str, none: StickSlipFit, added: dict
+                  ) -> StickSlipFit:
+    """One effect by its own fit: those of ``added`` (name -> fit(model, none)), else the
+    core fit with the effect's parameter as the model input it is."""
+    if name in added:
+        return added[name](model, none)
+    fit = fit_stick_slip(model, name, start=none)
+    if fit.chi2 > none.chi2 and effect_input(name) == "clamp_angle":  # nested: δ = 0 fits
+        fit = fit_stick_slip(model, name)
+    return fit
 
 
 def diagnose_stick_slip(measured: xr.Dataset, effects: list[str] | None = None
@@ -192,7 +215,9 @@ def diagnose_stick_slip(measured: xr.Dataset, effects: list[str] | None = None
     measured : xarray.Dataset
         Output of :func:`physval_data.protocols.reduce_campaign` (``stick_slip``).
     effects : list of str, optional
-        Candidates to fit (default: the whole catalogue).
+        Candidates to fit (default: the whole registered catalogue, plug-ins included: one
+        with an ``apply`` on the data is fitted like the displacement offset, one that
+        raises or is not finite is left out with a note naming it).
 
     Returns
     -------
@@ -205,30 +230,43 @@ def diagnose_stick_slip(measured: xr.Dataset, effects: list[str] | None = None
         effect is not in the catalogue.
     """
     from physval_data.diagnosis.selection import CRITERION, select_by_bic
-    from physval_data.protocols.stick_slip.effects import ADDED_EFFECTS
+    from physval_data.protocols.stick_slip.effects import ADDED_EFFECTS, fit_applied_effect
     from physval_data.protocols.stick_slip.locate import locate_stick_slip
 
     start = time.perf_counter()
-    effects = list(STICK_SLIP_EFFECTS) if effects is None else list(effects)
-    unknown = [e for e in effects if e not in STICK_SLIP_EFFECTS]
+    catalogue = registered_effects()
+    effects = list(catalogue) if effects is None else list(effects)
+    unknown = [e for e in effects if e not in catalogue]
     if unknown:
         raise ValueError(f"not in the stick-slip catalogue: {', '.join(unknown)}")
     data = stick_slip_data(measured)
     model = StickSlipModel(data)
     none = fit_stick_slip(model, "none")
     fits = {"none": none}
+    left_out = []
     for name in effects:
-        if name in ADDED_EFFECTS:
-            fits[name] = ADDED_EFFECTS[name](model, none)
+        spec = catalogue[name]
+        if name in STICK_SLIP_EFFECTS:  # the built-ins, each by its own fit
+            fits[name] = _fit_built_in(model, name, none, ADDED_EFFECTS)
             continue
-        fit = fit_stick_slip(model, name, start=none)
-        if fit.chi2 > none.chi2 and effect_input(name) == "clamp_angle":  # nested: δ = 0 fits
-            fit = fit_stick_slip(model, name)
-        fits[name] = fit
+        if not isinstance(spec, StickSlipEffect) or (
+                spec.apply is None and spec.enters not in ("friction", "clamp_angle")):
+            left_out.append(f"{name} left out: a stick-slip effect needs its physics (a "
+                            "StickSlipEffect with an apply, or entering as friction or "
+                            "clamp_angle)")
+            continue
+        try:
+            fits[name] = (fit_applied_effect(model, none, spec) if spec.apply is not None
+                          else _fit_built_in(model, name, none, {}))
+            if not np.isfinite(fits[name].chi2):
+                raise ValueError("its fit is not finite")
+        except Exception as exc:  # noqa: BLE001 - a broken plug-in never stops the others
+            fits.pop(name, None)
+            left_out.append(f"{name} left out: {type(exc).__name__}: {exc}".replace("\n", " "))
     chosen = select_by_bic(fits)
     candidates = chosen.candidates
     mismatch, effect = chosen.mismatch, chosen.effect
-    notes = list(data.notes)
+    notes = list(data.notes) + left_out
     if model.failed_paths:
         notes.append(f"{model.failed_paths} sliding paths could not be followed past the onset"
                      " and were compared with the friction limit clip(stuck Q/P, ±mu)")
@@ -247,6 +285,10 @@ def diagnose_stick_slip(measured: xr.Dataset, effects: list[str] | None = None
 
         effect, mismatch, parameters, degenerate, candidates = settle_pairs(
             model, fits, adequacy, effect, mismatch, parameters, degenerate, notes)
+    marginal = marginal_note(effect, mismatch, adequacy[effect])
+    if marginal is not None:  # adequate, but only just: say it may be outside the catalogue
+        degenerate = [*degenerate, OUTSIDE_CATALOGUE]
+        notes.append(marginal)
     result = StickSlipDiagnosis(
         protocol="stick_slip", mismatch=bool(mismatch), effect=effect, parameters=parameters,
         located=locate_stick_slip(model, none), fit_before=none, fit_after=fits[effect],

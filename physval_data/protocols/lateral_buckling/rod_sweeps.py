@@ -1,0 +1,174 @@
+"""The lateral displacements of a campaign by the reference 3D rod, for a diagnosis: the readings
+only, solves reused.
+
+A diagnosis evaluates its model some fifty times (nuisance steps, the misalignment profile,
+the other candidates), and needs only the lateral displacement of every reading. The solver's
+``run`` (:class:`~physval_data.reference.rod3d_model.Rod3DReference`) also computes, on every
+call, what a simulated dataset carries: the tilt-0 transition length of each sample (a length
+continuation and a Brent search, twice for Richardson — the dearest part with a
+misalignment), the threshold Γ*_c of every length, and the stability of every equilibrium.
+None of them enters the readings, and the threshold does not depend on Γ* at all.
+
+:class:`RodSweeps` solves the same equilibria as ``run`` — per sample and length, the tilts
+visited from the largest down, each solve started from the previous tilt's solution rotated by
+the change of tilt (:func:`~physval_data.reference.rod3d_stability.tilted_clamp_sweep`), a
+length without a tilt sweep solved at tilt 0 — with two savings:
+
+* only the displacements are computed;
+* a reading whose clamp angle (tilt plus misalignment) is at least :data:`WARM_ANGLE`, where
+  the tilted strip has one stable equilibrium, starts from its own solution at the nearest
+  (misalignment, Γ*) already solved (rotated by the change of misalignment), instead of from
+  the previous tilt (or, at the first tilt, a load continuation from the straight strip). The
+  equilibrium being unique there, the solve ends at the same point within Newton's
+  tolerance. Below that angle, where the strip past its threshold may rest leaning either way
+  and the sweep's history picks the branch, the solves follow the sweep exactly as before
+  (starting every reading from cached solutions there moved the diagnosis of the bundled
+  campaign onto another branch: measured, not assumed).
+
+The values equal ``run``'s to Newton's tolerance (tested).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from physval_data.errors import ConvergenceError
+from physval_data.reference.rod3d import solve_equilibrium
+from physval_data.reference.rod3d_stability import (
+    STRONG_RATIO_CAP,
+    lateral_buckling_problem,
+    lateral_displacement,
+)
+
+__all__ = ["WARM_ANGLE", "RodSweeps", "rotate_about_x"]
+
+WARM_ANGLE = np.radians(9.0)
+"""Smallest clamp angle (tilt plus misalignment) at which a solve starts from the same
+reading's solution at other parameters. [rad] Below it, past the threshold, the strip can rest
+on two branches (leaning either way), and which one is the experiment's is set by the history
+of the sweep: there the solve starts from the previous tilt, as the solver's."""
+
+
+def rotate_about_x(frames: NDArray[np.float64], angle: float) -> NDArray[np.float64]:
+    """Frames rotated rigidly by ``angle`` about the clamp axis x (a change of tilt). [rad]"""
+    c, s = np.cos(angle), np.sin(angle)
+    rot = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    return rot[None] @ frames
+
+
+class RodSweeps:
+    """Lateral displacement / L of every reading by the reference 3D rod (readings only).
+
+    Parameters
+    ----------
+    n_elements : int
+        Elements of the rod. [-]
+    model : str
+        ``"plate-strip"`` (restrained warping D w³/12) or ``"rod"``.
+    warm_angle : float
+        Smallest clamp angle of a swept reading started from its own earlier solutions
+        (:data:`WARM_ANGLE`). [rad]
+
+    Attributes
+    ----------
+    solves : int
+        Equilibria solved. [-]
+    """
+
+    def __init__(self, n_elements: int, model: str, warm_angle: float = WARM_ANGLE):
+        self.warm_angle = float(warm_angle)
+        self.n = int(n_elements)
+        self.model = str(model)
+        self.solves = 0
+        self._solved: dict[tuple, list[tuple[float, float, NDArray[np.float64]]]] = {}
+
+    def __call__(self, inputs: pd.DataFrame, misalignment_deg: float) -> np.ndarray:
+        """Lateral displacement / L per row of ``inputs`` (NaN where not solved).
+
+        Parameters
+        ----------
+        inputs : pandas.DataFrame
+            Solver inputs of
+            :func:`physval_data.protocols.lateral_buckling.reduce.sweep_inputs`.
+        misalignment_deg : float
+            Clamp misalignment about its axis. [deg]
+
+        Returns
+        -------
+        numpy.ndarray
+            ``lateral_displacement_over_L`` as the solver's ``run`` gives it. [-]
+        """
+        misalign = np.radians(float(misalignment_deg))
+        size = len(inputs)
+        lateral = np.full(size, np.nan)
+        positions = np.arange(size)
+        rectangle = (inputs["cross_section"] == "rectangle").to_numpy()
+        for sid, rows in inputs[rectangle].groupby("sample_id", sort=False):
+            first = rows.iloc[0]
+            ratio = float(first["torsional_rigidity"] / first["bending_rigidity"])
+            strong = min(float(first["strong_rigidity"] / first["bending_rigidity"]),
+                         STRONG_RATIO_CAP)
+            for length, group in rows.groupby("length", sort=True):
+                where = positions[inputs.index.get_indexer(group.index)]
+                warping = ((float(first["width"]) / length) ** 2 / 12.0
+                           if self.model == "plate-strip" else 0.0)
+                gamma = float(group["gamma_star"].iloc[0])
+                twist = float(first["natural_torsion"]) * length
+                order = np.argsort(-group["tilt"].to_numpy(), kind="stable")
+                tilts = group["tilt"].to_numpy()[order]
+                shape = (str(sid), float(length), ratio, strong, warping, twist)
+                try:
+                    values = self._sweep(shape, gamma, tilts, misalign)
+                except ConvergenceError:
+                    continue
+                if misalign == 0.0 and twist == 0.0:
+                    values = np.where(tilts == 0.0, np.abs(values), values)
+                lateral[where[order]] = values * length
+        return lateral / inputs["length"].to_numpy(dtype=float)
+
+    def _sweep(self, shape: tuple, gamma: float, tilts: np.ndarray, misalign: float
+               ) -> np.ndarray:
+        """Displacement / L per tilt of one sample length, tilts visited in the given order."""
+        _, _, ratio, strong, warping, twist = shape
+
+        def problem(angle: float):
+            return lateral_buckling_problem(gamma, self.n, torsion_ratio=ratio,
+                                            strong_ratio=strong, warping=warping, tilt=angle,
+                                            natural_twist=twist)
+
+        sweep = bool(tilts[0] > 0.0)
+        lateral = []
+        frames, previous = None, None
+        for position, alpha in enumerate(np.asarray(tilts if sweep else tilts[:1], dtype=float)):
+            angle = float(alpha) + misalign
+            rod = problem(angle)
+            key = (*shape, tuple(tilts), position)
+            warm = sweep and angle >= self.warm_angle
+            start = self._start(key, gamma, misalign) if warm else None
+            if start is None and previous is not None:
+                start = rotate_about_x(frames, angle - previous)
+            frames, _, _ = solve_equilibrium(rod, start)
+            self.solves += 1
+            if warm:
+                self._solved.setdefault(key, []).append((gamma, misalign, frames))
+            previous = angle
+            lateral.append(lateral_displacement(frames, rod.s_nodes))
+        if not sweep:  # no sweep: one solve at tilt 0, as the solver
+            return np.full(len(tilts), lateral[0])
+        return np.array(lateral)
+
+    def _start(self, key: tuple, gamma: float, misalign: float) -> NDArray[np.float64] | None:
+        """A start from this reading's solutions at other (Γ*, misalignment): the same
+        misalignment and the nearest Γ* if solved, else the nearest misalignment (rotated by
+        its change); None the first time (the solver's own start)."""
+        known = self._solved.get(key)
+        if not known:
+            return None
+        same = [item for item in known if item[1] == misalign]
+        if same:
+            return min(same, key=lambda item: abs(np.log(item[0] / gamma)))[2]
+        g, m, frames = min(known, key=lambda item: (abs(item[1] - misalign),
+                                                    abs(np.log(item[0] / gamma))))
+        return rotate_about_x(frames, misalign - m)
