@@ -36,12 +36,13 @@ def gravito_length(row: pd.Series, **change: float) -> float:
     return float((bending / (weight * float(row["gravity"]))) ** (1 / 3))
 
 
-def bend_twist_prediction(row: pd.Series, n: int, use_torsion: bool) -> tuple[float, float,
-                                                                              float]:
+def bend_twist_prediction(row: pd.Series, n: int, use_torsion: bool,
+                          numerical_uncertainty: bool = True) -> tuple[float, float, float]:
     """Transition length of one bend-twist sample, its material sd and numerical uncertainty.
 
     Returns ``(L_c, sd, u_num)`` in metres; ``L_c = inf`` when the planar branch stays stable
-    up to Gamma = 2000 (no transition).
+    up to Gamma = 2000 (no transition). ``numerical_uncertainty=False`` skips the run at half
+    the elements (u_num is then NaN): a diagnosis's tables need L_c and its band only.
     """
     ratio = float(row["torsional_rigidity"] / row["bending_rigidity"])
     second = min(float(row["second_bending_rigidity"] / row["bending_rigidity"]),
@@ -62,9 +63,11 @@ def bend_twist_prediction(row: pd.Series, n: int, use_torsion: bool) -> tuple[fl
     g_fine = gamma_t(kappa * ell, tau * ell, n)
     if not np.isfinite(g_fine):
         return float("inf"), 0.0, 0.0
-    g_coarse = gamma_t(kappa * ell, tau * ell, max(4, n // 2))
     lc = ell * g_fine ** (1 / 3)
-    unum = richardson(lc, ell * g_coarse ** (1 / 3))
+    unum = float("nan")
+    if numerical_uncertainty:
+        g_coarse = gamma_t(kappa * ell, tau * ell, max(4, n // 2))
+        unum = richardson(lc, ell * g_coarse ** (1 / 3))
     # d ln Gamma_t / d ln(kappa l_g) and d ln Gamma_t / d ln(tau l_g), 2 % steps
     step = 0.02
     s_k = np.log(gamma_t(kappa * ell * (1 + step), tau * ell, n) / g_fine) / np.log1p(step)

@@ -197,9 +197,10 @@ def build_tables(data: BendTwistData, solver=None, variant: dict | None = None,
 
         solver = Rod3DReference()
     variant = {k: v for k, v in (variant or {}).items() if k != "natural_torsion"}
+    run = _transitions_only(solver, variant) or solver.run
     start = time.perf_counter()
     factor_rows = _table_rows(data, "natural_curvature", factor)
-    sim_f = solver.run("bend_twist", factor_rows, natural_torsion="ignore", **variant)
+    sim_f = run("bend_twist", factor_rows, natural_torsion="ignore", **variant)
     base = int(np.argmin(np.abs(np.asarray(factor) - 1.0)))
     lc_base = sim_f["transition_length"].to_numpy().astype(float).reshape(
         len(data.samples), len(factor))[:, base]
@@ -209,7 +210,7 @@ def build_tables(data: BendTwistData, solver=None, variant: dict | None = None,
     ln_lc_f, ln_sd_f = _read_table(data, sim_f, factor, GAMMA_NO_TRANSITION)
     positive = tuple(t for t in torsion if t > 0)
     torsion_rows = _table_rows(data, "natural_torsion", positive)
-    sim_t = solver.run("bend_twist", torsion_rows, natural_torsion="include", **variant)
+    sim_t = run("bend_twist", torsion_rows, natural_torsion="include", **variant)
     ln_lc_t, ln_sd_t = _read_table(data, sim_t, positive, GAMMA_ALREADY_3D)
     ln_lc_t = np.column_stack([ln_lc_f[:, base], ln_lc_t])
     ln_sd_t = np.column_stack([ln_sd_f[:, base], ln_sd_t])
@@ -217,3 +218,32 @@ def build_tables(data: BendTwistData, solver=None, variant: dict | None = None,
                             ln_sd_t, ln_lc_f, ln_sd_f,
                             solver_rows=len(factor_rows) + len(torsion_rows),
                             seconds=time.perf_counter() - start)
+
+
+def _transitions_only(solver, variant: dict):
+    """For the reference 3D rod (its ``run`` unchanged): a ``run`` giving each row's
+    ``transition_length`` and ``transition_length_sd`` as the solver's does, without its
+    Richardson run at half the elements (the tables use no u_num); else None."""
+    from physval_data.protocols.bend_twist.reference import bend_twist_prediction
+    from physval_data.reference.rod3d_model import Rod3DReference
+
+    if not (isinstance(solver, Rod3DReference)
+            and type(solver)._run_bend_twist is Rod3DReference._run_bend_twist):
+        return None
+    n = int(solver.resolve_variant(variant)["n_elements"])
+
+    def run(protocol: str, rows: pd.DataFrame, natural_torsion: str, **_) -> xr.Dataset:
+        lc, sd = np.full(len(rows), np.nan), np.full(len(rows), np.nan)
+        messages = []
+        for i in range(len(rows)):
+            try:
+                lc[i], sd[i], _ = bend_twist_prediction(rows.iloc[i], n,
+                                                        natural_torsion == "include",
+                                                        numerical_uncertainty=False)
+            except ConvergenceError as exc:
+                messages.append(f"{rows['sample_id'].iloc[i]}: {exc}")
+        return xr.Dataset({"transition_length": ("point", lc),
+                           "transition_length_sd": ("point", sd)},
+                          attrs={"convergence_messages": "; ".join(messages)})
+
+    return run

@@ -44,7 +44,7 @@ from physval_data.reference.rod3d_stability import (
 
 __all__ = ["WARM_ANGLE", "RodSweeps", "rotate_about_x"]
 
-WARM_ANGLE = np.radians(9.0)
+WARM_ANGLE = np.radians(0.5)
 """Smallest clamp angle (tilt plus misalignment) at which a solve starts from the same
 reading's solution at other parameters. [rad] Below it, past the threshold, the strip can rest
 on two branches (leaning either way), and which one is the experiment's is set by the history
@@ -70,6 +70,9 @@ class RodSweeps:
     warm_angle : float
         Smallest clamp angle of a swept reading started from its own earlier solutions
         (:data:`WARM_ANGLE`). [rad]
+    warm_isolated : bool
+        Start a tilt-0 reading without a sweep from its own earlier solutions at the same sign
+        of misalignment (else from load continuation every time).
 
     Attributes
     ----------
@@ -77,8 +80,10 @@ class RodSweeps:
         Equilibria solved. [-]
     """
 
-    def __init__(self, n_elements: int, model: str, warm_angle: float = WARM_ANGLE):
+    def __init__(self, n_elements: int, model: str, warm_angle: float = WARM_ANGLE,
+                 warm_isolated: bool = True):
         self.warm_angle = float(warm_angle)
+        self.warm_isolated = bool(warm_isolated)
         self.n = int(n_elements)
         self.model = str(model)
         self.solves = 0
@@ -144,8 +149,9 @@ class RodSweeps:
         for position, alpha in enumerate(np.asarray(tilts if sweep else tilts[:1], dtype=float)):
             angle = float(alpha) + misalign
             rod = problem(angle)
-            key = (*shape, tuple(tilts), position)
-            warm = sweep and angle >= self.warm_angle
+            # a tilt-0 length: warm only from solutions of the same sign of misalignment
+            key = (*shape, tuple(tilts), position, 0.0 if sweep else float(np.sign(misalign)))
+            warm = angle >= self.warm_angle if sweep else self.warm_isolated
             start = self._start(key, gamma, misalign) if warm else None
             if start is None and previous is not None:
                 start = rotate_about_x(frames, angle - previous)

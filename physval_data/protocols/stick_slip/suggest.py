@@ -32,6 +32,7 @@ import numpy as np
 
 from physval_data.errors import ConvergenceError
 from physval_data.protocols.cantilever.suggest import rivals
+from physval_data.protocols.stick_slip.catalogue import STICK_SLIP_EFFECTS, effect_spec
 from physval_data.protocols.stick_slip.effects import MIN_DISPLACEMENT
 from physval_data.protocols.stick_slip.model import StickSlipModel
 from physval_data.protocols.stick_slip.reduce import FULL_DESCENT
@@ -70,6 +71,10 @@ def _predict(data, grids: list[np.ndarray], fit) -> np.ndarray:
     eta, mu, delta, c = rival_parameters(fit)
     moved = replace(data, path_dy=[np.maximum(g + c, MIN_DISPLACEMENT) for g in grids],
                     next_dy=np.full(len(grids), np.nan))
+    plugged = None if fit.effect == "none" or "+" in fit.effect \
+        or fit.effect in STICK_SLIP_EFFECTS else effect_spec(fit.effect)
+    if getattr(plugged, "apply", None) is not None:  # a plug-in: its apply at its value
+        moved = plugged.apply(moved, float(fit.value))
     model = StickSlipModel(moved)
     return np.concatenate([model.sample(k, float(eta[k]), mu, delta)[0]
                            for k in range(len(grids))])
