@@ -11,9 +11,10 @@ catalogue is every loaded effect listing that protocol, ordered by ``order`` the
 combination is named in this order). For the cantilever an effect is a
 :class:`~physval_data.protocols.cantilever.effects.Effect`, whose ``apply`` says how it enters the
 model,
-so a plugged-in one is fitted like a built-in one. The other protocols' effects are built into
-their models; the catalogue lists them (a plugged-in effect for those protocols is listed but
-reported as not fittable).
+so a plugged-in one is fitted like a built-in one; so is a bend-twist ``BendTwistEffect``, a
+lateral-buckling ``LateralEffect`` or a stick-slip ``StickSlipEffect`` with an ``apply`` (each
+protocol's ``catalogue`` module says what it applies to). A plugged-in effect without its
+physics is listed and left out of the diagnosis with a note.
 
 An entry point that fails to import, or is not an effect, is reported in one line naming it
 (:attr:`EffectCatalogue.errors`); two effects of one protocol under one name are an error

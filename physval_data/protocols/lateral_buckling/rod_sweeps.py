@@ -12,20 +12,27 @@ None of them enters the readings, and the threshold does not depend on Γ* at al
 :class:`RodSweeps` solves the same equilibria as ``run`` — per sample and length, the tilts
 visited from the largest down, each solve started from the previous tilt's solution rotated by
 the change of tilt (:func:`~physval_data.reference.rod3d_stability.tilted_clamp_sweep`), a
-length without a tilt sweep solved at tilt 0 — with two savings:
+length without a tilt sweep solved at tilt 0 from load continuation — with two savings:
 
 * only the displacements are computed;
-* a reading whose clamp angle (tilt plus misalignment) is at least :data:`WARM_ANGLE`, where
-  the tilted strip has one stable equilibrium, starts from its own solution at the nearest
-  (misalignment, Γ*) already solved (rotated by the change of misalignment), instead of from
-  the previous tilt (or, at the first tilt, a load continuation from the straight strip). The
-  equilibrium being unique there, the solve ends at the same point within Newton's
-  tolerance. Below that angle, where the strip past its threshold may rest leaning either way
-  and the sweep's history picks the branch, the solves follow the sweep exactly as before
-  (starting every reading from cached solutions there moved the diagnosis of the bundled
-  campaign onto another branch: measured, not assumed).
+* a reading solved before (at other nuisances or misalignment) starts from its own nearest
+  earlier solution, the same misalignment preferred (else rotated by the change of
+  misalignment): a swept reading whose clamp angle (tilt plus misalignment) is at least
+  :data:`WARM_ANGLE`, and a tilt-0 length from its solutions at the same sign of the
+  misalignment. The first evaluation follows the solver's own path.
 
-The values equal ``run``'s to Newton's tolerance (tested).
+Why those two limits: past its threshold the strip at a clamp angle near zero or below can rest
+leaning either way. A sweep coming down from 90 deg is on the branch that leans with the tilt
+at every positive angle, and so is every earlier solution of that reading: starting there ends
+on the same equilibrium. At zero or negative angles the sweep's history picks the branch, so
+those readings follow the sweep as the solver does. A tilt-0 length reached by continuation
+leans to the side its misalignment sets; its solutions are reused within one sign only.
+Starting every reading from any earlier solution (the first version) moved the bundled
+campaign's diagnosis onto another branch at some readings (misalignment 0.98 instead of 1.05
+deg, χ²/dof after 1.11 instead of 0.97): measured, hence these limits. With them the
+diagnosis equals the solver's to 1e-9 (``benchmarks/bench_diagnosis.py`` prints the change),
+and the displacements equal the reference's own sweep to Newton's tolerance
+(``tests/test_lateral_rod_sweeps.py``).
 """
 
 from __future__ import annotations
@@ -45,10 +52,10 @@ from physval_data.reference.rod3d_stability import (
 __all__ = ["WARM_ANGLE", "RodSweeps", "rotate_about_x"]
 
 WARM_ANGLE = np.radians(0.5)
-"""Smallest clamp angle (tilt plus misalignment) at which a solve starts from the same
-reading's solution at other parameters. [rad] Below it, past the threshold, the strip can rest
-on two branches (leaning either way), and which one is the experiment's is set by the history
-of the sweep: there the solve starts from the previous tilt, as the solver's."""
+"""Smallest clamp angle (tilt plus misalignment) at which a swept reading starts from its own
+solution at other parameters. [rad] At and below zero, past the threshold, the strip can rest
+on two branches (leaning either way) and the sweep's history picks the experiment's: there the
+solve starts from the previous tilt, as the solver's."""
 
 
 def rotate_about_x(frames: NDArray[np.float64], angle: float) -> NDArray[np.float64]:
