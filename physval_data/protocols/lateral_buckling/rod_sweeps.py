@@ -19,7 +19,8 @@ length without a tilt sweep solved at tilt 0 from load continuation — with two
   earlier solution, the same misalignment preferred (else rotated by the change of
   misalignment): a swept reading whose clamp angle (tilt plus misalignment) is at least
   :data:`WARM_ANGLE`, and a tilt-0 length from its solutions at the same sign of the
-  misalignment. The first evaluation follows the solver's own path.
+  misalignment (a strip with a natural twist: from load continuation every time, as the
+  solver). The first evaluation follows the solver's own path.
 
 Why those two limits: past its threshold the strip at a clamp angle near zero or below can rest
 leaning either way. A sweep coming down from 90 deg is on the branch that leans with the tilt
@@ -158,7 +159,8 @@ class RodSweeps:
             rod = problem(angle)
             # a tilt-0 length: warm only from solutions of the same sign of misalignment
             key = (*shape, tuple(tilts), position, 0.0 if sweep else float(np.sign(misalign)))
-            warm = angle >= self.warm_angle if sweep else self.warm_isolated
+            # (not with a natural twist: it sets the side too, against the misalignment's)
+            warm = angle >= self.warm_angle if sweep else self.warm_isolated and twist == 0.0
             start = self._start(key, gamma, misalign) if warm else None
             if start is None and previous is not None:
                 start = rotate_about_x(frames, angle - previous)
