@@ -150,6 +150,26 @@ def test_broken_stick_slip_plug_ins_are_left_out_and_the_others_still_run(plugge
     assert result.effect == "none", result.format()
 
 
+def test_a_plugged_in_stick_slip_effect_is_fitted_and_chosen(plugged, tmp_path):
+    """Plumbing, not power: the synthetic campaign's readings come from the stuck elastica the
+    diagnosis fits; its clamp displacements are then read as 1/1.05 of the true ones, so the
+    data carry the plug-in's effect (the slow test below takes them from the Coulomb rod)."""
+    from physval_data.protocols.stick_slip.synth import write_stick_slip_campaign
+
+    folder = write_stick_slip_campaign(tmp_path / "s", seed=1, step=COARSE_STEP)
+    measured = reduce_campaign(read_campaign(folder))
+    measured["clamp_displacement_over_L"] = measured["clamp_displacement_over_L"] / 1.05
+    result = diagnose_stick_slip(measured, effects=["displacement_offset",
+                                                    "displacement_scale"])
+    assert result.mismatch and (result.effect == "displacement_scale"
+                                or "displacement_scale" in result.degenerate_with), \
+        result.format()
+    p = result.parameters["displacement_scale"]
+    assert p["units"] == "1" and abs(p["value"] - 1.05) < 3 * p["sd"], p
+    assert dict(result.candidates)["displacement_scale"] > dict(
+        result.candidates)["displacement_offset"], result.format()
+
+
 @pytest.mark.slow
 def test_a_plugged_in_stick_slip_effect_is_found_in_the_coulomb_rod(plugged, tmp_path):
     """No inverse crime: the readings come from the dynamic Coulomb rod at 1.06 times the
