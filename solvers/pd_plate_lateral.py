@@ -16,8 +16,9 @@ Simply iterating from a perturbation does *not* work in an affordable number of 
 weakness measured in ``benchmarks/bench_projective_dynamics.py --plate``: near Γ*_c the
 |μ| are of order 1e−6 (the global matrix's z-block carries the full membrane weight, the
 Hessian's does not), so the perturbation changes by 1e−6 per iteration while modes mix; the
-sign of the growth of max |z| over 4000 iterations put Γ*_c at 11.2 instead of 23.8 (w/L =
-0.1, mesh_x = 20, narrow-strip 12.854 √(B C) of this energy: 23.8; Lanczos: see the tests).
+sign of the growth of max |z| changes at Γ* ≈ 11 after 4000 iterations and ≈ 15 after 16000,
+while the threshold is 24.77 (w/L = 0.1, mesh_x = 20; this energy's narrow-strip
+12.854 √(B C)/(D w) is 23.78).
 
 Membrane: ``Y_pd = LATERAL_STRETCH D / w²``, so that the strip's in-plane bending rigidity is
 ``LATERAL_STRETCH / 12`` (≈ 83) times its weak one and the in-plane sag barely shifts the
@@ -27,7 +28,10 @@ Tilted clamp: the plate relaxed under ``g (0, −cos α, −sin α)`` from the l
 tilt started from the previous state; the lateral displacement of the free edge's midpoint is
 ``y sin α − z cos α`` (koiter-shell's convention). At α = 0 past the threshold the planar state
 is unstable; the state coming from the smallest tilt relaxes onto the buckled branch. A tilt
-that does not relax within the budget flags its length's points.
+that is not static within 50000 iterations flags its point (no value); the next tilt starts
+from the last static state. Near α = 0 the relaxation slows down (measured, L = 23 cm,
+w = 10 cm, mesh_x = 20: 8900 iterations at 90°, 5900–9900 from 75° to 30°, 44250 at 2°, not
+static at 1° — 10 to 60 s per tilt on the loaded 2-core machine).
 """
 
 from __future__ import annotations
@@ -186,27 +190,34 @@ def transition_length(width: float, weight_over_rigidity: float, *, mesh_x: int,
 
 def tilted_sweep(w_over_l: float, gamma: float, tilts: np.ndarray, *, mesh_x: int,
                  mesh: str = "regular", iterations: int = 50,
-                 max_steps: int = 1000) -> np.ndarray:
+                 max_steps: int = 1000) -> tuple[np.ndarray, list[str]]:
     """Lateral displacement over L of the free end at each tilt [rad] (in the given order,
-    each relaxed from the previous state; module docstring)."""
+    each relaxed from the previous static state; module docstring). A tilt that is not static
+    after ``max_steps`` steps gets NaN and a message, the next one starts from the last
+    static state."""
     q = None
-    out = []
+    out, failures = [], []
     for alpha in np.asarray(tilts, dtype=float):
         plate = _unit_plate(w_over_l, gamma, mesh_x, tilt=float(alpha), mesh=mesh)
         start = plate.mesh.rest if q is None else q
         if alpha == 0.0 and q is not None:
             start = q.copy()  # the smallest tilt's state, nudged so that symmetry can break
             start[plate.free, 2] += 1e-6 * plate.mesh.rest[plate.free, 0] ** 2
-        state = relax(plate, start, iterations=iterations, time_step=math.inf,
-                      max_steps=max_steps, label=f"tilt {math.degrees(alpha):.3g} deg: ")
+        try:
+            state = relax(plate, start, iterations=iterations, time_step=math.inf,
+                          max_steps=max_steps, label=f"tilt {math.degrees(alpha):.3g} deg: ")
+        except ConvergenceError as exc:
+            out.append(math.nan)
+            failures.append(str(exc))
+            continue
         q = state.positions
         out.append(state.tip[1] * math.sin(alpha) - state.tip[2] * math.cos(alpha))
-    return np.array(out)
+    return np.array(out), failures
 
 
 def run_lateral(inputs: pd.DataFrame, applicable: np.ndarray, variant: dict, name: str):
     """The simulated lateral-buckling dataset of ``projective-dynamics-plate``: per sample the
-    transition length (u_num: Richardson from ``mesh_x`` and ``mesh_x // 2``, order 1), per
+    transition length (u_num: Richardson from ``mesh_x`` and ``mesh_x // 2``, order 0.5), per
     length the threshold Γ*_c at its w/L and the lateral displacement at every tilt."""
     mesh_x, mesh = int(variant["mesh_x"]), str(variant["mesh"])
     size = len(inputs)
@@ -229,7 +240,9 @@ def run_lateral(inputs: pd.DataFrame, applicable: np.ndarray, variant: dict, nam
         # material band: L³ ∝ D/(ρ g h) at fixed Γ*_c (the w/L slope of Γ*_c neglected)
         var = sum((c * float(first.get(k + "_sd", 0.0) or 0.0) / float(first[k]) / 3.0) ** 2
                   for k, c in (("density", -1.0), ("young_modulus", 1.0), ("thickness", 2.0)))
-        sample_values = (length_c, length_c * math.sqrt(var), abs(length_c - coarse))
+        # u_num: Richardson at the observed order 0.5 of the threshold (mesh_x 10, 20, 40)
+        sample_values = (length_c, length_c * math.sqrt(var),
+                         abs(length_c - coarse) / (2.0**0.5 - 1.0))
         for length, group in rows.groupby("length", sort=True):
             where = positions[inputs.index.get_indexer(group.index)]
             order = np.argsort(-group["tilt"].to_numpy(), kind="stable")
@@ -238,14 +251,15 @@ def run_lateral(inputs: pd.DataFrame, applicable: np.ndarray, variant: dict, nam
             gamma = a * float(length) ** 3
             try:
                 gc_here = lateral_threshold(wl, mesh_x=mesh_x, mesh=mesh, guess=gamma_c)
-                values = tilted_sweep(wl, gamma, tilts, mesh_x=mesh_x, mesh=mesh)
+                values, failures = tilted_sweep(wl, gamma, tilts, mesh_x=mesh_x, mesh=mesh)
             except (ConvergenceError, ValueError) as exc:
                 messages.append(f"{sid} L={length:.4g} m: {exc}")
                 continue
+            messages.extend(f"{sid} L={length:.4g} m: {text}" for text in failures)
             values = np.where(tilts == 0.0, np.abs(values), values) * float(length)
             lateral[where[order]] = values
             gcs[where] = gc_here
             lc[where], sd[where], unum[where] = sample_values
-            converged[where] = True
+            converged[where[order]] = np.isfinite(values)
     return _lateral.simulated_dataset(inputs, lateral, np.zeros(size), gcs, lc, sd, unum,
                                       converged, name, variant, messages, applicable)

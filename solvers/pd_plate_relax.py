@@ -95,8 +95,11 @@ def relax(plate: PDPlate, start: np.ndarray, *, iterations: int, time_step: floa
     v = np.zeros_like(q)
     kick = None if math.isinf(h) else h**2 * plate.force / plate.mass[:, None]
     ratio = math.inf
+    fixed = plate.fixed
     for k in range(1, max_steps + 1):
         s = None if kick is None else q + h * v + kick
+        if s is not None:
+            s[fixed] = start[fixed]  # the clamp does not move
         new = gs.iterate(q if s is None else s, s, iterations)
         if kick is not None:
             v = (new - q) / h

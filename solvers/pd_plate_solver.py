@@ -6,11 +6,55 @@ A separate solver rather than a variant of ``projective-dynamics``: its variants
 points) and protocols are not the rod's, and the registry gives each solver one variant table.
 
 Measured (``benchmarks/bench_projective_dynamics.py --plate`` reprints these; regular mesh,
-quasi-static, residual ``max |∇E − f| / max |f| < 1e−5``)
+w/L = 0.4125, quasi-static, residual ``max |∇E − f| / max |f| < 1e−5``; 2-core machine at load
+average 12, so seconds are upper bounds)
 ------------------------------------------------------------------------------------------------
-See the module docstring of :mod:`solvers.pd_plate_relax` and the README's solver section for
-the tables (iterations needed, small-Γ factor, convergence under refinement, lateral
-thresholds).
+**Iterations needed** (local/global iterations to the residual test; seconds; largest strain):
+
+======  ===================  ===================  ===================  ====================
+mesh_x  Γ = 1                Γ = 10               Γ = 100              Γ = 1000
+======  ===================  ===================  ===================  ====================
+10      750 (1.0 s, 1.1e−3)  3150 (1.4 s, 8.2e−3) 6450 (3.3 s, 1.5e−2) 16450 (7.8 s, 9.4e−3)
+20      750 (0.8 s, 9.6e−4)  3250 (3.7 s, 1.1e−2) 6800 (7.9 s, 1.3e−2) 17500 (23 s, 1.3e−2)
+40      750 (3.5 s, 8.9e−4)  3400 (15 s, 1.1e−2)  7100 (30 s, 1.5e−2)  16800 (93 s, 1.5e−2)
+======  ===================  ===================  ===================  ====================
+
+The count grows with Γ (the membrane weight Y_pd grows with Γ, and the global matrix treats
+every bending mode as if it stretched the membrane), not with the mesh. Implicit Euler with a
+fixed count per step (h = T, Γ = 10, mesh_x = 10): 10, 50 and 200 iterations per step never
+meet the residual test within 40000 iterations (residual 15, 0.69, 7.1e−3: flagged); 1000 per
+step does after 31 steps (the quasi-static H to 3e−6).
+
+**Small Γ** (linear limit, direct solve of the same energy): H/L = c Γ/8 with c = 1.557, 1.379,
+1.303 at mesh_x = 10, 20, 40 (first order, extrapolated c ≈ 1.25): the relaxed quadratic hinge
+energy is 20 % softer than a plate strip of rigidity D w (the missing boundary hinges and the
+anticlastic relaxation a hinge energy allows), and it has no Poisson ratio.
+
+**Convergence under refinement** (H/L at mesh_x = 10, 20, 40; observed order of successive
+differences): Γ = 1: 0.18959, 0.16874, 0.15979 (1.22); Γ = 10: 0.81709, 0.78351, 0.76681 (1.01);
+Γ = 100: 0.98748, 0.96848, 0.95823 (0.89); Γ = 1000: 1.00452, 1.00260, 0.99722 (−1.5: the soft
+membrane's stretch, H/L > 1). ``order = 1``. Against the elastica the limit is c's, not the
+master curve (0.12347, 0.70020, 0.93752, 0.98114).
+
+**Linearised bending at large Γ**: H/L minus the elastica at Γ c (the elastica of the PD
+plate's own small-Γ rigidity): mesh_x = 40: +2.2e−4, +7.2e−3, +1.2e−2, +1.4e−2 at Γ = 1, 10,
+100, 1000 (mesh_x = 20: +3.2e−4, +1.3e−2, +2.1e−2, +1.9e−2): the excess grows with Γ by 60×
+from Γ = 1 to 100 and falls under refinement by about 1.7× per doubling at Γ ≤ 100; at Γ = 1000
+the stretch (strain 1.5e−2) dominates. The bending part (|K q| = 2|e| sin(θ/2) instead of
+|e| θ) and the stretch were not separated.
+
+**Lateral buckling** (:mod:`solvers.pd_plate_lateral`): Γ*_c at w/L = 0.4: 25.01, 26.34, 27.26
+at mesh_x = 10, 20, 40 (6, 12, 45 s; observed order 0.5, slow: the torsion of the hinge energy
+on a few triangles across); narrow strip (w/L = 0.1, mesh_x = 20) 24.77 against this energy's
+12.854 √(B C)/(D w) = 23.78 (B/(D w) = 0.581, C/(D w) = 5.89: a hinge energy's torsion is 3×
+a ν = 0 plate's 2 D w), so the threshold is about 1.8× the plate's 13.73 (ν = 0.35).
+Brute-force growth of a perturbation is not usable: at w/L = 0.1 the growth rate of max |z|
+per iteration changes sign at Γ* ≈ 11 after 4000 iterations and ≈ 15 after 16000 (rates of
+order 1e−5; true threshold 24.77).
+
+**Bundled cantilever campaign** (``synthetic-pet-acetate-vps``, default variant): 227 s,
+30/30 strips converged (the 10 circular-rod points are not applicable); grade **refine**
+(P(pass) 0): the plate sags 30 % more than the elastica at small Γ and its own u_num is large.
 """
 
 from __future__ import annotations

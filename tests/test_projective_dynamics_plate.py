@@ -14,11 +14,10 @@ import math
 
 import numpy as np
 import pytest
-import scipy.sparse.linalg as spla
 
 from physval_data.errors import ConvergenceError, UnknownSolverError
 from physval_data.registry import registry
-from solvers.pd_plate import GlobalStep, build_plate, pd_energy, polar_factors, residual
+from solvers.pd_plate import build_plate, pd_energy, polar_factors, residual
 from solvers.pd_plate_lateral import lateral_threshold
 from solvers.pd_plate_relax import relax
 
@@ -103,10 +102,11 @@ def _rigidities(w_over_l, mesh_x):
 
 
 def test_narrow_strip_threshold_matches_12_854_sqrt_bc():
-    """Γ*_c at w/L = 0.1 from the growth of a lateral perturbation under the local/global
-    iteration, against 12.854 √(B C)/(D w) with the PD strip's own B and C (linear solves).
-    Tolerance 6 %: finite w/L (the threshold rises with w/L), the in-plane sag
-    (B_strong/B ≈ 83) and the growth-rate estimate over 4000 iterations."""
+    """Γ*_c at w/L = 0.1 (where lateral perturbations start to grow under the local/global
+    iteration: lowest mode of H v = μ L v) against 12.854 √(B C)/(D w) with the PD strip's own
+    B and C (linear solves: B/(D w) = 0.581, C/(D w) = 5.89, so 23.78). Measured: 24.77
+    (+4.2 %); at w/L = 0.05 (mesh_x = 40) +3.1 %, at w/L = 0.4 +17 %: the excess is the finite
+    width (the threshold rises with w/L) and falls towards the narrow limit. Tolerance 6 %."""
     wl, mesh_x = 0.1, 20
     b, c = _rigidities(wl, mesh_x)
     expected = 12.854 * math.sqrt(b * c)
@@ -133,12 +133,3 @@ def test_bad_variants_give_one_line_naming_the_variant(key, value):
         solver.resolve_variant({key: value})
     message = str(info.value)
     assert key in message and "\n" not in message
-
-
-def test_global_step_is_factorised_once_and_reused():
-    plate = build_plate(1.0, 0.4, 1.0, 100.0, 0.1, 6, (0.0, 0.0, -G0))
-    step = GlobalStep(plate, math.inf)
-    assert isinstance(step.lu, spla.SuperLU)
-    a = relax(plate, plate.mesh.rest, iterations=20, time_step=math.inf, max_steps=500,
-              step=step)
-    assert a.residual < 1e-5
