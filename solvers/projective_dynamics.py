@@ -27,8 +27,9 @@ local/global iteration contracts the slow bending modes only by about ``1 − 5 
 per iteration (a modal estimate, not a measurement), so the iterations needed grow like EA_pd
 (measured below).
 
-Scope: the planar cantilever only. Lateral buckling is not built: this positions-only rod has
-no material frame, so it has no twist.
+Scope: the planar cantilever only. Lateral buckling is not built for the rod: this
+positions-only rod has no material frame, so it has no twist (a 3D PD rod is not done); PD on
+lateral buckling is the plate's, ``projective-dynamics-plate`` (:mod:`solvers.pd_plate_solver`).
 
 Dynamics (the paper's Algorithm 1)
 ----------------------------------

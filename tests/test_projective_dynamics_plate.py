@@ -133,3 +133,18 @@ def test_bad_variants_give_one_line_naming_the_variant(key, value):
         solver.resolve_variant({key: value})
     message = str(info.value)
     assert key in message and "\n" not in message
+
+
+def test_implicit_euler_with_enough_iterations_per_step_reaches_the_static_state():
+    """h = T and 300 iterations per step (the paper's Algorithm 1) stop at the quasi-static
+    state (measured: H equal to 1.3e-5 relative after 50 steps; tolerance 1e-4, the residual
+    test's 1e-5 on both)."""
+    from solvers.pd_plate_relax import cantilever_plate
+
+    h = 1e-3  # D = 1 N m, L = 1 m, Γ = 1
+    args = (1.0, 0.4125, h, 1.0 / (G0 * h), 12.0 / h**3, 0.0)
+    static = cantilever_plate(*args, mesh_x=6, iterations=50, time_step=math.inf,
+                              max_steps=2000)
+    dynamic = cantilever_plate(*args, mesh_x=6, iterations=300, time_step=1.0, max_steps=100)
+    assert dynamic.H == pytest.approx(static.H, rel=1e-4)
+    assert dynamic.state.residual < 1e-5
