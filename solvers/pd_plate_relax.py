@@ -30,6 +30,11 @@ STATIC_TOL = 1e-5
 """Residual ``max |∇E − f| / max |f|`` below which a state counts as static. [-]"""
 
 
+CHECK_EVERY = 50
+"""The residual test runs after the step that completes each 50 iterations (every step when a
+step has 50 or more). [-]"""
+
+
 @dataclass(frozen=True)
 class PDPlateState:
     """A static state of the PD plate.
@@ -104,6 +109,8 @@ def relax(plate: PDPlate, start: np.ndarray, *, iterations: int, time_step: floa
         if kick is not None:
             v = (new - q) / h
         q = new
+        if (k * iterations) % CHECK_EVERY >= iterations and k < max_steps:
+            continue  # the residual test at least every CHECK_EVERY iterations, and last
         ratio = gs.residual_ratio(q)
         if ratio < static_tol:
             return PDPlateState(q, plate.tip(q), k * iterations, ratio, _max_strain(plate, q))

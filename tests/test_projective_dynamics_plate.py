@@ -148,3 +148,18 @@ def test_implicit_euler_with_enough_iterations_per_step_reaches_the_static_state
     dynamic = cantilever_plate(*args, mesh_x=6, iterations=300, time_step=1.0, max_steps=100)
     assert dynamic.H == pytest.approx(static.H, rel=1e-4)
     assert dynamic.state.residual < 1e-5
+
+
+@pytest.mark.slow
+def test_solver_flags_unconverged_points_and_never_returns_them():
+    """Two iterations per step at h = T: not static within the budget, so the point is
+    flagged (converged 0, no value) with its message. Slow (about 30 s): the budget is 40000
+    iterations, run twice (the sweep retries a failed sample point by point)."""
+    from physval_data.protocols.cantilever.convergence import cantilever_cases
+
+    solver = registry().get("projective-dynamics-plate")
+    ds = solver.run("cantilever", cantilever_cases(np.array([10.0])), mesh_x=4, iterations=2,
+                    time_step=1.0)
+    assert int(ds["converged"][0]) == 0
+    assert np.isnan(float(ds["H_over_L"][0]))
+    assert "not static" in ds.attrs["convergence_messages"]
