@@ -200,9 +200,12 @@ def tilted_sweep(w_over_l: float, gamma: float, tilts: np.ndarray, *, mesh_x: in
     for alpha in np.asarray(tilts, dtype=float):
         plate = _unit_plate(w_over_l, gamma, mesh_x, tilt=float(alpha), mesh=mesh)
         start = plate.mesh.rest if q is None else q
-        if alpha == 0.0 and q is not None:
-            start = q.copy()  # the smallest tilt's state, nudged so that symmetry can break
-            start[plate.free, 2] += 1e-6 * plate.mesh.rest[plate.free, 0] ** 2
+        if alpha == 0.0:
+            # nudged so that the symmetry can break: the smallest tilt's state by 1e-6 L, a
+            # length measured at tilt 0 only (started flat) by 1e-4 L
+            start = start.copy()
+            start[plate.free, 2] += (1e-4 if q is None else 1e-6) * plate.mesh.rest[
+                plate.free, 0] ** 2
         try:
             state = relax(plate, start, iterations=iterations, time_step=math.inf,
                           max_steps=max_steps, label=f"tilt {math.degrees(alpha):.3g} deg: ")
