@@ -163,3 +163,18 @@ def test_solver_flags_unconverged_points_and_never_returns_them():
     assert int(ds["converged"][0]) == 0
     assert np.isnan(float(ds["H_over_L"][0]))
     assert "not static" in ds.attrs["convergence_messages"]
+
+
+@pytest.mark.slow
+def test_relaxed_strip_is_planar_below_and_buckled_above_the_threshold():
+    """The tilt-0 relaxation from a nudged flat strip (w/L = 0.4, mesh_x = 10, Γ*_c = 25.0 by
+    the lowest lateral mode) stays planar at Γ* = 15 and buckles sideways at Γ* = 40: the onset
+    of lateral displacement agrees with the threshold. Slow (about 20 s: tens of thousands of
+    local/global iterations)."""
+    from solvers.pd_plate_lateral import tilted_sweep
+
+    below, fails_below = tilted_sweep(0.4, 15.0, np.array([0.0]), mesh_x=10)
+    above, fails_above = tilted_sweep(0.4, 40.0, np.array([0.0]), mesh_x=10)
+    assert not fails_below and not fails_above
+    assert abs(below[0]) < 1e-3
+    assert abs(above[0]) > 0.1
