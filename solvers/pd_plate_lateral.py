@@ -32,6 +32,14 @@ that is not static within 50000 iterations flags its point (no value); the next 
 from the last static state. Near α = 0 the relaxation slows down (measured, L = 23 cm,
 w = 10 cm, mesh_x = 20: 8900 iterations at 90°, 5900–9900 from 75° to 30°, 44250 at 2°, not
 static at 1° — 10 to 60 s per tilt on the loaded 2-core machine).
+
+Bundled campaign (``synthetic-tilted-clamp-seed-plates``, w = 10 cm, ``mesh_x=10``; the default
+``mesh_x=20`` was not run on it, its tilt sweep alone took about 10 min per length): 160 s,
+45/48 points (flagged: L = 23 cm at 1° and 0°, next to its threshold, and L = 25 cm at tilt 0,
+whose relaxation from the flat strip onto the buckled branch is not static after 50000
+iterations); predicted transition length 0.228 m (Γ*_c = 25.0–27.1 over the three lengths),
+threshold grade **refine** (P(pass) 0), tilted readings **fail**: |lateral|/L 20–35 % above
+the readings at tilts 10°–45° (the soft bending and stiff torsion of the hinge energy).
 """
 
 from __future__ import annotations
