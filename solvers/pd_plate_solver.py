@@ -1,0 +1,145 @@
+"""Built-in ``projective-dynamics-plate``: Bouaziz et al. 2014's local/global solver on a
+triangle-mesh plate (:mod:`solvers.pd_plate`), on the cantilever (:mod:`solvers.pd_plate_relax`)
+and on lateral buckling (:mod:`solvers.pd_plate_lateral`).
+
+A separate solver rather than a variant of ``projective-dynamics``: its variants (mesh, mesh
+points) and protocols are not the rod's, and the registry gives each solver one variant table.
+
+Measured (``benchmarks/bench_projective_dynamics.py --plate`` reprints these; regular mesh,
+w/L = 0.4125, quasi-static, residual ``max |∇E − f| / max |f| < 1e−5``; 2-core machine at load
+average 12, so seconds are upper bounds)
+------------------------------------------------------------------------------------------------
+**Iterations needed** (local/global iterations to the residual test; seconds; largest strain):
+
+======  ===================  ===================  ===================  ====================
+mesh_x  Γ = 1                Γ = 10               Γ = 100              Γ = 1000
+======  ===================  ===================  ===================  ====================
+10      750 (1.0 s, 1.1e−3)  3150 (1.4 s, 8.2e−3) 6450 (3.3 s, 1.5e−2) 16450 (7.8 s, 9.4e−3)
+20      750 (0.8 s, 9.6e−4)  3250 (3.7 s, 1.1e−2) 6800 (7.9 s, 1.3e−2) 17500 (23 s, 1.3e−2)
+40      750 (3.5 s, 8.9e−4)  3400 (15 s, 1.1e−2)  7100 (30 s, 1.5e−2)  16800 (93 s, 1.5e−2)
+======  ===================  ===================  ===================  ====================
+
+The count grows with Γ (the membrane weight Y_pd grows with Γ, and the global matrix treats
+every bending mode as if it stretched the membrane), not with the mesh. Implicit Euler with a
+fixed count per step (h = T, Γ = 10, mesh_x = 10): 10, 50 and 200 iterations per step never
+meet the residual test within 40000 iterations (residual 15, 0.69, 7.1e−3: flagged); 1000 per
+step does after 31 steps (the quasi-static H to 3e−6).
+
+**Small Γ** (linear limit, direct solve of the same energy): H/L = c Γ/8 with c = 1.557, 1.379,
+1.303 at mesh_x = 10, 20, 40 (first order, extrapolated c ≈ 1.25): the relaxed quadratic hinge
+energy is 20 % softer than a plate strip of rigidity D w (the missing boundary hinges and the
+anticlastic relaxation a hinge energy allows), and it has no Poisson ratio.
+
+**Convergence under refinement** (H/L at mesh_x = 10, 20, 40; observed order of successive
+differences): Γ = 1: 0.18959, 0.16874, 0.15979 (1.22); Γ = 10: 0.81709, 0.78351, 0.76681 (1.01);
+Γ = 100: 0.98748, 0.96848, 0.95823 (0.89); Γ = 1000: 1.00452, 1.00260, 0.99722 (−1.5: the soft
+membrane's stretch, H/L > 1). ``order = 1``. Against the elastica the limit is c's, not the
+master curve (0.12347, 0.70020, 0.93752, 0.98114).
+
+**Linearised bending at large Γ**: H/L minus the elastica at Γ c (the elastica of the PD
+plate's own small-Γ rigidity): mesh_x = 40: +2.2e−4, +7.2e−3, +1.2e−2, +1.4e−2 at Γ = 1, 10,
+100, 1000 (mesh_x = 20: +3.2e−4, +1.3e−2, +2.1e−2, +1.9e−2): the excess grows with Γ by 60×
+from Γ = 1 to 100 and falls under refinement by about 1.7× per doubling at Γ ≤ 100; at Γ = 1000
+the stretch (strain 1.5e−2) dominates. The bending part (|K q| = 2|e| sin(θ/2) instead of
+|e| θ) and the stretch were not separated.
+
+**Lateral buckling** (:mod:`solvers.pd_plate_lateral`): Γ*_c at w/L = 0.4: 25.01, 26.34, 27.26
+at mesh_x = 10, 20, 40 (6, 12, 45 s; observed order 0.5, slow: the torsion of the hinge energy
+on a few triangles across); narrow strip (w/L = 0.1, mesh_x = 20) 24.77 against this energy's
+12.854 √(B C)/(D w) = 23.78 (B/(D w) = 0.581, C/(D w) = 5.89: a hinge energy's torsion is 3×
+a ν = 0 plate's 2 D w), so the threshold is about 1.8× the plate's 13.73 (ν = 0.35).
+Brute-force growth of a perturbation is not usable: at w/L = 0.1 the growth rate of max |z|
+per iteration changes sign at Γ* ≈ 11 after 4000 iterations and ≈ 15 after 16000 (rates of
+order 1e−5; true threshold 24.77).
+
+**Bundled cantilever campaign** (``synthetic-pet-acetate-vps``, default variant): 227 s,
+30/30 strips converged (the 10 circular-rod points are not applicable); grade **refine**
+(P(pass) 0): the plate sags 30 % more than the elastica at small Γ and its own u_num is large.
+"""
+
+from __future__ import annotations
+
+import math
+
+from physval_data.errors import UnknownSolverError
+from physval_data.registry import SolverInfo, Variant
+from solvers.discrete_shell.mesh import MESH_KINDS
+from solvers.discrete_shell.solver import PlateStripSolver
+from solvers.pd_plate_relax import cantilever_plate
+
+MAX_ITERATIONS = 40000
+"""Local/global iterations (all steps) before a point is flagged unconverged. [-]"""
+
+
+class ProjectiveDynamicsPlateSolver(PlateStripSolver):
+    """``projective-dynamics-plate``: PD on a clamped triangle-mesh plate — triangle strain
+    constraints projected onto rotations (a ν = 0 membrane, softened) and Bergou et al.'s
+    quadratic cotangent bending (flat rest: linear), one prefactorised global matrix per case,
+    local steps vectorised; implicit Euler with ``iterations`` local/global iterations per step
+    or its quasi-static limit (``time_step=inf``, the default). A point whose residual of the
+    full nonlinear equations stays above 1e−5 after ``MAX_ITERATIONS`` iterations is flagged
+    unconverged. Lateral buckling: threshold from the growth of a lateral perturbation under
+    the iteration (:mod:`solvers.pd_plate_lateral`).
+    """
+
+    name = "projective-dynamics-plate"
+    protocols = ("cantilever", "lateral_buckling")
+    variants = {
+        "mesh_x": Variant(20, values=(10, 40), description="mesh points along L (at least 3)"),
+        "mesh": Variant("regular", values=("irregular",), choices=MESH_KINDS,
+                        description="triangulation"),
+        "iterations": Variant(50, values=(10,),
+                              description="local/global iterations per time step"),
+        "time_step": Variant(math.inf, values=(1.0,),
+                             description="time step in units of the strip's 1/omega (inf:"
+                                         " quasi-static)"),
+        "width": Variant("seed", choices=("seed", "sample"),
+                         description="plate width: seed (0.4125 L) or the sample's"),
+    }
+    info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
+                      reference="Bouaziz et al. 2014 (Projective Dynamics), triangle plate",
+                      seed_codes=(("Projective Dynamics", {}),))
+    resolution = "mesh_x"
+    order = 1.0
+    in_report = False
+    not_in_report_reason = (
+        "its sweeps take minutes on the 2-core machine: thousands of local/global iterations"
+        " per point (up to 20000 at Gamma = 1000) to bring the residual below 1e-5")
+
+    def resolve_variant(self, given=None):
+        """As the base class, then range checks naming the variant (one line)."""
+        variant = super().resolve_variant(given)
+        if variant["mesh_x"] < 3:
+            raise UnknownSolverError(
+                f"variant mesh_x={variant['mesh_x']!r}: {self.name} needs at least 3")
+        if variant["iterations"] < 1:
+            raise UnknownSolverError(
+                f"variant iterations={variant['iterations']!r}: must be at least 1")
+        if not variant["time_step"] > 0 or math.isnan(variant["time_step"]):
+            raise UnknownSolverError(
+                f"variant time_step={variant['time_step']!r}: must be positive (inf:"
+                " quasi-static)")
+        return variant
+
+    def run(self, protocol: str, inputs, **variant):
+        """Cantilever: :meth:`PlateStripSolver.run`; lateral buckling:
+        :func:`solvers.pd_plate_lateral.run_lateral`."""
+        if protocol != "lateral_buckling":
+            return super().run(protocol, inputs, **variant)
+        from solvers.pd_plate_lateral import run_lateral
+
+        variant = self.resolve_variant(variant)
+        applicable = self.applicable(protocol, inputs).to_numpy()
+        return run_lateral(inputs, applicable, variant, self.name)
+
+    def sweep(self, lengths, width, sample, variant):
+        """One sample's cantilevers (each from the flat plate)."""
+        widths = [width] * len(lengths) if not hasattr(width, "__len__") else list(width)
+        iterations = int(variant["iterations"])
+        return [cantilever_plate(
+            float(length), float(w), float(sample["thickness"]), float(sample["density"]),
+            float(sample["young_modulus"]), float(sample["poisson_ratio"]),
+            mesh_x=int(variant["mesh_x"]), iterations=iterations,
+            time_step=float(variant["time_step"]),
+            max_steps=max(1, MAX_ITERATIONS // iterations), mesh=variant["mesh"],
+            gravity=float(sample["gravity"])) for length, w in zip(lengths, widths, strict=True)]
