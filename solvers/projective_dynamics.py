@@ -390,7 +390,8 @@ class ProjectiveDynamicsSolver(Solver):
                              description="time step in units of the rod's time scale 1/omega"),
     }
     info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
-                      reference="Bouaziz et al. 2014 (Projective Dynamics)")
+                      reference="Bouaziz et al. 2014 (Projective Dynamics)",
+                      seed_codes=(("Projective Dynamics", {}),))
     resolution = "n_vertices"
     order = 2.0
 
