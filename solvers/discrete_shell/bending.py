@@ -36,10 +36,15 @@ Models (``D = E h³ / (12 (1 − ν²))``, bars = rest values, ``A = A1 + A2``):
     ``|K_e x| = 2 |e| sin(θ/2)``, so ``linear`` equals ``grinspun`` with θ → 2 sin(θ/2): the same
     stiffness for small hinge angles. Flat rest state only.
 
-Hessian of the hinge models: exact, as the complex-step derivative of the analytic gradient
-(12 complex gradient evaluations per hinge, vectorised); complex-step differentiation has no
-subtractive cancellation, so the result is exact to round-off (checked against finite
-differences in the tests).
+Hessian of the hinge models: exact. With ``f = 1`` or ``f = l²`` and ``E = c f (θ − θ̄)²``,
+
+    ∇²E = c [2 f (∇θ ∇θᵀ + (θ − θ̄) ∇²θ) + 2 (θ − θ̄)(∇f ∇θᵀ + ∇θ ∇fᵀ) + (θ − θ̄)² ∇²f],
+
+where ``∇²θ`` is the complex-step derivative of the analytic ``∇θ`` above along the 12 local
+coordinates, all hinges and directions in one vectorised evaluation; complex-step
+differentiation has no subtractive cancellation, so the result is exact to round-off (checked
+against finite differences and against :func:`hinge_hessian_blocks_complex_step`, the former
+implementation — 12 complex evaluations of the whole energy gradient — in the tests).
 """
 
 from __future__ import annotations
@@ -116,24 +121,6 @@ def dihedral_angles(x: np.ndarray, hinges: np.ndarray) -> np.ndarray:
 
 def _dot(a, b):
     return np.sum(a * b, axis=-1)
-
-
-def _theta_gradient(xh):
-    """∇θ of each hinge, shape (k, 4, 3); analytic in ``xh`` (works on complex input)."""
-    x0, x1, x2, x3 = xh[:, 0], xh[:, 1], xh[:, 2], xh[:, 3]
-    e = x1 - x0
-    le = np.sqrt(_dot(e, e))
-    ehat = e / le[:, None]
-    n1 = np.cross(e, x2 - x0)
-    n2 = np.cross(x0 - x1, x3 - x1)
-    m1 = n1 / _dot(n1, n1)[:, None]
-    m2 = n2 / _dot(n2, n2)[:, None]
-    g = np.empty(xh.shape, dtype=xh.dtype)
-    g[:, 2] = -le[:, None] * m1
-    g[:, 3] = -le[:, None] * m2
-    g[:, 0] = -_dot(x2 - x1, ehat)[:, None] * m1 - _dot(x3 - x1, ehat)[:, None] * m2
-    g[:, 1] = _dot(x2 - x0, ehat)[:, None] * m1 + _dot(x3 - x0, ehat)[:, None] * m2
-    return g
 
 
 def _local_gradient(model: HingeModel, xh, dtheta, grad_theta):
@@ -258,10 +245,149 @@ def bending_hessian(model, x: np.ndarray) -> sp.csr_matrix:
     return assemble_blocks(model.hinges, hinge_hessian_blocks(model, x), len(x))
 
 
+def _cross(a, b):
+    """Row-wise cross product of (..., 3) arrays (real or complex), without np.cross's
+    axis bookkeeping (which dominates on these small per-hinge arrays)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def _theta_gradient(xh):
+    """∇θ of hinges given as (..., 4, 3) positions, shape (..., 4, 3); analytic in ``xh``
+    (works on complex input)."""
+    x0, x1, x2, x3 = xh[..., 0, :], xh[..., 1, :], xh[..., 2, :], xh[..., 3, :]
+    e = x1 - x0
+    le = np.sqrt(_dot(e, e))[..., None]
+    ehat = e / le
+    n1 = _cross(e, x2 - x0)
+    n2 = _cross(x0 - x1, x3 - x1)
+    m1 = n1 / _dot(n1, n1)[..., None]
+    m2 = n2 / _dot(n2, n2)[..., None]
+    g = np.empty(xh.shape, dtype=xh.dtype)
+    g[..., 2, :] = -le * m1
+    g[..., 3, :] = -le * m2
+    g[..., 0, :] = -_dot(x2 - x1, ehat)[..., None] * m1 - _dot(x3 - x1, ehat)[..., None] * m2
+    g[..., 1, :] = _dot(x2 - x0, ehat)[..., None] * m1 + _dot(x3 - x0, ehat)[..., None] * m2
+    return g
+
+
+_EYE12 = np.eye(12).reshape(12, 4, 3)
+# ∇²(l²) of l² = |x1 − x0|² in the local dof order 3 a + c: 2 I on (0,0), (1,1), −2 I across
+_HESS_LENGTH2 = np.kron(np.array([[2.0, -2.0, 0.0, 0.0], [-2.0, 2.0, 0.0, 0.0],
+                                  [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]), np.eye(3))
+
+
+def _vcross(a, b):
+    """Cross product of vectors given as component triples of arrays."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _vdot(a, b):
+    """Dot product of vectors given as component triples of arrays."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _vsub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _vscale(s, a):
+    return (s * a[0], s * a[1], s * a[2])
+
+
+def theta_hessian_blocks(x: np.ndarray, hinges: np.ndarray) -> np.ndarray:
+    """Hessian of every hinge's dihedral angle, shape (k, 12, 12), dof order ``3 a + c``.
+    [rad/m²]
+
+    Exact: the directional derivative of the analytic ∇θ (module docstring) along each of the
+    12 local coordinates, by the product and quotient rules applied to its intermediate
+    quantities (forward-mode differentiation written out in real arithmetic, all hinges and
+    directions at once, vector components held as separate arrays), then symmetrised.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Positions, shape (n, 3). [m]
+    hinges : numpy.ndarray
+        Shape (k, 4).
+    """
+    xh = x[hinges]  # (k, 4, 3)
+    # vertex positions as component triples of (k, 1) arrays; the 12 directions as (12,) arrays
+    p0, p1, p2, p3 = (tuple(xh[:, v, c][:, None] for c in range(3)) for v in range(4))
+    d0, d1, d2, d3 = (tuple(_EYE12[:, v, c] for c in range(3)) for v in range(4))
+    e, de = _vsub(p1, p0), _vsub(d1, d0)
+    u, du = _vsub(p2, p0), _vsub(d2, d0)
+    w, dw = _vsub(p3, p1), _vsub(d3, d1)
+    r2, dr2 = _vsub(p2, p1), _vsub(d2, d1)
+    r3, dr3 = _vsub(p3, p0), _vsub(d3, d0)
+    n1 = _vcross(e, u)
+    dn1 = tuple(a + b for a, b in zip(_vcross(de, u), _vcross(e, du), strict=True))
+    n2 = _vcross(w, e)  # (x0 − x1) × (x3 − x1)
+    dn2 = tuple(a + b for a, b in zip(_vcross(dw, e), _vcross(w, de), strict=True))
+    q1, q2 = _vdot(n1, n1), _vdot(n2, n2)
+    m1, m2 = _vscale(1.0 / q1, n1), _vscale(1.0 / q2, n2)
+    s1, s2 = 2.0 * _vdot(n1, dn1) / q1, 2.0 * _vdot(n2, dn2) / q2
+    dm1 = tuple(dn / q1 - m * s1 for dn, m in zip(dn1, m1, strict=True))
+    dm2 = tuple(dn / q2 - m * s2 for dn, m in zip(dn2, m2, strict=True))
+    le = np.sqrt(_vdot(e, e))
+    ehat = _vscale(1.0 / le, e)
+    dle = _vdot(ehat, de)
+    dehat = tuple((dv - eh * dle) / le for dv, eh in zip(de, ehat, strict=True))
+
+    def proj(r, dr):  # r·ê and its derivative
+        return _vdot(r, ehat), _vdot(dr, ehat) + _vdot(r, dehat)
+
+    a2, da2 = proj(r2, dr2)
+    a3, da3 = proj(w, dw)
+    b2, db2 = proj(u, du)
+    b3, db3 = proj(r3, dr3)
+    k = len(hinges)
+    h = np.empty((k, 12, 4, 3))  # [hinge, direction, vertex, coordinate]
+    for c in range(3):
+        h[:, :, 2, c] = -dle * m1[c] - le * dm1[c]
+        h[:, :, 3, c] = -dle * m2[c] - le * dm2[c]
+        h[:, :, 0, c] = -(da2 * m1[c] + a2 * dm1[c] + da3 * m2[c] + a3 * dm2[c])
+        h[:, :, 1, c] = db2 * m1[c] + b2 * dm1[c] + db3 * m2[c] + b3 * dm2[c]
+    h = h.reshape(k, 12, 12)
+    return 0.5 * (h + np.swapaxes(h, 1, 2))
+
+
 def hinge_hessian_blocks(model: HingeModel, x: np.ndarray) -> np.ndarray:
     """Per-hinge Hessian blocks, shape (k, 12, 12), dof order ``3 a + c``. [N/m]
 
-    Complex-step derivative of the analytic gradient along each of the 12 local coordinates.
+    Exact: the chain rule of the module docstring on ``∇θ`` and ``∇²θ``
+    (:func:`theta_hessian_blocks`).
+    """
+    xh = x[model.hinges]
+    k = len(xh)
+    dth = dihedral_angles(x, model.hinges) - model.theta_rest
+    gth = _theta_gradient(xh).reshape(k, 12)
+    hth = theta_hessian_blocks(x, model.hinges)
+    c = model.coef
+    outer = gth[:, :, None] * gth[:, None, :]
+    if not model.current_length:
+        return (2.0 * c)[:, None, None] * (outer + dth[:, None, None] * hth)
+    e = xh[:, 1] - xh[:, 0]
+    f = _dot(e, e)
+    gf = np.zeros((k, 4, 3))
+    gf[:, 1] = 2.0 * e
+    gf[:, 0] = -2.0 * e
+    gf = gf.reshape(k, 12)
+    cross = gf[:, :, None] * gth[:, None, :]
+    h = (2.0 * c * f)[:, None, None] * (outer + dth[:, None, None] * hth)
+    h += (2.0 * c * dth)[:, None, None] * (cross + np.swapaxes(cross, 1, 2))
+    h += (c * dth**2)[:, None, None] * _HESS_LENGTH2
+    return h
+
+
+def hinge_hessian_blocks_complex_step(model: HingeModel, x: np.ndarray) -> np.ndarray:
+    """Per-hinge Hessian blocks as :func:`hinge_hessian_blocks`, the former (slow) way. [N/m]
+
+    Complex-step derivative of the whole analytic energy gradient along each of the 12 local
+    coordinates, one direction at a time: an independent check of
+    :func:`hinge_hessian_blocks` (tests) and the baseline of
+    ``benchmarks/bench_discrete_shell.py``.
     """
     xh = x[model.hinges]
     k = len(xh)

@@ -8,8 +8,16 @@ plane) and the deformed one ``Ds = [x1 - x0, x2 - x0]`` (3×2), the deformation 
 
 i.e. plane-stress isotropic elasticity ``c11 = c22 = λ + 2μ = E/(1 − ν²)``, ``c12 = λ =
 ν E/(1 − ν²)`` and shear ``σ12 = 2 μ ε12`` (``c33 = E/(1 + ν)`` on the tensor shear strain).
-Gradient ``∂Ψ/∂Ds = h A₀ P Dm⁻ᵀ`` with ``P = F S``, ``S = λ tr(E) I + 2 μ E``; the Hessian is
-the exact directional derivative of that gradient along each of the nine coordinates.
+Gradient ``∂Ψ/∂Ds = h A₀ P Dm⁻ᵀ`` with ``P = F S``, ``S = λ tr(E) I + 2 μ E``. With ``G_a``
+the rest gradient of vertex a's shape function (2-vector) and ``F_c`` row c of F, the exact
+Hessian is, in closed form,
+
+    ∂²Ψ/∂x_ac ∂x_bd = h A₀ [δ_cd G_aᵀ S G_b + λ (G_a·F_c)(G_b·F_d)
+                             + μ ((G_a·G_b)(F_c·F_d) + (G_a·F_d)(G_b·F_c))]
+
+(:func:`membrane_hessian_blocks`; :func:`membrane_hessian_blocks_directional`, the former
+implementation — the directional derivative of the gradient along each of the nine
+coordinates — checks it in the tests).
 """
 
 from __future__ import annotations
@@ -121,11 +129,35 @@ def membrane_gradient(model: MembraneModel, x: np.ndarray) -> np.ndarray:
 def membrane_hessian_blocks(model: MembraneModel, x: np.ndarray) -> np.ndarray:
     """Exact per-triangle Hessian blocks, shape (m, 9, 9), dof order ``3 a + c``. [N/m]
 
+    The closed form of the module docstring.
+
     Parameters
     ----------
     model : MembraneModel
     x : numpy.ndarray
         Positions, shape (n, 3). [m]
+    """
+    f, _, _, s = _kinematics(model, x)
+    gs = model.grad_shape  # (m, 3, 2): G_a
+    m = len(gs)
+    ga_fc = np.einsum("maj,mcj->mac", gs, f)  # G_a·F_c
+    ga_gb = np.einsum("maj,mbj->mab", gs, gs)
+    fc_fd = np.einsum("mcj,mdj->mcd", f, f)
+    gsg = np.einsum("maj,mjk,mbk->mab", gs, s, gs)
+    h = np.empty((m, 3, 3, 3, 3))  # [triangle, a, c, b, d]
+    h[:] = model.lam * ga_fc[:, :, :, None, None] * ga_fc[:, None, None, :, :]
+    h += model.mu * ga_gb[:, :, None, :, None] * fc_fd[:, None, :, None, :]
+    h += model.mu * ga_fc[:, :, None, None, :] * np.swapaxes(ga_fc, 1, 2)[:, None, :, :, None]
+    for c in range(3):
+        h[:, :, c, :, c] += gsg
+    h *= model.volume[:, None, None, None, None]
+    return h.reshape(m, 9, 9)
+
+
+def membrane_hessian_blocks_directional(model: MembraneModel, x: np.ndarray) -> np.ndarray:
+    """Per-triangle Hessian blocks as :func:`membrane_hessian_blocks`, the former (slower)
+    way: the exact directional derivative of the gradient along each of the nine coordinates.
+    An independent check of the closed form (tests). [N/m]
     """
     f, _, _, s = _kinematics(model, x)
     gs = model.grad_shape

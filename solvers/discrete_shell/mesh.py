@@ -257,3 +257,130 @@ def assemble_blocks(elements: np.ndarray, blocks: np.ndarray, n_vertices: int):
     cols = np.broadcast_to(dof[:, None, :], blocks.shape).ravel()
     n = 3 * n_vertices
     return coo_matrix((blocks.ravel(), (rows, cols)), shape=(n, n)).tocsr()
+
+
+@dataclass(frozen=True)
+class BlockPattern:
+    """The fixed sparsity pattern of a sum of per-element dense blocks, restricted to the
+    free degrees of freedom, in CSC form, with the slot of every block entry.
+
+    Built once per mesh (:func:`block_pattern`); each Newton step then scatters its blocks
+    into one data array (:meth:`matrix`) instead of building and sorting a COO matrix and
+    slicing out the free rows and columns.
+
+    Attributes
+    ----------
+    indptr, indices : numpy.ndarray
+        CSC structure of the free-dof matrix (sorted row indices in each column).
+    size : int
+        Number of free dofs.
+    slots : numpy.ndarray
+        The data index of each block entry, the element sets' (m, 3k, 3k) blocks flattened
+        and concatenated in order, or ``nnz`` (a discarded slot) where its row or column is
+        fixed.
+    keys : numpy.ndarray
+        Sorted ``column · size + row`` of the stored entries (to locate other matrices'
+        entries in the pattern, :meth:`scatter`).
+    """
+
+    indptr: np.ndarray
+    indices: np.ndarray
+    size: int
+    slots: np.ndarray
+    keys: np.ndarray
+
+    @property
+    def nnz(self) -> int:
+        """Number of stored entries."""
+        return len(self.indices)
+
+    def matrix(self, blocks, constant: np.ndarray | None = None):
+        """The free-dof CSC matrix ``Σ blocks`` (+ ``constant`` data). [units of the blocks]
+
+        Parameters
+        ----------
+        blocks : sequence of numpy.ndarray
+            One array per element set, shape (m, 3k, 3k), in the order of the pattern's
+            element sets; trailing sets may be left out (their entries then hold only
+            ``constant``).
+        constant : numpy.ndarray, optional
+            Data array (nnz,) added on top, e.g. from :meth:`scatter`.
+
+        Returns
+        -------
+        scipy.sparse.csc_matrix
+        """
+        from scipy.sparse import csc_matrix
+
+        nnz = self.nnz
+        values = np.concatenate([np.asarray(b).ravel() for b in blocks])
+        if len(values) > len(self.slots):
+            raise ValueError("more blocks than the pattern's element sets")
+        data = np.bincount(self.slots[:len(values)], weights=values, minlength=nnz + 1)[:nnz]
+        if constant is not None:
+            data += constant
+        return csc_matrix((data, self.indices, self.indptr), shape=(self.size, self.size))
+
+    def scatter(self, matrix, free: np.ndarray) -> np.ndarray:
+        """Data array (nnz,) of a sparse (3n × 3n) matrix's free rows and columns.
+
+        Parameters
+        ----------
+        matrix : scipy.sparse matrix
+            Every free-free entry must lie in the pattern.
+        free : numpy.ndarray
+            The free dof indices the pattern was built with.
+
+        Raises
+        ------
+        ValueError
+            If an entry lies outside the pattern.
+        """
+        coo = matrix.tocoo()
+        where = np.full(matrix.shape[0], -1, dtype=np.int64)
+        where[free] = np.arange(len(free))
+        r, c = where[coo.row], where[coo.col]
+        keep = (r >= 0) & (c >= 0)
+        key = c[keep] * self.size + r[keep]
+        pos = np.searchsorted(self.keys, key)
+        if np.any(pos >= len(self.keys)) or np.any(self.keys[np.minimum(pos, len(self.keys) - 1)]
+                                                   != key):
+            raise ValueError("matrix has entries outside the block pattern")
+        return np.bincount(pos, weights=coo.data[keep], minlength=self.nnz)
+
+
+def block_pattern(element_sets, n_vertices: int, free: np.ndarray) -> BlockPattern:
+    """Sparsity pattern of the free-dof matrix assembled from per-element blocks.
+
+    Parameters
+    ----------
+    element_sets : sequence of numpy.ndarray
+        Vertex indices per element set, each shape (m, k) (triangles, hinges, ...); blocks use
+        the dof order ``3 a + c`` of :func:`assemble_blocks`.
+    n_vertices : int
+    free : numpy.ndarray
+        Free dof indices into the flattened (3n) vector, increasing.
+
+    Returns
+    -------
+    BlockPattern
+    """
+    size = len(free)
+    where = np.full(3 * n_vertices, -1, dtype=np.int64)
+    where[free] = np.arange(size)
+    keys = []
+    for elements in element_sets:
+        m, k = elements.shape
+        dof = where[(3 * elements[:, :, None] + np.arange(3)).reshape(m, 3 * k)]
+        rows = np.broadcast_to(dof[:, :, None], (m, 3 * k, 3 * k))
+        cols = np.broadcast_to(dof[:, None, :], (m, 3 * k, 3 * k))
+        keys.append(np.where((rows >= 0) & (cols >= 0), cols * size + rows, -1).ravel())
+    allkeys = np.concatenate(keys)
+    unique, inverse = np.unique(allkeys, return_inverse=True)
+    stored = unique[unique >= 0]
+    offset = len(unique) - len(stored)  # 0 or 1 (the discarded key −1 sorts first)
+    nnz = len(stored)
+    slots = np.where(allkeys >= 0, inverse.ravel() - offset, nnz)
+    cols, rows = np.divmod(stored, size)
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=size))])
+    return BlockPattern(indptr.astype(np.int32), rows.astype(np.int32), size, slots, stored)

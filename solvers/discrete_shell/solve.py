@@ -3,9 +3,10 @@
 Total energy ``E(x) = E_membrane(x) + E_bending(x) + λ Σ_i m_i g z_i`` (lumped masses
 ``m_i = ρ h Σ A_t / 3``), minimised over the free vertices by Newton's method:
 
-* sparse exact Hessian (scipy.sparse, ``splu``); if the factorisation fails or the step is not
-  a descent direction, a positive shift ``μ I`` (μ grown ×10 from ``1e-3`` of the smallest
-  diagonal entry) is added — the Hessian was indefinite there;
+* sparse exact Hessian (closed-form membrane blocks, exact hinge blocks, scattered into the
+  free-dof CSC pattern fixed once per mesh; scipy ``splu``); if the factorisation fails or
+  the step is not a descent direction, a positive shift ``μ I`` (μ grown ×10 from ``1e-3``
+  of the smallest diagonal entry) is added — the Hessian was indefinite there;
 * backtracking (Armijo) line search on the total energy, with a round-off allowance of
   ``1e-12 |E|`` (energy differences below that are not resolvable);
 * load continuation: the load factor λ ramps gravity from 0 (or from a warm start) to 1; a step
@@ -40,9 +41,10 @@ from physval_data.errors import ConvergenceError
 
 from .bending import (
     BENDING_MODELS,
+    HingeModel,
     bending_energy,
     bending_gradient,
-    bending_hessian,
+    hinge_hessian_blocks,
     hinge_model,
     plate_rigidity,
 )
@@ -52,7 +54,14 @@ from .membrane import (
     membrane_hessian_blocks,
     membrane_model,
 )
-from .mesh import MESH_KINDS, PlateMesh, assemble_blocks, lumped_masses, plate_mesh
+from .mesh import (
+    MESH_KINDS,
+    BlockPattern,
+    PlateMesh,
+    block_pattern,
+    lumped_masses,
+    plate_mesh,
+)
 from .predictor import cylinder_stiffness_ratio, elastica_guess
 
 DEFAULT_WIDTH_RATIO = 0.4125  # w/L of the paper's cantilever plates
@@ -121,6 +130,8 @@ class _Problem:
     free: np.ndarray  # free dof indices into the flattened (3n) vector
     length: float
     rigidity: float  # D [N m]
+    pattern: BlockPattern | None = None  # free-dof Hessian pattern (triangles, then hinges)
+    constant: np.ndarray | None = None  # pattern data of a constant (quadratic) bending Hessian
 
 
 def gravito_bending(length, thickness, density, young_modulus, poisson_ratio, gravity):
@@ -148,7 +159,9 @@ def _build(length, width, thickness, density, young_modulus, poisson_ratio, *, m
     ben = hinge_model(pm.rest, pm.triangles, pm.hinges, bending, d)
     weight = gravity * lumped_masses(pm.rest, pm.triangles, density * thickness)
     free = np.flatnonzero(np.repeat(~pm.clamped, 3))
-    return _Problem(pm, mem, ben, weight, free, length, d)
+    pattern = block_pattern((pm.triangles, pm.hinges), len(pm.rest), free)
+    constant = None if isinstance(ben, HingeModel) else pattern.scatter(ben.q, free)
+    return _Problem(pm, mem, ben, weight, free, length, d, pattern, constant)
 
 
 def _energy(p: _Problem, x: np.ndarray, lam: float) -> float:
@@ -163,10 +176,18 @@ def _gradient(p: _Problem, x: np.ndarray, lam: float) -> np.ndarray:
 
 
 def _hessian(p: _Problem, x: np.ndarray) -> sp.csc_matrix:
-    n = len(x)
-    h = assemble_blocks(p.membrane.triangles, membrane_hessian_blocks(p.membrane, x), n)
-    h = h + bending_hessian(p.bending, x)
-    return h[p.free][:, p.free].tocsc()
+    """Exact Hessian of the total energy on the free dofs (CSC, the fixed pattern). [N/m]"""
+    blocks = [membrane_hessian_blocks(p.membrane, x)]
+    if p.constant is None:
+        blocks.append(hinge_hessian_blocks(p.bending, x))
+    return p.pattern.matrix(blocks, p.constant)
+
+
+# SuperLU for a structurally symmetric matrix: minimum-degree ordering on A + Aᵀ, diagonal
+# pivots preferred (partial pivoting still taken below 0.1 of the column maximum) — about half
+# the fill and time of the default COLAMD ordering on these plate Hessians.
+_SPLU_OPTIONS = {"permc_spec": "MMD_AT_PLUS_A", "diag_pivot_thresh": 0.1,
+                 "options": {"SymmetricMode": True}}
 
 
 def _newton_direction(h: sp.csc_matrix, g: np.ndarray):
@@ -177,7 +198,7 @@ def _newton_direction(h: sp.csc_matrix, g: np.ndarray):
     eye = sp.identity(h.shape[0], format="csc")
     for _ in range(40):
         try:
-            lu = spla.splu(h + mu * eye if mu else h)
+            lu = spla.splu(h + mu * eye if mu else h, **_SPLU_OPTIONS)
             d = -lu.solve(g)
             if np.all(np.isfinite(d)) and float(np.dot(g, d)) < 0.0:
                 return d, mu > 0.0, lu.solve
