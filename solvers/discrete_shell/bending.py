@@ -99,6 +99,24 @@ def plate_rigidity(young_modulus: float, thickness: float, poisson_ratio: float)
     return young_modulus * thickness**3 / (12.0 * (1.0 - poisson_ratio**2))
 
 
+def _vcross(a, b):
+    """Cross product of vectors given as component triples of arrays."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _vdot(a, b):
+    """Dot product of vectors given as component triples of arrays."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _vsub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _vscale(s, a):
+    return (s * a[0], s * a[1], s * a[2])
+
+
 def dihedral_angles(x: np.ndarray, hinges: np.ndarray) -> np.ndarray:
     """Dihedral angle of every hinge, shape (k,). [rad]
 
@@ -109,14 +127,13 @@ def dihedral_angles(x: np.ndarray, hinges: np.ndarray) -> np.ndarray:
     hinges : numpy.ndarray
         Shape (k, 4).
     """
-    x0, x1, x2, x3 = (x[hinges[:, i]] for i in range(4))
+    comps = np.ascontiguousarray(x.T)  # (3, n): vector components as separate rows
+    x0, x1, x2, x3 = (comps[:, hinges[:, i]] for i in range(4))
     e = x1 - x0
-    n1 = np.cross(e, x2 - x0)
-    n2 = np.cross(x0 - x1, x3 - x1)
-    ehat = e / np.linalg.norm(e, axis=1)[:, None]
-    s = np.einsum("ij,ij->i", np.cross(n1, n2), ehat)
-    c = np.einsum("ij,ij->i", n1, n2)
-    return np.arctan2(s, c)
+    n1 = _vcross(e, x2 - x0)
+    n2 = _vcross(x0 - x1, x3 - x1)
+    s = _vdot(_vcross(n1, n2), e) / np.sqrt(_vdot(e, e))
+    return np.arctan2(s, _vdot(n1, n2))
 
 
 def _dot(a, b):
@@ -230,9 +247,9 @@ def bending_gradient(model, x: np.ndarray) -> np.ndarray:
     """Gradient of the bending energy, shape (n, 3). [N]"""
     if isinstance(model, QuadraticBending):
         return (model.q @ (x - model.rest).ravel()).reshape(x.shape)
-    xh = x[model.hinges]
-    dth = dihedral_angles(x, model.hinges) - model.theta_rest
-    g_loc = _local_gradient(model, xh, dth, _theta_gradient(xh))
+    theta, gth, _ = _theta_derivatives(x, model.hinges, second=False)
+    g_loc = _local_gradient(model, x[model.hinges], theta - model.theta_rest,
+                            gth.reshape(-1, 4, 3))
     g = np.zeros_like(x, dtype=float)
     np.add.at(g, model.hinges, g_loc)
     return g
@@ -278,32 +295,65 @@ _HESS_LENGTH2 = np.kron(np.array([[2.0, -2.0, 0.0, 0.0], [-2.0, 2.0, 0.0, 0.0],
                                   [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]), np.eye(3))
 
 
-def _vcross(a, b):
-    """Cross product of vectors given as component triples of arrays."""
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+def _theta_derivatives(x: np.ndarray, hinges: np.ndarray, second: bool = True):
+    """θ (k,), ∇θ (k, 12) and, if ``second``, ∇²θ (k, 12, 12) of every hinge.
 
-
-def _vdot(a, b):
-    """Dot product of vectors given as component triples of arrays."""
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def _vsub(a, b):
-    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
-
-
-def _vscale(s, a):
-    return (s * a[0], s * a[1], s * a[2])
+    ∇θ is the formula of the module docstring; ∇²θ its directional derivative along each of
+    the 12 local coordinates by the product and quotient rules applied to the intermediate
+    quantities (forward-mode differentiation written out in real arithmetic, all hinges and
+    directions at once, vector components held as separate arrays), then symmetrised.
+    """
+    comps = np.ascontiguousarray(x.T)  # (3, n)
+    # vertex positions as component rows (3, k, 1); the 12 directions as (3, 12) rows
+    p0, p1, p2, p3 = (comps[:, hinges[:, v], None] for v in range(4))
+    d0, d1, d2, d3 = (_EYE12[:, v].T for v in range(4))
+    e, u, w = p1 - p0, p2 - p0, p3 - p1
+    r2, r3 = p2 - p1, p3 - p0
+    n1, n2 = _vcross(e, u), _vcross(w, e)  # n2 = (x0 − x1) × (x3 − x1)
+    q1, q2 = _vdot(n1, n1), _vdot(n2, n2)
+    m1, m2 = _vscale(1.0 / q1, n1), _vscale(1.0 / q2, n2)
+    le = np.sqrt(_vdot(e, e))
+    ehat = _vscale(1.0 / le, e)
+    theta = np.arctan2(_vdot(_vcross(n1, n2), ehat), _vdot(n1, n2))[:, 0]
+    a2, a3, b2, b3 = _vdot(r2, ehat), _vdot(w, ehat), _vdot(u, ehat), _vdot(r3, ehat)
+    k = len(hinges)
+    g = np.empty((k, 4, 3))
+    for c in range(3):
+        g[:, 2, c] = (-le * m1[c])[:, 0]
+        g[:, 3, c] = (-le * m2[c])[:, 0]
+        g[:, 0, c] = (-(a2 * m1[c] + a3 * m2[c]))[:, 0]
+        g[:, 1, c] = (b2 * m1[c] + b3 * m2[c])[:, 0]
+    if not second:
+        return theta, g.reshape(k, 12), None
+    de, du, dw = d1 - d0, d2 - d0, d3 - d1
+    dr2, dr3 = d2 - d1, d3 - d0
+    dn1 = tuple(a + b for a, b in zip(_vcross(de, u), _vcross(e, du), strict=True))
+    dn2 = tuple(a + b for a, b in zip(_vcross(dw, e), _vcross(w, de), strict=True))
+    s1, s2 = 2.0 * _vdot(n1, dn1) / q1, 2.0 * _vdot(n2, dn2) / q2
+    dm1 = tuple(dn / q1 - m * s1 for dn, m in zip(dn1, m1, strict=True))
+    dm2 = tuple(dn / q2 - m * s2 for dn, m in zip(dn2, m2, strict=True))
+    dle = _vdot(ehat, de)
+    dehat = tuple((dv - eh * dle) / le for dv, eh in zip(de, ehat, strict=True))
+    da2 = _vdot(dr2, ehat) + _vdot(r2, dehat)
+    da3 = _vdot(dw, ehat) + _vdot(w, dehat)
+    db2 = _vdot(du, ehat) + _vdot(u, dehat)
+    db3 = _vdot(dr3, ehat) + _vdot(r3, dehat)
+    h = np.empty((k, 12, 4, 3))  # [hinge, direction, vertex, coordinate]
+    for c in range(3):
+        h[:, :, 2, c] = -dle * m1[c] - le * dm1[c]
+        h[:, :, 3, c] = -dle * m2[c] - le * dm2[c]
+        h[:, :, 0, c] = -(da2 * m1[c] + a2 * dm1[c] + da3 * m2[c] + a3 * dm2[c])
+        h[:, :, 1, c] = db2 * m1[c] + b2 * dm1[c] + db3 * m2[c] + b3 * dm2[c]
+    h = h.reshape(k, 12, 12)
+    return theta, g.reshape(k, 12), 0.5 * (h + np.swapaxes(h, 1, 2))
 
 
 def theta_hessian_blocks(x: np.ndarray, hinges: np.ndarray) -> np.ndarray:
     """Hessian of every hinge's dihedral angle, shape (k, 12, 12), dof order ``3 a + c``.
     [rad/m²]
 
-    Exact: the directional derivative of the analytic ∇θ (module docstring) along each of the
-    12 local coordinates, by the product and quotient rules applied to its intermediate
-    quantities (forward-mode differentiation written out in real arithmetic, all hinges and
-    directions at once, vector components held as separate arrays), then symmetrised.
+    Exact: forward-mode differentiation of the analytic ∇θ, written out (see the module
+    docstring).
 
     Parameters
     ----------
@@ -312,45 +362,7 @@ def theta_hessian_blocks(x: np.ndarray, hinges: np.ndarray) -> np.ndarray:
     hinges : numpy.ndarray
         Shape (k, 4).
     """
-    xh = x[hinges]  # (k, 4, 3)
-    # vertex positions as component triples of (k, 1) arrays; the 12 directions as (12,) arrays
-    p0, p1, p2, p3 = (tuple(xh[:, v, c][:, None] for c in range(3)) for v in range(4))
-    d0, d1, d2, d3 = (tuple(_EYE12[:, v, c] for c in range(3)) for v in range(4))
-    e, de = _vsub(p1, p0), _vsub(d1, d0)
-    u, du = _vsub(p2, p0), _vsub(d2, d0)
-    w, dw = _vsub(p3, p1), _vsub(d3, d1)
-    r2, dr2 = _vsub(p2, p1), _vsub(d2, d1)
-    r3, dr3 = _vsub(p3, p0), _vsub(d3, d0)
-    n1 = _vcross(e, u)
-    dn1 = tuple(a + b for a, b in zip(_vcross(de, u), _vcross(e, du), strict=True))
-    n2 = _vcross(w, e)  # (x0 − x1) × (x3 − x1)
-    dn2 = tuple(a + b for a, b in zip(_vcross(dw, e), _vcross(w, de), strict=True))
-    q1, q2 = _vdot(n1, n1), _vdot(n2, n2)
-    m1, m2 = _vscale(1.0 / q1, n1), _vscale(1.0 / q2, n2)
-    s1, s2 = 2.0 * _vdot(n1, dn1) / q1, 2.0 * _vdot(n2, dn2) / q2
-    dm1 = tuple(dn / q1 - m * s1 for dn, m in zip(dn1, m1, strict=True))
-    dm2 = tuple(dn / q2 - m * s2 for dn, m in zip(dn2, m2, strict=True))
-    le = np.sqrt(_vdot(e, e))
-    ehat = _vscale(1.0 / le, e)
-    dle = _vdot(ehat, de)
-    dehat = tuple((dv - eh * dle) / le for dv, eh in zip(de, ehat, strict=True))
-
-    def proj(r, dr):  # r·ê and its derivative
-        return _vdot(r, ehat), _vdot(dr, ehat) + _vdot(r, dehat)
-
-    a2, da2 = proj(r2, dr2)
-    a3, da3 = proj(w, dw)
-    b2, db2 = proj(u, du)
-    b3, db3 = proj(r3, dr3)
-    k = len(hinges)
-    h = np.empty((k, 12, 4, 3))  # [hinge, direction, vertex, coordinate]
-    for c in range(3):
-        h[:, :, 2, c] = -dle * m1[c] - le * dm1[c]
-        h[:, :, 3, c] = -dle * m2[c] - le * dm2[c]
-        h[:, :, 0, c] = -(da2 * m1[c] + a2 * dm1[c] + da3 * m2[c] + a3 * dm2[c])
-        h[:, :, 1, c] = db2 * m1[c] + b2 * dm1[c] + db3 * m2[c] + b3 * dm2[c]
-    h = h.reshape(k, 12, 12)
-    return 0.5 * (h + np.swapaxes(h, 1, 2))
+    return _theta_derivatives(x, hinges)[2]
 
 
 def hinge_hessian_blocks(model: HingeModel, x: np.ndarray) -> np.ndarray:
@@ -359,23 +371,22 @@ def hinge_hessian_blocks(model: HingeModel, x: np.ndarray) -> np.ndarray:
     Exact: the chain rule of the module docstring on ``∇θ`` and ``∇²θ``
     (:func:`theta_hessian_blocks`).
     """
-    xh = x[model.hinges]
-    k = len(xh)
-    dth = dihedral_angles(x, model.hinges) - model.theta_rest
-    gth = _theta_gradient(xh).reshape(k, 12)
-    hth = theta_hessian_blocks(x, model.hinges)
+    theta, gth, hth = _theta_derivatives(x, model.hinges)
+    dth = theta - model.theta_rest
+    k = len(dth)
     c = model.coef
-    outer = gth[:, :, None] * gth[:, None, :]
+    h = gth[:, :, None] * gth[:, None, :]
+    h += dth[:, None, None] * hth
     if not model.current_length:
-        return (2.0 * c)[:, None, None] * (outer + dth[:, None, None] * hth)
-    e = xh[:, 1] - xh[:, 0]
+        h *= (2.0 * c)[:, None, None]
+        return h
+    e = x[model.hinges[:, 1]] - x[model.hinges[:, 0]]
     f = _dot(e, e)
+    h *= (2.0 * c * f)[:, None, None]
     gf = np.zeros((k, 4, 3))
     gf[:, 1] = 2.0 * e
     gf[:, 0] = -2.0 * e
-    gf = gf.reshape(k, 12)
-    cross = gf[:, :, None] * gth[:, None, :]
-    h = (2.0 * c * f)[:, None, None] * (outer + dth[:, None, None] * hth)
+    cross = gf.reshape(k, 12)[:, :, None] * gth[:, None, :]
     h += (2.0 * c * dth)[:, None, None] * (cross + np.swapaxes(cross, 1, 2))
     h += (c * dth**2)[:, None, None] * _HESS_LENGTH2
     return h
