@@ -3,7 +3,7 @@
 The hinge Hessian (forward-mode, component-wise) is checked entry by entry against central
 finite differences of the analytic gradient and against the former complex-step
 implementation; the closed-form membrane blocks against the former directional derivative;
-the fixed free-dof CSC pattern against COO assembly and slicing.
+the fixed free-dof CSC pattern against COO assembly and slicing; the stability check.
 """
 
 from __future__ import annotations
@@ -29,7 +29,12 @@ from solvers.discrete_shell.membrane import (
     membrane_model,
 )
 from solvers.discrete_shell.mesh import assemble_blocks, block_pattern, plate_mesh
-from solvers.discrete_shell.solve import _build, _hessian
+from solvers.discrete_shell.solve import (
+    _build,
+    _hessian,
+    simulate_cantilever_plate,
+    unstable_direction,
+)
 
 LENGTH, WIDTH = 0.1, 0.05
 
@@ -123,3 +128,25 @@ def test_pattern_scatter_rejects_entries_outside_the_pattern():
     far = sp.coo_matrix(([1.0], ([free[0]], [free[-1]])), shape=(3 * len(mesh.rest),) * 2)
     with pytest.raises(ValueError, match="outside"):
         pattern.scatter(far, free)
+
+
+def test_unstable_direction_finds_negative_curvature():
+    rng = np.random.default_rng(5)
+    q, _ = np.linalg.qr(rng.standard_normal((6, 6)))
+    eigenvalues = np.array([3.0, 1.0, 2.0, -0.5, 4.0, 5.0])
+    saddle = sp.csc_matrix(q @ np.diag(eigenvalues) @ q.T)
+    v = unstable_direction(saddle)
+    assert v is not None
+    assert abs(abs(float(v @ q[:, 3])) - 1.0) < 1e-10
+    assert unstable_direction(sp.csc_matrix(q @ np.diag(np.abs(eigenvalues)) @ q.T)) is None
+
+
+def test_returned_equilibrium_is_stable_at_large_gamma():
+    """A long hanging strip (Γ ≈ 2000, where Newton can land on a saddle): the returned
+    equilibrium has a positive definite Hessian."""
+    length = 0.913
+    sol = simulate_cantilever_plate(length, 0.4125 * length, 1e-4, 1380.0, 5e9, 0.4, mesh_x=8)
+    p = _build(length, 0.4125 * length, 1e-4, 1380.0, 5e9, 0.4, mesh_x=8, bending="grinspun",
+               mesh="regular", gravity=9.80665, seed=0)
+    assert sol.gamma > 1000
+    assert np.linalg.eigvalsh(_hessian(p, sol.vertices).toarray())[0] > 0

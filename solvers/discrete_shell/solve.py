@@ -18,8 +18,11 @@ start makes Newton crawl, see the predictor's docstring).
 
 Convergence criterion (per load step): the Newton step is a descent step of the unshifted
 Hessian with ``max |Δx| ≤ tol · L`` (displacement increment relative to the free length), after
-which it is taken. Failure (``max_newton_iterations`` reached at a load increment below
-``min_load_step``, line search stalled, ``max_load_steps`` exhausted) raises
+which it is taken. Stability: an equilibrium whose Hessian has a negative eigenvalue (a saddle,
+which Newton can reach: at Γ ≈ 2000 the former code returned one on the bundled campaign) is
+left along that eigenvector and solved again (:func:`unstable_direction`). Failure
+(``max_newton_iterations`` reached at a load increment below ``min_load_step``, line search
+stalled, ``max_load_steps`` exhausted, only saddles) raises
 :class:`physval_data.errors.ConvergenceError`.
 
 Clamp: the vertices at ``x = 0`` and a ghost row at ``x = −dx`` are fixed in their rest
@@ -34,6 +37,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -364,7 +368,72 @@ def simulate_cantilever_plate(
                                          max_newton_iterations, first, min_load_step,
                                          max_load_steps)
         iters += it
+    x, it, sn = _stable(p, x, tol, 4 * max_newton_iterations, sn)
+    iters += it
     return _solution(p, x, iters, steps, sn, gamma, bending, mesh, mesh_x, t0)
+
+
+_MAX_ESCAPES = 3  # departures from a saddle before giving up
+_ESCAPE_STEP = 1e-3  # max |Δx| / L of a departure along the negative-curvature direction
+
+
+def unstable_direction(h: sp.csc_matrix) -> np.ndarray | None:
+    """A direction of negative curvature of a symmetric matrix, or None if it is positive
+    definite.
+
+    Sylvester's law of inertia on SuperLU's factorisation with diagonal pivots only
+    (symmetric permutation, so ``diag(U)`` holds the pivots of ``Pᵀ H P = L D Lᵀ``); a dense
+    eigendecomposition for the direction, only when a pivot is not positive or the
+    factorisation had to leave the diagonal.
+
+    Parameters
+    ----------
+    h : scipy.sparse.csc_matrix
+        Symmetric (free-dof Hessian). [N/m]
+
+    Returns
+    -------
+    numpy.ndarray or None
+        Unit eigenvector of the smallest eigenvalue when that eigenvalue is negative.
+    """
+    try:
+        lu = spla.splu(h, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                       options={"SymmetricMode": True})
+        if np.array_equal(lu.perm_r, lu.perm_c) and np.all(lu.U.diagonal() > 0.0):
+            return None
+    except RuntimeError:  # exactly singular pivot
+        pass
+    w, v = scipy.linalg.eigh(h.toarray(), subset_by_index=[0, 0])
+    return v[:, 0] if w[0] < 0.0 else None
+
+
+def _stable(p: _Problem, x: np.ndarray, tol: float, max_iter: int, step_norm: float):
+    """Leave a saddle: while the equilibrium ``x`` has a direction of negative curvature,
+    step ``±1e-3 L`` along it (the lower energy side, below the saddle's energy, so the
+    monotone line search cannot return there) and solve again. Returns (x, iterations,
+    step_norm); raises ConvergenceError if no stable equilibrium is reached."""
+    iters = 0
+    for escape in range(_MAX_ESCAPES + 1):
+        v = unstable_direction(_hessian(p, x))
+        if v is None:
+            return x, iters, step_norm
+        if escape == _MAX_ESCAPES:
+            break
+        d = (_ESCAPE_STEP * p.length / float(np.max(np.abs(v)))) * v
+        trials = []
+        for sign in (1.0, -1.0):
+            flat = x.reshape(-1).copy()
+            flat[p.free] += sign * d
+            xt = flat.reshape(x.shape)
+            trials.append((_energy(p, xt, 1.0), sign, xt))
+        x_start = min(trials, key=lambda t: (t[0], -t[1]))[2]
+        x, it, ok, step_norm = _newton(p, x_start, 1.0, tol, max_iter)
+        iters += it
+        if not ok:
+            break
+    raise ConvergenceError(
+        "discrete-shell: Newton reached only unstable equilibria (saddles of the energy); "
+        f"no stable one after {_MAX_ESCAPES} departures along the negative curvature")
 
 
 def simulate_cantilever_plate_sweep(
