@@ -163,9 +163,23 @@ def _build(length, width, thickness, density, young_modulus, poisson_ratio, *, m
     ben = hinge_model(pm.rest, pm.triangles, pm.hinges, bending, d)
     weight = gravity * lumped_masses(pm.rest, pm.triangles, density * thickness)
     free = np.flatnonzero(np.repeat(~pm.clamped, 3))
-    pattern = block_pattern((pm.triangles, pm.hinges), len(pm.rest), free)
+    pattern = _pattern(pm, free)
     constant = None if isinstance(ben, HingeModel) else pattern.scatter(ben.q, free)
     return _Problem(pm, mem, ben, weight, free, length, d, pattern, constant)
+
+
+_PATTERNS: dict = {}  # free-dof Hessian patterns by mesh topology (a sweep's lengths share one)
+_PATTERNS_KEPT = 4
+
+
+def _pattern(pm: PlateMesh, free: np.ndarray) -> BlockPattern:
+    """The Hessian pattern of this mesh topology, built once and reused across a sweep."""
+    key = (len(pm.rest), pm.triangles.tobytes(), pm.hinges.tobytes(), free.tobytes())
+    if key not in _PATTERNS:
+        if len(_PATTERNS) >= _PATTERNS_KEPT:
+            _PATTERNS.pop(next(iter(_PATTERNS)))
+        _PATTERNS[key] = block_pattern((pm.triangles, pm.hinges), len(pm.rest), free)
+    return _PATTERNS[key]
 
 
 def _energy(p: _Problem, x: np.ndarray, lam: float) -> float:
