@@ -19,8 +19,8 @@ start makes Newton crawl, see the predictor's docstring).
 Convergence criterion (per load step): the Newton step is a descent step of the unshifted
 Hessian with ``max |Δx| ≤ tol · L`` (displacement increment relative to the free length), after
 which it is taken. Stability: an equilibrium whose Hessian has a negative eigenvalue (a saddle,
-which Newton can reach: at Γ ≈ 2000 the former code returned one on the bundled campaign) is
-left along that eigenvector and solved again (:func:`unstable_direction`). Failure
+which Newton can reach: the former code returned three on the bundled campaign, at Γ = 29 to
+2076) is left along that eigenvector and solved again (:func:`unstable_direction`). Failure
 (``max_newton_iterations`` reached at a load increment below ``min_load_step``, line search
 stalled, ``max_load_steps`` exhausted, only saddles) raises
 :class:`physval_data.errors.ConvergenceError`.
