@@ -36,10 +36,15 @@ Models (``D = E h³ / (12 (1 − ν²))``, bars = rest values, ``A = A1 + A2``):
     ``|K_e x| = 2 |e| sin(θ/2)``, so ``linear`` equals ``grinspun`` with θ → 2 sin(θ/2): the same
     stiffness for small hinge angles. Flat rest state only.
 
-Hessian of the hinge models: exact, as the complex-step derivative of the analytic gradient
-(12 complex gradient evaluations per hinge, vectorised); complex-step differentiation has no
-subtractive cancellation, so the result is exact to round-off (checked against finite
-differences in the tests).
+Hessian of the hinge models: exact. With ``f = 1`` or ``f = l²`` and ``E = c f (θ − θ̄)²``,
+
+    ∇²E = c [2 f (∇θ ∇θᵀ + (θ − θ̄) ∇²θ) + 2 (θ − θ̄)(∇f ∇θᵀ + ∇θ ∇fᵀ) + (θ − θ̄)² ∇²f],
+
+where ``∇²θ`` is the complex-step derivative of the analytic ``∇θ`` above along the 12 local
+coordinates, all hinges and directions in one vectorised evaluation; complex-step
+differentiation has no subtractive cancellation, so the result is exact to round-off (checked
+against finite differences and against :func:`hinge_hessian_blocks_complex_step`, the former
+implementation — 12 complex evaluations of the whole energy gradient — in the tests).
 """
 
 from __future__ import annotations
@@ -94,6 +99,24 @@ def plate_rigidity(young_modulus: float, thickness: float, poisson_ratio: float)
     return young_modulus * thickness**3 / (12.0 * (1.0 - poisson_ratio**2))
 
 
+def _vcross(a, b):
+    """Cross product of vectors given as component triples of arrays."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _vdot(a, b):
+    """Dot product of vectors given as component triples of arrays."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _vsub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _vscale(s, a):
+    return (s * a[0], s * a[1], s * a[2])
+
+
 def dihedral_angles(x: np.ndarray, hinges: np.ndarray) -> np.ndarray:
     """Dihedral angle of every hinge, shape (k,). [rad]
 
@@ -104,36 +127,17 @@ def dihedral_angles(x: np.ndarray, hinges: np.ndarray) -> np.ndarray:
     hinges : numpy.ndarray
         Shape (k, 4).
     """
-    x0, x1, x2, x3 = (x[hinges[:, i]] for i in range(4))
+    comps = np.ascontiguousarray(x.T)  # (3, n): vector components as separate rows
+    x0, x1, x2, x3 = (comps[:, hinges[:, i]] for i in range(4))
     e = x1 - x0
-    n1 = np.cross(e, x2 - x0)
-    n2 = np.cross(x0 - x1, x3 - x1)
-    ehat = e / np.linalg.norm(e, axis=1)[:, None]
-    s = np.einsum("ij,ij->i", np.cross(n1, n2), ehat)
-    c = np.einsum("ij,ij->i", n1, n2)
-    return np.arctan2(s, c)
+    n1 = _vcross(e, x2 - x0)
+    n2 = _vcross(x0 - x1, x3 - x1)
+    s = _vdot(_vcross(n1, n2), e) / np.sqrt(_vdot(e, e))
+    return np.arctan2(s, _vdot(n1, n2))
 
 
 def _dot(a, b):
     return np.sum(a * b, axis=-1)
-
-
-def _theta_gradient(xh):
-    """∇θ of each hinge, shape (k, 4, 3); analytic in ``xh`` (works on complex input)."""
-    x0, x1, x2, x3 = xh[:, 0], xh[:, 1], xh[:, 2], xh[:, 3]
-    e = x1 - x0
-    le = np.sqrt(_dot(e, e))
-    ehat = e / le[:, None]
-    n1 = np.cross(e, x2 - x0)
-    n2 = np.cross(x0 - x1, x3 - x1)
-    m1 = n1 / _dot(n1, n1)[:, None]
-    m2 = n2 / _dot(n2, n2)[:, None]
-    g = np.empty(xh.shape, dtype=xh.dtype)
-    g[:, 2] = -le[:, None] * m1
-    g[:, 3] = -le[:, None] * m2
-    g[:, 0] = -_dot(x2 - x1, ehat)[:, None] * m1 - _dot(x3 - x1, ehat)[:, None] * m2
-    g[:, 1] = _dot(x2 - x0, ehat)[:, None] * m1 + _dot(x3 - x0, ehat)[:, None] * m2
-    return g
 
 
 def _local_gradient(model: HingeModel, xh, dtheta, grad_theta):
@@ -243,9 +247,9 @@ def bending_gradient(model, x: np.ndarray) -> np.ndarray:
     """Gradient of the bending energy, shape (n, 3). [N]"""
     if isinstance(model, QuadraticBending):
         return (model.q @ (x - model.rest).ravel()).reshape(x.shape)
-    xh = x[model.hinges]
-    dth = dihedral_angles(x, model.hinges) - model.theta_rest
-    g_loc = _local_gradient(model, xh, dth, _theta_gradient(xh))
+    theta, gth, _ = _theta_derivatives(x, model.hinges, second=False)
+    g_loc = _local_gradient(model, x[model.hinges], theta - model.theta_rest,
+                            gth.reshape(-1, 4, 3))
     g = np.zeros_like(x, dtype=float)
     np.add.at(g, model.hinges, g_loc)
     return g
@@ -258,10 +262,143 @@ def bending_hessian(model, x: np.ndarray) -> sp.csr_matrix:
     return assemble_blocks(model.hinges, hinge_hessian_blocks(model, x), len(x))
 
 
+def _cross(a, b):
+    """Row-wise cross product of (..., 3) arrays (real or complex), without np.cross's
+    axis bookkeeping (which dominates on these small per-hinge arrays)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def _theta_gradient(xh):
+    """∇θ of hinges given as (..., 4, 3) positions, shape (..., 4, 3); analytic in ``xh``
+    (works on complex input)."""
+    x0, x1, x2, x3 = xh[..., 0, :], xh[..., 1, :], xh[..., 2, :], xh[..., 3, :]
+    e = x1 - x0
+    le = np.sqrt(_dot(e, e))[..., None]
+    ehat = e / le
+    n1 = _cross(e, x2 - x0)
+    n2 = _cross(x0 - x1, x3 - x1)
+    m1 = n1 / _dot(n1, n1)[..., None]
+    m2 = n2 / _dot(n2, n2)[..., None]
+    g = np.empty(xh.shape, dtype=xh.dtype)
+    g[..., 2, :] = -le * m1
+    g[..., 3, :] = -le * m2
+    g[..., 0, :] = -_dot(x2 - x1, ehat)[..., None] * m1 - _dot(x3 - x1, ehat)[..., None] * m2
+    g[..., 1, :] = _dot(x2 - x0, ehat)[..., None] * m1 + _dot(x3 - x0, ehat)[..., None] * m2
+    return g
+
+
+_EYE12 = np.eye(12).reshape(12, 4, 3)
+# ∇²(l²) of l² = |x1 − x0|² in the local dof order 3 a + c: 2 I on (0,0), (1,1), −2 I across
+_HESS_LENGTH2 = np.kron(np.array([[2.0, -2.0, 0.0, 0.0], [-2.0, 2.0, 0.0, 0.0],
+                                  [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]), np.eye(3))
+
+
+def _theta_derivatives(x: np.ndarray, hinges: np.ndarray, second: bool = True):
+    """θ (k,), ∇θ (k, 12) and, if ``second``, ∇²θ (k, 12, 12) of every hinge.
+
+    ∇θ is the formula of the module docstring; ∇²θ its directional derivative along each of
+    the 12 local coordinates by the product and quotient rules applied to the intermediate
+    quantities (forward-mode differentiation written out in real arithmetic, all hinges and
+    directions at once, vector components held as separate arrays), then symmetrised.
+    """
+    comps = np.ascontiguousarray(x.T)  # (3, n)
+    # vertex positions as component rows (3, k, 1); the 12 directions as (3, 12) rows
+    p0, p1, p2, p3 = (comps[:, hinges[:, v], None] for v in range(4))
+    d0, d1, d2, d3 = (_EYE12[:, v].T for v in range(4))
+    e, u, w = p1 - p0, p2 - p0, p3 - p1
+    r2, r3 = p2 - p1, p3 - p0
+    n1, n2 = _vcross(e, u), _vcross(w, e)  # n2 = (x0 − x1) × (x3 − x1)
+    q1, q2 = _vdot(n1, n1), _vdot(n2, n2)
+    m1, m2 = _vscale(1.0 / q1, n1), _vscale(1.0 / q2, n2)
+    le = np.sqrt(_vdot(e, e))
+    ehat = _vscale(1.0 / le, e)
+    theta = np.arctan2(_vdot(_vcross(n1, n2), ehat), _vdot(n1, n2))[:, 0]
+    a2, a3, b2, b3 = _vdot(r2, ehat), _vdot(w, ehat), _vdot(u, ehat), _vdot(r3, ehat)
+    k = len(hinges)
+    g = np.empty((k, 4, 3))
+    for c in range(3):
+        g[:, 2, c] = (-le * m1[c])[:, 0]
+        g[:, 3, c] = (-le * m2[c])[:, 0]
+        g[:, 0, c] = (-(a2 * m1[c] + a3 * m2[c]))[:, 0]
+        g[:, 1, c] = (b2 * m1[c] + b3 * m2[c])[:, 0]
+    if not second:
+        return theta, g.reshape(k, 12), None
+    de, du, dw = d1 - d0, d2 - d0, d3 - d1
+    dr2, dr3 = d2 - d1, d3 - d0
+    dn1 = tuple(a + b for a, b in zip(_vcross(de, u), _vcross(e, du), strict=True))
+    dn2 = tuple(a + b for a, b in zip(_vcross(dw, e), _vcross(w, de), strict=True))
+    s1, s2 = 2.0 * _vdot(n1, dn1) / q1, 2.0 * _vdot(n2, dn2) / q2
+    dm1 = tuple(dn / q1 - m * s1 for dn, m in zip(dn1, m1, strict=True))
+    dm2 = tuple(dn / q2 - m * s2 for dn, m in zip(dn2, m2, strict=True))
+    dle = _vdot(ehat, de)
+    dehat = tuple((dv - eh * dle) / le for dv, eh in zip(de, ehat, strict=True))
+    da2 = _vdot(dr2, ehat) + _vdot(r2, dehat)
+    da3 = _vdot(dw, ehat) + _vdot(w, dehat)
+    db2 = _vdot(du, ehat) + _vdot(u, dehat)
+    db3 = _vdot(dr3, ehat) + _vdot(r3, dehat)
+    h = np.empty((k, 12, 4, 3))  # [hinge, direction, vertex, coordinate]
+    for c in range(3):
+        h[:, :, 2, c] = -dle * m1[c] - le * dm1[c]
+        h[:, :, 3, c] = -dle * m2[c] - le * dm2[c]
+        h[:, :, 0, c] = -(da2 * m1[c] + a2 * dm1[c] + da3 * m2[c] + a3 * dm2[c])
+        h[:, :, 1, c] = db2 * m1[c] + b2 * dm1[c] + db3 * m2[c] + b3 * dm2[c]
+    h = h.reshape(k, 12, 12)
+    return theta, g.reshape(k, 12), 0.5 * (h + np.swapaxes(h, 1, 2))
+
+
+def theta_hessian_blocks(x: np.ndarray, hinges: np.ndarray) -> np.ndarray:
+    """Hessian of every hinge's dihedral angle, shape (k, 12, 12), dof order ``3 a + c``.
+    [rad/m²]
+
+    Exact: forward-mode differentiation of the analytic ∇θ, written out (see the module
+    docstring).
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Positions, shape (n, 3). [m]
+    hinges : numpy.ndarray
+        Shape (k, 4).
+    """
+    return _theta_derivatives(x, hinges)[2]
+
+
 def hinge_hessian_blocks(model: HingeModel, x: np.ndarray) -> np.ndarray:
     """Per-hinge Hessian blocks, shape (k, 12, 12), dof order ``3 a + c``. [N/m]
 
-    Complex-step derivative of the analytic gradient along each of the 12 local coordinates.
+    Exact: the chain rule of the module docstring on ``∇θ`` and ``∇²θ``
+    (:func:`theta_hessian_blocks`).
+    """
+    theta, gth, hth = _theta_derivatives(x, model.hinges)
+    dth = theta - model.theta_rest
+    k = len(dth)
+    c = model.coef
+    h = gth[:, :, None] * gth[:, None, :]
+    h += dth[:, None, None] * hth
+    if not model.current_length:
+        h *= (2.0 * c)[:, None, None]
+        return h
+    e = x[model.hinges[:, 1]] - x[model.hinges[:, 0]]
+    f = _dot(e, e)
+    h *= (2.0 * c * f)[:, None, None]
+    gf = np.zeros((k, 4, 3))
+    gf[:, 1] = 2.0 * e
+    gf[:, 0] = -2.0 * e
+    cross = gf.reshape(k, 12)[:, :, None] * gth[:, None, :]
+    h += (2.0 * c * dth)[:, None, None] * (cross + np.swapaxes(cross, 1, 2))
+    h += (c * dth**2)[:, None, None] * _HESS_LENGTH2
+    return h
+
+
+def hinge_hessian_blocks_complex_step(model: HingeModel, x: np.ndarray) -> np.ndarray:
+    """Per-hinge Hessian blocks as :func:`hinge_hessian_blocks`, the former (slow) way. [N/m]
+
+    Complex-step derivative of the whole analytic energy gradient along each of the 12 local
+    coordinates, one direction at a time: an independent check of
+    :func:`hinge_hessian_blocks` (tests) and the baseline of
+    ``benchmarks/bench_discrete_shell.py``.
     """
     xh = x[model.hinges]
     k = len(xh)

@@ -3,9 +3,10 @@
 Total energy ``E(x) = E_membrane(x) + E_bending(x) + λ Σ_i m_i g z_i`` (lumped masses
 ``m_i = ρ h Σ A_t / 3``), minimised over the free vertices by Newton's method:
 
-* sparse exact Hessian (scipy.sparse, ``splu``); if the factorisation fails or the step is not
-  a descent direction, a positive shift ``μ I`` (μ grown ×10 from ``1e-3`` of the smallest
-  diagonal entry) is added — the Hessian was indefinite there;
+* sparse exact Hessian (closed-form membrane blocks, exact hinge blocks, scattered into the
+  free-dof CSC pattern fixed once per mesh; scipy ``splu``); if the factorisation fails or
+  the step is not a descent direction, a positive shift ``μ I`` (μ grown ×10 from ``1e-3``
+  of the smallest diagonal entry) is added — the Hessian was indefinite there;
 * backtracking (Armijo) line search on the total energy, with a round-off allowance of
   ``1e-12 |E|`` (energy differences below that are not resolvable);
 * load continuation: the load factor λ ramps gravity from 0 (or from a warm start) to 1; a step
@@ -17,8 +18,11 @@ start makes Newton crawl, see the predictor's docstring).
 
 Convergence criterion (per load step): the Newton step is a descent step of the unshifted
 Hessian with ``max |Δx| ≤ tol · L`` (displacement increment relative to the free length), after
-which it is taken. Failure (``max_newton_iterations`` reached at a load increment below
-``min_load_step``, line search stalled, ``max_load_steps`` exhausted) raises
+which it is taken. Stability: an equilibrium whose Hessian has a negative eigenvalue (a saddle,
+which Newton can reach: the former code returned three on the bundled campaign, at Γ = 29 to
+2076) is left along that eigenvector and solved again (:func:`unstable_direction`). Failure
+(``max_newton_iterations`` reached at a load increment below ``min_load_step``, line search
+stalled, ``max_load_steps`` exhausted, only saddles) raises
 :class:`physval_data.errors.ConvergenceError`.
 
 Clamp: the vertices at ``x = 0`` and a ghost row at ``x = −dx`` are fixed in their rest
@@ -33,6 +37,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -40,9 +45,10 @@ from physval_data.errors import ConvergenceError
 
 from .bending import (
     BENDING_MODELS,
+    HingeModel,
     bending_energy,
     bending_gradient,
-    bending_hessian,
+    hinge_hessian_blocks,
     hinge_model,
     plate_rigidity,
 )
@@ -52,7 +58,14 @@ from .membrane import (
     membrane_hessian_blocks,
     membrane_model,
 )
-from .mesh import MESH_KINDS, PlateMesh, assemble_blocks, lumped_masses, plate_mesh
+from .mesh import (
+    MESH_KINDS,
+    BlockPattern,
+    PlateMesh,
+    block_pattern,
+    lumped_masses,
+    plate_mesh,
+)
 from .predictor import cylinder_stiffness_ratio, elastica_guess
 
 DEFAULT_WIDTH_RATIO = 0.4125  # w/L of the paper's cantilever plates
@@ -121,6 +134,8 @@ class _Problem:
     free: np.ndarray  # free dof indices into the flattened (3n) vector
     length: float
     rigidity: float  # D [N m]
+    pattern: BlockPattern | None = None  # free-dof Hessian pattern (triangles, then hinges)
+    constant: np.ndarray | None = None  # pattern data of a constant (quadratic) bending Hessian
 
 
 def gravito_bending(length, thickness, density, young_modulus, poisson_ratio, gravity):
@@ -148,7 +163,23 @@ def _build(length, width, thickness, density, young_modulus, poisson_ratio, *, m
     ben = hinge_model(pm.rest, pm.triangles, pm.hinges, bending, d)
     weight = gravity * lumped_masses(pm.rest, pm.triangles, density * thickness)
     free = np.flatnonzero(np.repeat(~pm.clamped, 3))
-    return _Problem(pm, mem, ben, weight, free, length, d)
+    pattern = _pattern(pm, free)
+    constant = None if isinstance(ben, HingeModel) else pattern.scatter(ben.q, free)
+    return _Problem(pm, mem, ben, weight, free, length, d, pattern, constant)
+
+
+_PATTERNS: dict = {}  # free-dof Hessian patterns by mesh topology (a sweep's lengths share one)
+_PATTERNS_KEPT = 4
+
+
+def _pattern(pm: PlateMesh, free: np.ndarray) -> BlockPattern:
+    """The Hessian pattern of this mesh topology, built once and reused across a sweep."""
+    key = (len(pm.rest), pm.triangles.tobytes(), pm.hinges.tobytes(), free.tobytes())
+    if key not in _PATTERNS:
+        if len(_PATTERNS) >= _PATTERNS_KEPT:
+            _PATTERNS.pop(next(iter(_PATTERNS)))
+        _PATTERNS[key] = block_pattern((pm.triangles, pm.hinges), len(pm.rest), free)
+    return _PATTERNS[key]
 
 
 def _energy(p: _Problem, x: np.ndarray, lam: float) -> float:
@@ -163,10 +194,18 @@ def _gradient(p: _Problem, x: np.ndarray, lam: float) -> np.ndarray:
 
 
 def _hessian(p: _Problem, x: np.ndarray) -> sp.csc_matrix:
-    n = len(x)
-    h = assemble_blocks(p.membrane.triangles, membrane_hessian_blocks(p.membrane, x), n)
-    h = h + bending_hessian(p.bending, x)
-    return h[p.free][:, p.free].tocsc()
+    """Exact Hessian of the total energy on the free dofs (CSC, the fixed pattern). [N/m]"""
+    blocks = [membrane_hessian_blocks(p.membrane, x)]
+    if p.constant is None:
+        blocks.append(hinge_hessian_blocks(p.bending, x))
+    return p.pattern.matrix(blocks, p.constant)
+
+
+# SuperLU for a structurally symmetric matrix: minimum-degree ordering on A + Aᵀ, diagonal
+# pivots preferred (partial pivoting still taken below 0.1 of the column maximum) — about half
+# the fill and time of the default COLAMD ordering on these plate Hessians.
+_SPLU_OPTIONS = {"permc_spec": "MMD_AT_PLUS_A", "diag_pivot_thresh": 0.1,
+                 "options": {"SymmetricMode": True}}
 
 
 def _newton_direction(h: sp.csc_matrix, g: np.ndarray):
@@ -177,7 +216,7 @@ def _newton_direction(h: sp.csc_matrix, g: np.ndarray):
     eye = sp.identity(h.shape[0], format="csc")
     for _ in range(40):
         try:
-            lu = spla.splu(h + mu * eye if mu else h)
+            lu = spla.splu(h + mu * eye if mu else h, **_SPLU_OPTIONS)
             d = -lu.solve(g)
             if np.all(np.isfinite(d)) and float(np.dot(g, d)) < 0.0:
                 return d, mu > 0.0, lu.solve
@@ -343,7 +382,72 @@ def simulate_cantilever_plate(
                                          max_newton_iterations, first, min_load_step,
                                          max_load_steps)
         iters += it
+    x, it, sn = _stable(p, x, tol, 4 * max_newton_iterations, sn)
+    iters += it
     return _solution(p, x, iters, steps, sn, gamma, bending, mesh, mesh_x, t0)
+
+
+_MAX_ESCAPES = 3  # departures from a saddle before giving up
+_ESCAPE_STEP = 1e-3  # max |Δx| / L of a departure along the negative-curvature direction
+
+
+def unstable_direction(h: sp.csc_matrix) -> np.ndarray | None:
+    """A direction of negative curvature of a symmetric matrix, or None if it is positive
+    definite.
+
+    Sylvester's law of inertia on SuperLU's factorisation with diagonal pivots only
+    (symmetric permutation, so ``diag(U)`` holds the pivots of ``Pᵀ H P = L D Lᵀ``); a dense
+    eigendecomposition for the direction, only when a pivot is not positive or the
+    factorisation had to leave the diagonal.
+
+    Parameters
+    ----------
+    h : scipy.sparse.csc_matrix
+        Symmetric (free-dof Hessian). [N/m]
+
+    Returns
+    -------
+    numpy.ndarray or None
+        Unit eigenvector of the smallest eigenvalue when that eigenvalue is negative.
+    """
+    try:
+        lu = spla.splu(h, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                       options={"SymmetricMode": True})
+        if np.array_equal(lu.perm_r, lu.perm_c) and np.all(lu.U.diagonal() > 0.0):
+            return None
+    except RuntimeError:  # exactly singular pivot
+        pass
+    w, v = scipy.linalg.eigh(h.toarray(), subset_by_index=[0, 0])
+    return v[:, 0] if w[0] < 0.0 else None
+
+
+def _stable(p: _Problem, x: np.ndarray, tol: float, max_iter: int, step_norm: float):
+    """Leave a saddle: while the equilibrium ``x`` has a direction of negative curvature,
+    step ``±1e-3 L`` along it (the lower energy side, below the saddle's energy, so the
+    monotone line search cannot return there) and solve again. Returns (x, iterations,
+    step_norm); raises ConvergenceError if no stable equilibrium is reached."""
+    iters = 0
+    for escape in range(_MAX_ESCAPES + 1):
+        v = unstable_direction(_hessian(p, x))
+        if v is None:
+            return x, iters, step_norm
+        if escape == _MAX_ESCAPES:
+            break
+        d = (_ESCAPE_STEP * p.length / float(np.max(np.abs(v)))) * v
+        trials = []
+        for sign in (1.0, -1.0):
+            flat = x.reshape(-1).copy()
+            flat[p.free] += sign * d
+            xt = flat.reshape(x.shape)
+            trials.append((_energy(p, xt, 1.0), sign, xt))
+        x_start = min(trials, key=lambda t: (t[0], -t[1]))[2]
+        x, it, ok, step_norm = _newton(p, x_start, 1.0, tol, max_iter)
+        iters += it
+        if not ok:
+            break
+    raise ConvergenceError(
+        "discrete-shell: Newton reached only unstable equilibria (saddles of the energy); "
+        f"no stable one after {_MAX_ESCAPES} departures along the negative curvature")
 
 
 def simulate_cantilever_plate_sweep(
