@@ -125,10 +125,11 @@ def score_outside(store: Store, protocol: str, results_path: Path, name: str,
                                          f" {missing[:10]}{' ...' if len(missing) > 10 else ''}")])
         rows = rows.reindex(inputs["point"])
         L = inputs["length"].to_numpy()
-        if {"H", "W"} <= set(rows.columns) and rows["H"].notna().all():
-            H, W = rows["H"].to_numpy(), rows["W"].to_numpy()
+        if {"H", "W"} <= set(rows.columns):  # an empty cell: a point not converged (read_results)
+            H, W = rows["H"].to_numpy(dtype=float), rows["W"].to_numpy(dtype=float)
         else:
-            H, W = rows["H_over_L"].to_numpy() * L, rows["W_over_L"].to_numpy() * L
+            H = rows["H_over_L"].to_numpy(dtype=float) * L
+            W = rows["W_over_L"].to_numpy(dtype=float) * L
         converged = rows["converged"].to_numpy(dtype=bool) & np.isfinite(H) & np.isfinite(W)
         simulated = module.simulated_dataset(inputs, H, W, converged, name, variant)
         for observable, unum in _stated_unum(rows, L, H, W).items():

@@ -75,6 +75,22 @@ def test_results_without_unum_say_it_is_unknown(exported):
     assert coarse[0]["u_num_share"] > 0.5
 
 
+def test_points_left_empty_and_flagged_unconverged_are_not_graded(exported):
+    store, inputs, tmp_path = exported
+    path = _write(tmp_path, inputs, 1.0)
+    frame = pd.read_csv(path)
+    frame["converged"] = 1
+    frame.loc[:2, ["H [cm]", "W [in]"]] = float("nan")
+    frame.loc[:2, "converged"] = 0
+    frame.to_csv(path, index=False)
+    (row,) = score_outside(store, "cantilever", path, "gappy", {})
+    assert store.get(row["score_dataset"]).attrs["n_unconverged"] == 3
+    (entry,) = store.entries(kind="simulated", solver="gappy")
+    simulated = store.get(entry.id)
+    assert not simulated["converged"].to_numpy()[:3].any()
+    assert simulated["converged"].to_numpy()[3:].all()
+
+
 @pytest.mark.parametrize("text,expected", [
     ("campaign,point,H [kg],W [m]\n1,0,0.1,0.1\n", "H [kg]"),
     ("campaign,point,H [m]\n1,0,0.1\n", "needs columns"),
