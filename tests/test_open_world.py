@@ -13,7 +13,12 @@ import pytest
 
 from physval_data.cli import main
 from physval_data.diagnosis import catalogue as effect_catalogue
-from physval_data.diagnosis.selection import UNEXPLAINED
+from physval_data.diagnosis.selection import (
+    DETECTION_THRESHOLD,
+    OUTSIDE_CATALOGUE,
+    UNEXPLAINED,
+    Adequacy,
+)
 from physval_data.errors import PhysvalError
 from physval_data.io.campaign import read_campaign
 from physval_data.protocols import reduce_campaign
@@ -23,14 +28,22 @@ from physval_data.protocols.cantilever.bvp_generator import (
     SampleMechanics,
     generate_readings,
 )
-from physval_data.protocols.cantilever.diagnose import diagnose_data
+from physval_data.protocols.cantilever.combinations import fit_combinations, predicted_pair_chi2
+from physval_data.protocols.cantilever.consistency import sample_consistency
+from physval_data.protocols.cantilever.diagnose import (
+    RIVAL_MARGIN,
+    _fit_singles,
+    adequate_rivals,
+    diagnose_data,
+)
 from physval_data.protocols.cantilever.effects import (
     CANTILEVER_EFFECTS,
     CantileverData,
     data_from_measured,
     observe,
 )
-from physval_data.protocols.cantilever.fit import predict
+from physval_data.protocols.cantilever.fit import fit_candidate, predict, whitener
+from physval_data.protocols.cantilever.open_world import draw_open_world_case
 from physval_data.protocols.cantilever.suggest import suggest_measurements
 from physval_data.protocols.cantilever.synth import CANTILEVER_SAMPLES
 from physval_data.reference.elastica import solve_cantilever
@@ -187,6 +200,84 @@ def test_leaving_the_true_effect_out_gives_no_confident_wrong_name(tmp_path):
     catalogue = {k: v for k, v in CANTILEVER_EFFECTS.items() if k != "clamp_compliance"}
     without = diagnose_data(_data(folder), catalogue=catalogue)
     assert without.effect == UNEXPLAINED and without.mismatch
+
+
+def test_an_adequate_rival_within_strong_evidence_makes_the_answer_not_confident():
+    # ΔBIC over none: a leads b by 4 (positive, not strong evidence), c by 9; b and c fit.
+    delta = {"none": 0.0, "a": 30.0, "b": 26.0, "c": 21.0, "d": 28.5}
+    fits = {name: Adequacy(0.5, True, "chi2") for name in delta}
+    fits["d"] = Adequacy(0.001, False, "chi2")  # close but does not fit: no rival
+    assert adequate_rivals(delta, fits, "a", [], list(delta)) == ["b"]
+    assert adequate_rivals(delta, fits, "a", ["b"], list(delta)) == []
+    assert adequate_rivals(delta, fits, "a", [], ["a", "c"]) == []  # only comparable ones
+    assert RIVAL_MARGIN == DETECTION_THRESHOLD
+
+
+def test_left_out_compliance_named_as_a_lip_is_not_confident(tmp_path):
+    # Benchmark case 2008: a compliant clamp (k = 1.4 N m/rad/m, expected Δχ² 30), diagnosed
+    # with a catalogue that lacks clamp_compliance. A clamp lip fits adequately, but so does a
+    # clamp angle 3 behind it in ΔBIC: not a confident name (it was, before the rival rule).
+    files, truth = draw_open_world_case(2008, "leave-one-out", "clamp_compliance")
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    catalogue = {k: v for k, v in CANTILEVER_EFFECTS.items() if k != "clamp_compliance"}
+    diagnosis = diagnose_data(_data(tmp_path), catalogue=catalogue)
+    assert truth["expected_delta_chi2"] >= 25
+    assert diagnosis.effect == UNEXPLAINED or diagnosis.degenerate_with
+    assert "clamp_compliance" not in diagnosis.fits  # left out means left out
+    assert any("not confident" in note for note in diagnosis.notes)
+
+
+def test_a_lip_mimicked_by_a_compliant_clamp_fails_the_per_sample_check(tmp_path):
+    # Benchmark case 2021: a 71-Δχ² clamp lip diagnosed without length_offset in the
+    # catalogue. A compliant clamp fits the whole campaign adequately (it acts as a lip of
+    # B/(k w) to first order), but that lip differs per sample: refitted with one stiffness per
+    # sample the χ² drops beyond chance, so the answer is not confident.
+    files, _ = draw_open_world_case(2021, "leave-one-out", "length_offset")
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    data = _data(tmp_path)
+    catalogue = {k: v for k, v in CANTILEVER_EFFECTS.items() if k != "length_offset"}
+    diagnosis = diagnose_data(data, catalogue=catalogue)
+    assert diagnosis.effect == "clamp_compliance" and diagnosis.adequacy_after.adequate
+    assert OUTSIDE_CATALOGUE in diagnosis.degenerate_with
+    assert any("one shared value does not fit every sample" in n for n in diagnosis.notes)
+    check = sample_consistency(data, whitener(data), CANTILEVER_EFFECTS["clamp_compliance"],
+                               diagnosis.fits["clamp_compliance"])
+    assert check.dof == len(data.samples) - 1 and check.p_value < 0.01
+    stiffness = [1 / v for v in check.values]  # ψ = 1/k per sample: they disagree
+    assert max(stiffness) > 3 * min(stiffness)
+
+
+def test_a_shared_effect_that_is_the_physics_passes_the_per_sample_check(tmp_path):
+    data = _data(_write_campaign(tmp_path, Physics(clamp_stiffness_per_width=0.3), WIDE))
+    white = whitener(data)
+    none = fit_candidate(data, white, None)
+    spec = CANTILEVER_EFFECTS["clamp_compliance"]
+    shared = fit_candidate(data, white, spec, eta_start=none.eta)
+    check = sample_consistency(data, white, spec, shared)
+    assert check.consistent and check.p_value > 0.05  # (thin samples barely feel the clamp)
+
+
+def test_pair_screen_keeps_the_pairs_that_matter(tmp_path):
+    # One Gauss-Newton step from each member's single fit ranks the pairs; the screened search
+    # fits every pair that the full search (all 28) finds within the rival margin of its best.
+    data = _data(_write_campaign(tmp_path, Physics(natural_curvature=-2.0, clamp_angle=0.05),
+                                 WIDE))
+    white = whitener(data)
+    none = fit_candidate(data, white, None)
+    singles, specs = _fit_singles(data, white, none, CANTILEVER_EFFECTS,
+                                  list(CANTILEVER_EFFECTS), [])
+    predicted = predicted_pair_chi2(data, white, specs, singles, none, list(singles))
+    full = fit_combinations(data, white, specs, singles, none, screen=False)
+    screened = fit_combinations(data, white, specs, singles, none)
+    assert len(full.fits) == len(predicted) == 28 and len(screened.fits) < 28
+    best = min(fit.chi2 for fit in full.fits.values())
+    close = {key for key, fit in full.fits.items() if fit.chi2 <= best + RIVAL_MARGIN}
+    assert "natural_curvature+clamp_angle" in close
+    assert close <= set(screened.fits)
+    for key in screened.fits:  # the same fits, whichever search made them
+        assert screened.fits[key].chi2 == pytest.approx(full.fits[key].chi2, abs=1e-6)
 
 
 def test_effect_free_campaign_stays_none_and_adequate(tmp_path):

@@ -4,7 +4,7 @@ most significant contiguous segment of whitened residuals."""
 from __future__ import annotations
 
 import numpy as np
-from scipy.stats import norm
+from scipy.special import ndtr  # normal cdf (scipy.stats is slow to import)
 
 __all__ = ["best_segment", "runs_test"]
 
@@ -33,7 +33,7 @@ def runs_test(z: np.ndarray) -> float:
     var = 2 * n_pos * n_neg * (2 * n_pos * n_neg - n) / (n**2 * (n - 1))
     if var <= 0:
         return 1.0
-    return float(2 * norm.sf(abs(runs - mean) / np.sqrt(var)))
+    return float(2 * ndtr(-abs(runs - mean) / np.sqrt(var)))
 
 
 def best_segment(z: np.ndarray, min_length: int) -> tuple[int, int, float]:

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy import stats
+from scipy.special import chdtrc  # χ² survival; scipy.stats costs ~0.4 s to import
 
 __all__ = ["ADEQUACY_LEVEL", "CRITERION", "DEGENERACY_THRESHOLD", "DETECTION_THRESHOLD",
            "MARGINAL_LEVEL", "OUTSIDE_CATALOGUE", "UNEXPLAINED", "Adequacy", "FitResult",
@@ -240,7 +240,7 @@ def chi2_adequacy(fit: Any, level: float = ADEQUACY_LEVEL) -> Adequacy:
     """
     dof = max(1, int(fit.n_data) - int(fit.n_params))
     chi2 = float(fit.chi2)
-    p_value = float(stats.chi2.sf(chi2, dof)) if np.isfinite(chi2) else 0.0
+    p_value = float(chdtrc(dof, chi2)) if np.isfinite(chi2) else 0.0
     return Adequacy(p_value, p_value >= level, "chi2", level)
 
 

@@ -17,6 +17,20 @@ sample's stated material values are off" (that sample's nuisance freed, one para
 fitted too; if it is within the same 2 it is reported as ``material_nuisance(<sample>)`` in
 ``degenerate_with`` (always so with a single sample).
 
+A declared answer must also be told apart from what else fits (measured on the open-world
+benchmark, these are where an effect left out of the catalogue got a confident wrong name):
+
+* a rival that passes the adequacy test and trails by at most :data:`RIVAL_MARGIN` (= the
+  detection threshold, "strong" evidence) is listed in ``degenerate_with``
+  (:func:`adequate_rivals`);
+* a declared single effect is refitted with one value per sample
+  (:mod:`~physval_data.protocols.cantilever.consistency`); when the shared value fails at the
+  5 % level (:data:`~physval_data.diagnosis.selection.MARGINAL_LEVEL`, as a marginal fit does)
+  the answer is degenerate with ``outside_catalogue``: a catalogued effect mimicking other
+  physics needs a different value on each sample.
+
+Neither consults any effect but those in the catalogue given.
+
 ``to_json()`` writes exactly the issue's contract keys; ``to_json(extras=True)`` adds
 ``degenerate_with``, ``criterion`` and ``notes``.
 """
@@ -47,6 +61,7 @@ from physval_data.diagnosis.selection import (
     settle_open_world,
 )
 from physval_data.protocols.cantilever.combinations import fit_combinations, safe_fit
+from physval_data.protocols.cantilever.consistency import sample_consistency
 from physval_data.protocols.cantilever.effects import (
     RELATIVE_LENGTH_OFFSET,
     CantileverData,
@@ -56,7 +71,8 @@ from physval_data.protocols.cantilever.effects import (
 from physval_data.protocols.cantilever.fit import fit_candidate, whitener
 from physval_data.protocols.cantilever.locate import VARIABLES, locate, scan_p_value
 
-__all__ = ["CantileverDiagnosis", "diagnose_data", "diagnose_simulated"]
+__all__ = ["RIVAL_MARGIN", "CantileverDiagnosis", "adequate_rivals", "diagnose_data",
+           "diagnose_simulated"]
 
 @dataclass(kw_only=True)
 class CantileverDiagnosis(Diagnosis):
@@ -247,6 +263,57 @@ def _material_outlier(data: CantileverData, white, none: FitResult,
     return best if best is not None and scale_delta - best_delta < DEGENERACY_THRESHOLD else None
 
 
+RIVAL_MARGIN = DETECTION_THRESHOLD
+"""A declared effect is told apart from a rival that also fits adequately only when it beats it
+by this ΔBIC: the same "strong" evidence it needs over the reference. [-]"""
+
+
+def adequate_rivals(delta: dict[str, float], adequacy: dict[str, Adequacy], effect: str,
+                    already: list[str], among: list[str]) -> list[str]:
+    """Rivals that fit the data adequately and trail ``effect`` by at most :data:`RIVAL_MARGIN`.
+
+    The selection declares an effect over the reference only on strong evidence (ΔBIC above
+    :data:`~physval_data.diagnosis.selection.DETECTION_THRESHOLD`); the same standard applies
+    between two effects. A rival within
+    :data:`~physval_data.diagnosis.selection.DEGENERACY_THRESHOLD` is degenerate already; one
+    between that and :data:`RIVAL_MARGIN` that passes the adequacy
+    test is a second explanation the data do not exclude, so the answer is not confident
+    (it is listed in ``degenerate_with``). This needs no model beyond the catalogue in use:
+    on the open-world benchmark an effect left out of the catalogue was named as a
+    near-equivalent one exactly when such rivals were close behind.
+
+    Parameters
+    ----------
+    delta : dict
+        ΔBIC over the reference per fitted candidate. [-]
+    adequacy : dict
+        Adequacy per fitted candidate.
+    effect : str
+        The declared candidate.
+    already : list of str
+        Candidates already reported degenerate with it.
+    among : list of str
+        Candidates comparable with it (the same number of effects).
+
+    Returns
+    -------
+    list of str
+        Best first.
+    """
+    chosen = delta[effect]
+    ranked = sorted(delta.items(), key=lambda item: -item[1])
+    return [name for name, d in ranked
+            if name in among and name not in (effect, "none", *already)
+            and adequacy[name].adequate and chosen - d <= RIVAL_MARGIN]
+
+
+def _rival_note(effect: str, rivals: list[str], delta: dict[str, float]) -> str:
+    gaps = ", ".join(f"{name} (ΔBIC {delta[effect] - delta[name]:.1f} behind)" for name in rivals)
+    return (f"{effect}: also adequate and within ΔBIC {RIVAL_MARGIN:g} (strong evidence) of it: "
+            f"{gaps}; the data do not exclude these explanations, so the name is not confident "
+            "(--suggest proposes readings that would tell)")
+
+
 def _member_parameter(fit: FitResult, position: int, spec: Effect,
                       data: CantileverData) -> dict:
     """The reported parameter of one member of a fitted combination."""
@@ -370,6 +437,11 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None,
         size = len(members[effect])
         degenerate = degenerate_with(delta, effect,
                                      among=[n for n in members if len(members[n]) == size])
+        close = adequate_rivals(delta, adequacy, effect, degenerate,
+                                [n for n in members if len(members[n]) == size])
+        if close:
+            degenerate += close
+            notes.append(_rival_note(effect, close, delta))
         if size == 1:
             for name in [effect, *degenerate]:
                 parameters[name] = _parameter(fits[name], specs[name], data)
@@ -402,6 +474,16 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None,
         notes.append(f"{effect}: adequate at the {ADEQUACY_LEVEL:g} level but not at "
                      f"{MARGINAL_LEVEL:g} (p = {adequacy[effect].p_value:.2g}): physics outside "
                      "the catalogue fits as well as this answer can be told from here")
+    if (scan and mismatch and adequacy[effect].adequate and len(members[effect]) == 1
+            and OUTSIDE_CATALOGUE not in degenerate):
+        check = sample_consistency(data, white, specs[effect], fits[effect])
+        if check is not None and check.p_value < MARGINAL_LEVEL:
+            degenerate.append(OUTSIDE_CATALOGUE)
+            notes.append(f"{effect}: one shared value does not fit every sample (refitted per "
+                         f"sample, χ² drops by {check.statistic:.1f} on {check.dof} dof, p = "
+                         f"{check.p_value:.2g} < {MARGINAL_LEVEL:g}): a shared effect of this kind "
+                         "is not the whole story; physics outside the catalogue that it mimics "
+                         "on this campaign is not excluded")
     settled = adequacy[effect]
     after = fits[effect]
     located_fit = none

@@ -40,6 +40,11 @@ __all__ = ["Whitener", "fit_candidate", "predict", "solve_inputs", "whitener"]
 _STEP = 1e-6
 """Relative (η) and scale-relative (effect) finite-difference step of the Jacobian."""
 
+_SOLVE_TOL = 1e-8
+"""Newton tolerance of the elastica in the fits (on the nodal angles): Newton converges
+quadratically, so the step that meets it leaves an error near 1e-13 in H/L and W/L (the
+default 1e-11 takes one more iteration for nothing the fit can see). [rad]"""
+
 _FAILED_RESIDUAL = 1e3
 """Whitened residual returned for every reading when the reference cannot be solved."""
 
@@ -76,7 +81,7 @@ def solve_inputs(data: CantileverData, inputs: dict[str, np.ndarray]) -> np.ndar
         If the elastica cannot be solved at these parameters.
     """
     solver_args = {key: value for key, value in inputs.items() if key not in OBSERVATION_TERMS}
-    solution = solve_cantilever(**solver_args)
+    solution = solve_cantilever(**solver_args, tol=_SOLVE_TOL)
     h_l, w_l = solution.H_over_L, solution.W_over_L
     if data.model_offset is not None:
         offset = data.model_offset(inputs["gamma"])
@@ -237,8 +242,8 @@ def fit_candidate(data: CantileverData, white: Whitener,
         return FitResult(name, float("nan"), float("nan"), eta0, np.zeros(n_samples), chi2,
                          chi2, 2 * data.n_points, 0, z, model, True, counter["n"])
     result = least_squares(residuals, np.array(x0), jac=jacobian, bounds=(lower, upper),
-                           x_scale=np.array(scales), method="trf", ftol=1e-7, xtol=1e-7,
-                           gtol=1e-7, max_nfev=60 + 20 * max(0, n_fx - 1))
+                           x_scale=np.array(scales), method="trf", ftol=1e-6, xtol=1e-6,
+                           gtol=1e-6, max_nfev=60 + 20 * max(0, n_fx - 1))
     eta, values = unpack(result.x)
     try:
         model, _ = evaluate(result.x, False)

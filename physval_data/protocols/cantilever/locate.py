@@ -19,8 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import ndtri
-from scipy.stats import norm
+from scipy.special import ndtr, ndtri  # normal cdf and quantile (scipy.stats is slow to import)
 
 from physval_data.diagnosis.scan import best_segment, runs_test
 from physval_data.protocols.cantilever.effects import CantileverData
@@ -125,11 +124,11 @@ def scan_p_value(data: CantileverData, z: np.ndarray, eta: np.ndarray | None = N
     p_values = [1.0]
     if total:
         best = max(best_segment(values, min(3, values.size))[2] for *_, values in series)
-        p_values.append(min(1.0, 2 * total * float(norm.sf(best))))
+        p_values.append(min(1.0, 2 * total * float(ndtr(-best))))
     free = np.flatnonzero(data.eta_sd > 0)
     if eta is not None and free.size:
         pull = float(np.max(np.abs(np.asarray(eta)[free] / data.eta_sd[free])))
-        p_values.append(min(1.0, 2 * free.size * float(norm.sf(pull))))
+        p_values.append(min(1.0, 2 * free.size * float(ndtr(-pull))))
     return min(1.0, (len(p_values) - 1) * min(p_values)) if len(p_values) > 1 else 1.0
 
 
