@@ -6,15 +6,19 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from physval_data.cli_shared import add_shared_commands
 from physval_data.errors import CampaignError, PhysvalError
 from physval_data.protocols.registry import get_protocol, protocol_names, protocol_registry
-from physval_data.store import Store
+
+if TYPE_CHECKING:
+    from physval_data.store import Store
 
 
 def _store(args: argparse.Namespace) -> Store:
+    from physval_data.store import Store  # lazy: a diagnosis of a folder needs no store
+
     return Store(args.store) if args.store else Store()
 
 

@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from physval_data.store import Store
-
 
 def cmd_migrate(args: argparse.Namespace) -> int:
     """Bring a store's catalog to this physval's schema (Alembic ``upgrade head``)."""
@@ -28,6 +26,7 @@ def cmd_migrate(args: argparse.Namespace) -> int:
 
 def cmd_push(args: argparse.Namespace) -> int:
     """Copy a store into another, idempotently; a source failing check sends nothing."""
+    from physval_data.store import Store
     from physval_data.store.push import push, refuse_unchecked
 
     # an embedded source keeps its own objects/ ($PHYSVAL_OBJECTS is the destination's then)

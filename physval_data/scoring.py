@@ -56,15 +56,16 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import xarray as xr
-from scipy import stats
 
 from physval_data.errors import PhysvalError
 from physval_data.protocols.registry import get_protocol
-from physval_data.store import Store
+
+if TYPE_CHECKING:
+    from physval_data.store import Store
 
 GRADES = ("pass", "OK", "fail", "refine")
 """Every grade word; ``refine`` says the solver's numerical error decides."""
@@ -128,6 +129,8 @@ def covariance_chi2(E: np.ndarray, u_point: np.ndarray, shared: np.ndarray,
 
 def chi2_quantile(dof: int | np.ndarray) -> np.ndarray:
     """The pass quantile q: 95 % of χ²(dof)."""
+    from scipy import stats  # lazy: scipy.stats takes ~0.4 s to import
+
     return stats.chi2.ppf(LEVEL, dof)
 
 
@@ -161,6 +164,8 @@ def verdict_probabilities(chi2: np.ndarray | float, dof: int,
     dict
         ``pass``, ``OK``, ``fail``: floats for a float χ², arrays for an array.
     """
+    from scipy import stats  # lazy: scipy.stats takes ~0.4 s to import
+
     scalar = np.ndim(chi2) == 0
     chi2 = np.atleast_1d(np.asarray(chi2, dtype=float))
     q = float(chi2_quantile(dof))
@@ -187,6 +192,8 @@ def verdict_probabilities(chi2: np.ndarray | float, dof: int,
 
 def unconverged_allowance(n: int) -> int:
     """Unconverged points tolerated among n: Binom95(n, 0.0455) (the 2-sd outliers of noise)."""
+    from scipy import stats  # lazy: scipy.stats takes ~0.4 s to import
+
     return int(stats.binom.ppf(LEVEL, n, 0.0455))
 
 
@@ -309,6 +316,8 @@ def judge(E: np.ndarray, u_other: np.ndarray, shared: np.ndarray, group: np.ndar
 
 def area_metric(z: np.ndarray) -> float:
     """u-pooling area metric: W1 distance between Φ(z) and U(0, 1) (0 = perfect)."""
+    from scipy import stats  # lazy: scipy.stats takes ~0.4 s to import
+
     finite = z[np.isfinite(z)]
     if len(finite) == 0:
         return float("nan")
