@@ -9,7 +9,8 @@ sample's rigidity per width). So the declared effect is refitted with one parame
 sample (the same nuisances), and the drop in χ² is tested against the χ² law with S − 1
 degrees of freedom (S samples). A shared effect that is the physics passes; one whose
 samples disagree at :data:`~physval_data.diagnosis.selection.ADEQUACY_LEVEL` is not a
-confident answer. The check needs nothing but the declared effect's own model: no other
+confident answer. A declared pair is checked member by member (the other member shared),
+Bonferroni over the two. The check needs nothing but the declared effect's own model: no other
 effect, left out of the catalogue or not, is consulted.
 """
 
@@ -68,32 +69,45 @@ def per_sample_effect(effect: Effect, sample: int, name: str) -> Effect:
     return replace(effect, name=f"{effect.name}[{name}]", apply=apply)
 
 
-def sample_consistency(data: CantileverData, white: Whitener, effect: Effect,
+def sample_consistency(data: CantileverData, white: Whitener,
+                       effect: Effect | tuple[Effect, ...],
                        shared: FitResult) -> SampleConsistency | None:
-    """Refit ``effect`` with one value per sample and test the shared value.
+    """Refit the declared effect (or each member of a declared combination in turn) with one
+    value per sample and test the shared value.
 
     Parameters
     ----------
     data, white : CantileverData, Whitener
         The campaign and its noise model.
-    effect : Effect
-        The declared effect.
+    effect : Effect or tuple of Effect
+        The declared effect, or the members of a declared combination (in the fit's order).
     shared : FitResult
-        Its fit with one shared value (the per-sample fit starts there).
+        Its fit with one shared value per effect (the per-sample fits start there).
 
     Returns
     -------
     SampleConsistency or None
-        None with fewer than two samples, or when the refit fails.
+        For a combination, the member with the smallest p-value, its p multiplied by the
+        number of members (Bonferroni). None with fewer than two samples, or when a refit
+        fails.
     """
+    members = (effect,) if isinstance(effect, Effect) else tuple(effect)
     samples = [k for k in range(len(data.samples)) if np.any(data.sample_index == k)]
     if len(samples) < 2:
         return None
-    variants = tuple(per_sample_effect(effect, k, data.samples[k]) for k in samples)
-    fit = safe_fit(data, white, variants, shared.eta, tuple([shared.value] * len(variants)),
-                   [])
-    if fit is None:
-        return None
-    statistic = max(0.0, shared.chi2 - fit.chi2)
-    dof = len(samples) - 1
-    return SampleConsistency(statistic, dof, float(chdtrc(dof, statistic)), fit.values)
+    shared_values = shared.values if shared.values else (shared.value,)
+    worst: SampleConsistency | None = None
+    for j, member in enumerate(members):
+        variants = tuple(per_sample_effect(member, k, data.samples[k]) for k in samples)
+        others = tuple(m for i, m in enumerate(members) if i != j)
+        starts = (*[shared_values[j]] * len(variants),
+                  *(v for i, v in enumerate(shared_values) if i != j))
+        fit = safe_fit(data, white, variants + others, shared.eta, starts, [])
+        if fit is None:
+            return None
+        statistic = max(0.0, shared.chi2 - fit.chi2)
+        dof = len(samples) - 1
+        p_value = min(1.0, len(members) * float(chdtrc(dof, statistic)))
+        if worst is None or p_value < worst.p_value:
+            worst = SampleConsistency(statistic, dof, p_value, fit.values[:len(variants)])
+    return worst

@@ -23,7 +23,8 @@ benchmark, these are where an effect left out of the catalogue got a confident w
 * a rival that passes the adequacy test and trails by at most :data:`RIVAL_MARGIN` (= the
   detection threshold, "strong" evidence) is listed in ``degenerate_with``
   (:func:`adequate_rivals`);
-* a declared single effect is refitted with one value per sample
+* a declared effect (each member of a declared pair in turn) is refitted with one value per
+  sample
   (:mod:`~physval_data.protocols.cantilever.consistency`); when the shared value fails at the
   5 % level (:data:`~physval_data.diagnosis.selection.MARGINAL_LEVEL`, as a marginal fit does)
   the answer is degenerate with ``outside_catalogue``: a catalogued effect mimicking other
@@ -474,9 +475,10 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None,
         notes.append(f"{effect}: adequate at the {ADEQUACY_LEVEL:g} level but not at "
                      f"{MARGINAL_LEVEL:g} (p = {adequacy[effect].p_value:.2g}): physics outside "
                      "the catalogue fits as well as this answer can be told from here")
-    if (scan and mismatch and adequacy[effect].adequate and len(members[effect]) == 1
+    if (scan and mismatch and adequacy[effect].adequate
             and OUTSIDE_CATALOGUE not in degenerate):
-        check = sample_consistency(data, white, specs[effect], fits[effect])
+        check = sample_consistency(data, white, tuple(specs[m] for m in members[effect]),
+                                   fits[effect])
         if check is not None and check.p_value < MARGINAL_LEVEL:
             degenerate.append(OUTSIDE_CATALOGUE)
             notes.append(f"{effect}: one shared value does not fit every sample (refitted per "
