@@ -130,10 +130,15 @@ class CantileverDiagnosis(Diagnosis):
         if rivals:
             lines.append(f"  DEGENERATE: {self.effect} and {', '.join(rivals)} fit "
                          f"equally well (ΔBIC within {DEGENERACY_THRESHOLD:g}); not told apart")
-        if OUTSIDE_CATALOGUE in self.degenerate_with:
+        marginal = (self.adequacy_after is not None
+                    and self.adequacy_after.p_value < MARGINAL_LEVEL)
+        if OUTSIDE_CATALOGUE in self.degenerate_with and marginal:
             lines.append(f"  MARGINAL: {self.effect} fits at the {ADEQUACY_LEVEL:g} level but "
                          f"not at {MARGINAL_LEVEL:g}: physics outside the catalogue is not "
                          "excluded")
+        elif OUTSIDE_CATALOGUE in self.degenerate_with:
+            lines.append(f"  NOT CONFIDENT: one shared value of {self.effect} does not fit "
+                         "every sample: physics outside the catalogue is not excluded")
         if self.mismatch:
             lines.append(f"  after: chi2/dof = {self.fit_after.chi2_per_dof:.3g}"
                          + _adequacy_text(self.adequacy_after))
