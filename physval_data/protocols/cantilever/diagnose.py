@@ -129,7 +129,8 @@ class CantileverDiagnosis(Diagnosis):
         rivals = [d for d in self.degenerate_with if d != OUTSIDE_CATALOGUE]
         if rivals:
             lines.append(f"  DEGENERATE: {self.effect} and {', '.join(rivals)} fit "
-                         f"equally well (ΔBIC within {DEGENERACY_THRESHOLD:g}); not told apart")
+                         f"equally well (ΔBIC within {DEGENERACY_THRESHOLD:g}, or adequate "
+                         f"and within {RIVAL_MARGIN:g}); not told apart")
         marginal = (self.adequacy_after is not None
                     and self.adequacy_after.p_value < MARGINAL_LEVEL)
         if OUTSIDE_CATALOGUE in self.degenerate_with and marginal:
@@ -284,9 +285,9 @@ def adequate_rivals(delta: dict[str, float], adequacy: dict[str, Adequacy], effe
     :data:`~physval_data.diagnosis.selection.DEGENERACY_THRESHOLD` is degenerate already; one
     between that and :data:`RIVAL_MARGIN` that passes the adequacy
     test is a second explanation the data do not exclude, so the answer is not confident
-    (it is listed in ``degenerate_with``). This needs no model beyond the catalogue in use:
-    on the open-world benchmark an effect left out of the catalogue was named as a
-    near-equivalent one exactly when such rivals were close behind.
+    (it is listed in ``degenerate_with``). This needs no model beyond the catalogue in use
+    (open-world benchmark case 2008: a compliant clamp left out of the catalogue was named a
+    clamp lip, with an adequate clamp angle 3.0 behind).
 
     Parameters
     ----------
