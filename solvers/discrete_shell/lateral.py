@@ -8,7 +8,10 @@ vanish there). Its stability is the algebraically smallest eigenvalue (dense) of
 out-of-plane (z) block of the constrained Hessian, membrane plus hinge bending (the z → −z
 symmetry decouples it from the in-plane block). Γ*_c = ρ g h L³ / D is the root of that
 eigenvalue in the load (geometric scan, then Brent), on a plate of thickness ``h = 1e-3 L``.
-Not a protocol of ``discrete-shell``: a threshold study, compared with fe-plate in the README.
+``discrete-shell`` offers the Lateral Buckling protocol through :func:`hinge_lateral_model`
+and the shared :func:`solvers._plate_lateral.run_lateral`: a threshold-only model (the
+transition length per sample and the tilt-0 shape per reading; no tilt path, whose 3D solves
+would need the hinge solver to take a gravity direction).
 
 Measured (ν = 0.35, w/L = 0.2 / 0.4 / 0.59; fe-plate 16.15 / 19.17 / 22.27):
 
@@ -26,15 +29,18 @@ high; the heights form, 3x softer, about 1.3–1.5x; Arcsim's, 12x softer, about
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import scipy.linalg
 from scipy.optimize import brentq
 
 from physval_data.errors import ConvergenceError
+from solvers._plate_lateral import LateralShellModel
 
-from .bending import bending_hessian
-from .membrane import membrane_energy, membrane_gradient, membrane_hessian_blocks
-from .mesh import assemble_blocks
+from .bending import bending_hessian, hinge_model
+from .membrane import membrane_energy, membrane_gradient, membrane_hessian_blocks, membrane_model
+from .mesh import assemble_blocks, lumped_masses
 from .solve import _build, _newton_direction
 
 THICKNESS_RATIO = 1e-3  # h / L of the plate whose threshold is computed [-]
@@ -89,7 +95,8 @@ def _out_of_plane_eigenvalue(p, x: np.ndarray) -> float:
 
 def hinge_lateral_threshold(w_over_l: float, poisson_ratio: float, *, bending: str = "grinspun",
                             mesh: str = "regular", mesh_x: int = 30, seed: int = 0,
-                            guess: float = 16.0, rtol: float = 1e-6) -> float:
+                            guess: float = 16.0, rtol: float = 1e-6,
+                            across: int | None = None) -> float:
     """Γ*_c of the clamped hinge-shell plate under its own in-plane weight. [-]
 
     Parameters
@@ -110,15 +117,26 @@ def hinge_lateral_threshold(w_over_l: float, poisson_ratio: float, *, bending: s
         A guess of Γ*_c; the scan starts at 0.8 times it (lowered while unstable). [-]
     rtol : float
         Relative tolerance of Brent on Γ*_c. [-]
+    across : int, optional
+        Mesh points across w (a mesh of fixed topology, for a threshold smooth in w/L).
     """
     if not 0.0 < w_over_l <= 1.0:
         raise ValueError(f"discrete-shell: w_over_l must be in (0, 1], got {w_over_l!r}")
     length, young, density = 1.0, 1e9, 1000.0
     thickness = THICKNESS_RATIO * length
     rigidity = young * thickness**3 / (12.0 * (1.0 - poisson_ratio**2))
-    p = _build(length, w_over_l * length, thickness, density, young, poisson_ratio,
-               mesh_x=mesh_x, bending=bending, mesh=mesh,
-               gravity=rigidity / (density * thickness * length**3), seed=seed)
+    width = w_over_l * length
+    nominal = width if across is None else length * int(across) / int(mesh_x)
+    gravity = rigidity / (density * thickness * length**3)  # the g that gives Γ = 1
+    p = _build(length, nominal, thickness, density, young, poisson_ratio, mesh_x=mesh_x,
+               bending=bending, mesh=mesh, gravity=gravity, seed=seed)
+    if across is not None:  # that mesh (round(mesh_x w / L) = across) scaled to this width
+        pm = replace(p.mesh, rest=p.mesh.rest * np.array([1.0, width / nominal, 1.0]))
+        p = replace(p, mesh=pm,
+                    membrane=membrane_model(pm.rest, pm.triangles, thickness, young,
+                                            poisson_ratio),
+                    bending=hinge_model(pm.rest, pm.triangles, pm.hinges, bending, rigidity),
+                    weight=gravity * lumped_masses(pm.rest, pm.triangles, density * thickness))
     cache = {"load": 0.0, "x": p.mesh.rest.copy()}
 
     def stiffness(load: float) -> float:
@@ -140,4 +158,28 @@ def hinge_lateral_threshold(w_over_l: float, poisson_ratio: float, *, bending: s
     raise ConvergenceError(f"discrete-shell lateral: no threshold below {low:g}")
 
 
-__all__ = ["THICKNESS_RATIO", "hinge_lateral_threshold"]
+ORDER = 1.0
+"""Order assumed for the hinge threshold's u_num: the solver's cantilever order (the hinge
+thresholds do not converge to the plate's, and not monotonically on irregular meshes)."""
+
+
+def hinge_lateral_model(mesh_x: int, bending: str, mesh: str) -> LateralShellModel:
+    """``discrete-shell`` on the Lateral Buckling protocol: threshold only (see the module).
+
+    Parameters
+    ----------
+    mesh_x : int
+        Mesh points along L.
+    bending : str
+        Hinge energy.
+    mesh : str
+        ``"regular"`` or ``"irregular"``.
+    """
+    def threshold(w_over_l, nu, mesh_x, across, guess):
+        return hinge_lateral_threshold(w_over_l, nu, bending=bending, mesh=mesh,
+                                       mesh_x=mesh_x, guess=guess, across=across)
+
+    return LateralShellModel(threshold, int(mesh_x), ORDER, None)
+
+
+__all__ = ["ORDER", "THICKNESS_RATIO", "hinge_lateral_model", "hinge_lateral_threshold"]

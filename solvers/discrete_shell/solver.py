@@ -61,10 +61,15 @@ class DiscreteShellSolver(PlateStripSolver):
     in the coefficient); ``linear`` the quadratic isometric bending of Bergou et al. 2006.
     ``width=seed`` simulates a plate of width 0.4125 L as the seed's meshes (Γ does not depend
     on w); ``width=sample`` uses each sample's own width.
+
+    Lateral buckling (the seed's Fig. 14 comparison): the threshold only, on the sample's own
+    plate (:func:`solvers.discrete_shell.lateral.hinge_lateral_model` through the shared
+    :func:`solvers._plate_lateral.run_lateral`, as ``koiter-shell``); the tilt-0 readings are
+    answered, the tilted readings are not applicable (no tilt path for the hinge solver).
     """
 
     name = "discrete-shell"
-    protocols = ("cantilever",)
+    protocols = ("cantilever", "lateral_buckling")
     variants = {
         "bending": Variant("grinspun", values=tuple(b for b in BENDING_MODELS
                                                      if b != "grinspun"),
@@ -80,6 +85,26 @@ class DiscreteShellSolver(PlateStripSolver):
     resolution = "mesh_x"
     order = 1.0
     convergence_resolutions = (10, 20, 40)
+
+    def applicable(self, protocol: str, inputs):
+        """Strips; on lateral buckling only the tilt-0 readings (a threshold-only model)."""
+        strips = super().applicable(protocol, inputs)
+        return strips & (inputs["tilt"] == 0.0) if protocol == "lateral_buckling" else strips
+
+    def run(self, protocol: str, inputs, **variant):
+        """Cantilever: :meth:`PlateStripSolver.run`; lateral buckling: the hinge threshold
+        through :func:`solvers._plate_lateral.run_lateral`."""
+        if protocol != "lateral_buckling":
+            return super().run(protocol, inputs, **variant)
+        from solvers._plate_lateral import run_lateral
+
+        from .lateral import hinge_lateral_model
+
+        variant = self.resolve_variant(variant)
+        model = hinge_lateral_model(int(variant["mesh_x"]), str(variant["bending"]),
+                                    str(variant["mesh"]))
+        return run_lateral(inputs, self.applicable(protocol, inputs).to_numpy(), variant,
+                           self.name, model)
 
     def sweep(self, lengths, width, sample, variant):
         """The solutions of one sample's lengths (see :meth:`PlateStripSolver.sweep`)."""

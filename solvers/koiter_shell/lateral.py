@@ -51,7 +51,6 @@ import scipy.sparse.linalg as spla
 from scipy.optimize import brentq
 
 from physval_data.errors import ConvergenceError
-from solvers.discrete_shell.mesh import n_across
 
 from .bending import state
 from .solve import _build, _equilibrium, _hessian, _newton, _positions
@@ -174,49 +173,6 @@ def lateral_threshold(w_over_l: float, poisson_ratio: float, *, mesh_x: int = 30
                      mesh_x=mesh_x, mesh=mesh, gravity=g_per_gamma, seed=0, normals=normals,
                      across=across)
     return _threshold_load(problem, guess)
-
-
-def transition_length(width: float, weight_over_rigidity: float, poisson_ratio: float, *,
-                      mesh_x: int, mesh: str = "regular", normals: str = "edge-director",
-                      rtol: float = 1e-6) -> tuple[float, float]:
-    """Length at which a plate of this width reaches its own threshold, Γ*(L) = Γ*_c(w/L).
-
-    Fixed-point iteration ``L ← (Γ*_c(w/L) D / (ρ g h))^(1/3)`` (a contraction: Γ*_c varies
-    slowly with w/L) on a mesh of fixed topology (the points across set at the first length).
-
-    Parameters
-    ----------
-    width : float
-        Plate width w. [m]
-    weight_over_rigidity : float
-        ρ g h / D. [1/m³]
-    poisson_ratio : float
-        ν. [-]
-    mesh_x : int
-        Mesh points along L.
-    mesh, normals : str
-        As :func:`lateral_threshold`.
-    rtol : float
-        Relative tolerance on L. [-]
-
-    Returns
-    -------
-    (float, float)
-        The transition length [m] and Γ*_c there [-].
-    """
-    gamma_c = 16.0
-    length = (gamma_c / weight_over_rigidity) ** (1.0 / 3.0)
-    across = None
-    for _ in range(20):
-        if across is None:
-            across = n_across(int(mesh_x), length, width)
-        gamma_c = lateral_threshold(min(width / length, 1.0), poisson_ratio, mesh_x=mesh_x,
-                                    mesh=mesh, normals=normals, across=across, guess=gamma_c)
-        new = (gamma_c / weight_over_rigidity) ** (1.0 / 3.0)
-        if abs(new - length) <= rtol * new:
-            return new, gamma_c
-        length = new
-    raise ConvergenceError("koiter-shell lateral: the transition length did not converge")
 
 
 def lateral_displacement(problem, q: np.ndarray, tilt: float) -> float:

@@ -71,11 +71,15 @@ class KoiterShellSolver(PlateStripSolver):
         :func:`solvers.koiter_shell.lateral_protocol.run_lateral`."""
         if protocol != "lateral_buckling":
             return super().run(protocol, inputs, **variant)
-        from .lateral_protocol import run_lateral
+        from solvers._plate_lateral import run_lateral
+
+        from .lateral_protocol import koiter_lateral_model
 
         variant = self.resolve_variant(variant)
         applicable = self.applicable(protocol, inputs).to_numpy()
-        return run_lateral(inputs, applicable, variant, self.name)
+        model = koiter_lateral_model(int(variant["mesh_x"]), str(variant["mesh"]),
+                                     str(variant["normals"]))
+        return run_lateral(inputs, applicable, variant, self.name, model)
 
     def sweep(self, lengths, width, sample, variant):
         """The solutions of one sample's lengths (see :meth:`PlateStripSolver.sweep`)."""

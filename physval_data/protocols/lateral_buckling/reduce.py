@@ -192,13 +192,16 @@ def grade(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0) -> xr.D
     :func:`physval_data.protocols.bend_twist.grade.threshold_grade` on the tilt-0 readings. Tilted
     readings (the seed's section 5) are compared point by point, E = S - D on |lateral| / L with
     u_val = sqrt(u_D^2 + u_num^2) (no input uncertainty: see the limitations), graded by the
-    χ² rule of :mod:`physval_data.scoring` into the attribute ``tilt_grade``; when the
-    campaign has no tilt-0 bracket, that is the grade.
+    χ² rule of :mod:`physval_data.scoring` into the attribute ``tilt_grade`` (only those the
+    solver declares applicable: a threshold-only solver gets none); when the campaign has no
+    tilt-0 bracket, that is the grade.
     """
     from physval_data.scoring import GRADE_RULE, judge
 
     shape = observed_shape(measured)
     tilted = shape < 0
+    if "applicable" in simulated:  # a threshold-only solver does not answer tilted readings
+        tilted &= simulated["applicable"].to_numpy().astype(bool)
     out = None
     if np.any(shape >= 0):
         out = threshold_grade(measured, simulated, shape, seed=seed)
