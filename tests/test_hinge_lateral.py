@@ -76,19 +76,23 @@ def test_hinge_transition_on_the_bundled_campaign_is_far_too_long(bundled):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("bending, grade", [("grinspun", "fail"), ("grinspun-heights", "fail")])
-def test_hinge_grades_on_the_bundled_campaign(bundled, bending, grade):
+def test_hinge_grades_on_the_bundled_campaign(bundled):
     """The default resolution (mesh_x 20) with its Richardson u_num (mesh_x 10), as the
-    pipeline runs it: Grinspun's eq. (1) fails (Γ*_c ≈ 4x fe-plate's); so does the heights
-    form."""
+    pipeline runs it: Grinspun's eq. (1) fails (Γ*_c ≈ 4x fe-plate's, L_c about 1.5x the
+    bracket); the heights form, 3x softer, grades better (measured: OK, L_c 23.0 cm against
+    the observed bracket 19–21 cm)."""
     from physval_data.scoring import grade as grade_of
     from physval_data.simulate import numerical_uncertainty
 
     measured, inputs = bundled
     solver = registry().get("discrete-shell")
-    variant = solver.resolve_variant({"bending": bending})
-    ds = solver.run("lateral_buckling", inputs, **variant)
-    for name, unum in numerical_uncertainty(solver, "lateral_buckling", inputs, variant,
-                                            ds).items():
-        ds[f"{name}_unum"] = ("point", unum)
-    assert grade_of(measured, ds).attrs["grade"] == grade
+    grades = []
+    for bending in ("grinspun", "grinspun-heights"):
+        variant = solver.resolve_variant({"bending": bending})
+        ds = solver.run("lateral_buckling", inputs, **variant)
+        for name, unum in numerical_uncertainty(solver, "lateral_buckling", inputs, variant,
+                                                ds).items():
+            ds[f"{name}_unum"] = ("point", unum)
+        grades.append(grade_of(measured, ds).attrs["grade"])
+    assert grades[0] == "fail"
+    assert grades[1] in ("pass", "OK")

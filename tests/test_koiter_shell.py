@@ -191,6 +191,37 @@ def test_convergence_order_against_the_elastica(normals):
     assert 1.8 <= order <= 2.5, order
 
 
+def test_clamp_grading_keeps_the_mesh_and_moves_points_toward_the_clamp():
+    """Uniform up to Γ = 10, graded beyond; same triangles, x from 0 to L, first column
+    closer to the clamp, the ghost row mirroring it (the clamp's slope)."""
+    assert koiter_solve.clamp_grading(1.0) == 1.0 == koiter_solve.clamp_grading(10.0)
+    assert 1.0 < koiter_solve.clamp_grading(100.0) < koiter_solve.clamp_grading(1e3) <= 2.5
+    length = 0.3
+    uniform = plate_mesh(length, 0.1, 20, "regular")
+    graded = koiter_solve.koiter_mesh(length, 0.1, 20, "regular", 0, gamma=500.0)
+    assert np.array_equal(graded.triangles, uniform.triangles)
+    xs = np.unique(graded.rest[:, 0])
+    first = xs[xs > 0.0].min()
+    assert xs.max() == pytest.approx(length) and first < 0.5 * length / 19
+    assert xs.min() == pytest.approx(-first)
+    assert np.array_equal(graded.rest[:, 1:], uniform.rest[:, 1:])
+
+
+@pytest.mark.slow
+def test_graded_mesh_resolves_the_clamp_layer_at_large_gamma():
+    """Γ = 237, ν = 0.4: the clamp layer (length about L/√Γ = 0.065 L) under a uniform mesh
+    of 20 points swings the free end behind the clamp (measured W/L −0.047 on the bundled
+    campaign, the elastica +0.10); graded, W/L converges to the exact elastica (a different
+    code) at order about 2 (measured H/W error +11.1 % at mesh_x 20, +2.15 % at 40: 2.4)."""
+    ref = master_curve([237.0])
+    ref_hw = ref.H_over_L[0] / ref.W_over_L[0]
+    coarse, fine = (_solve(237.0, 0.4, n) for n in (20, 40))
+    assert coarse[1] > 0.0 and fine[1] > 0.0
+    errors = [abs(h / w / ref_hw - 1.0) for h, w in (coarse, fine)]
+    order = math.log(errors[0] / errors[1]) / math.log(2.0)
+    assert errors[1] < 0.03 and 1.8 <= order <= 3.0, (errors, order)
+
+
 def test_a_tiny_newton_budget_raises():
     with pytest.raises(ConvergenceError, match="koiter-shell"):
         _solve(10.0, 0.4, 8, max_newton_iterations=1, max_load_steps=2)

@@ -24,8 +24,16 @@ from there, load continuation from the flat plate. In a sweep, each length conti
 previous equilibrium (:func:`simulate_cantilever_koiter_sweep`). Any failure raises
 :class:`physval_data.errors.ConvergenceError`: no unconverged shape is returned.
 
-Clamp: the mesh of :mod:`solvers.discrete_shell.mesh` fixes the vertices at ``x = 0`` and a
-ghost row at ``x = −dx``. The ghost faces are rigid, but their normals enter the mid-edge
+Mesh: that of :mod:`solvers.discrete_shell.mesh`, its points moved toward the clamp by
+``x = L (x₀/L)^p`` with ``p`` growing with Γ (:func:`clamp_grading`; uniform up to Γ = 10).
+A hanging plate bends in a clamp layer of length about L/√Γ; on the uniform mesh of the
+default 20 points that layer is unresolved from Γ ≈ 50 and the free end swings behind the
+clamp at Γ ≈ 240 (W/L −0.047 against the elastica's +0.10, bundled campaign), which left the
+cantilever grade resting on a huge u_num (``refine``). Graded, W/L at Γ = 237 is within 9 %
+(mesh_x 20) and 1.9 % (40) of the elastica, order about 2.
+
+Clamp: the mesh fixes the vertices at ``x = 0`` and a ghost row behind them (mirroring the
+first column). The ghost faces are rigid, but their normals enter the mid-edge
 normals of the clamp edge; their own bending energy is not counted (they are not part of the
 free plate). The clamp edge's director is the flat clamp's normal (no angle unknown).
 """
@@ -88,8 +96,42 @@ class _Problem:
     with_bending: bool = True  # False: membrane only (exact on planar states, where b ≡ 0)
 
 
+def clamp_grading(gamma: float) -> float:
+    """Power p of the cantilever mesh's grading toward the clamp, ``x = L (x₀/L)^p``. [-]
+
+    A hanging plate bends in a clamp layer of length about ``L / √Γ`` (the bending length
+    ``√(D / T)`` under the tension ``T ≈ ρ g h L`` of its own weight); a uniform mesh of 20
+    points along L leaves it unresolved from Γ ≈ 50 (measured: at Γ = 237 the free end swings
+    behind the clamp, W/L −0.047 where the elastica gives +0.10). ``p = 1`` (uniform) up to
+    Γ = 10, then ``1 + 0.6 log10(Γ/10)``, at most 2.5: the same map at every resolution, so
+    Richardson's pair is one mesh family.
+    """
+    return float(np.clip(1.0 + 0.6 * math.log10(max(gamma, 1e-300) / 10.0), 1.0, 2.5))
+
+
+def graded_mesh(pm: PlateMesh, length: float, power: float) -> PlateMesh:
+    """The mesh with its points moved along x by ``x = L (x₀/L)^power`` (topology kept); the
+    ghost row behind the clamp mirrors the first column."""
+    if power == 1.0:
+        return pm
+    rest = pm.rest.copy()
+    s = rest[:, 0] / length
+    mapped = length * np.abs(s) ** power
+    first = float(np.min(mapped[s > 0.0]))
+    rest[:, 0] = np.where(s >= 0.0, mapped, -first * (s / np.min(s)))
+    return replace(pm, rest=rest)
+
+
+def koiter_mesh(length: float, width: float, mesh_x: int, mesh: str, seed: int,
+                gamma: float | None = None) -> PlateMesh:
+    """The plate mesh of a solve: :func:`solvers.discrete_shell.mesh.plate_mesh`, graded
+    toward the clamp by :func:`clamp_grading` of ``gamma`` (None: uniform)."""
+    pm = _plate_mesh(length, width, int(mesh_x), mesh, seed)
+    return pm if gamma is None else graded_mesh(pm, length, clamp_grading(gamma))
+
+
 def _build(length, width, thickness, density, young_modulus, poisson_ratio, *, mesh_x, mesh,
-           gravity, seed, normals="edge-director", across=None) -> _Problem:
+           gravity, seed, normals="edge-director", across=None, gamma=None) -> _Problem:
     if mesh not in MESH_KINDS:
         raise ValueError(f"koiter-shell: unknown mesh kind {mesh!r}; expected one of {MESH_KINDS}")
     if normals not in NORMALS:
@@ -103,7 +145,7 @@ def _build(length, width, thickness, density, young_modulus, poisson_ratio, *, m
     if int(mesh_x) < 3:
         raise ValueError(f"koiter-shell: mesh_x must be at least 3, got {mesh_x!r}")
     if across is None:
-        pm = _plate_mesh(length, width, int(mesh_x), mesh, seed)
+        pm = koiter_mesh(length, width, int(mesh_x), mesh, seed, gamma)
     else:  # the mesh of a plate with this many points across, scaled to this width
         nominal = length * int(across) / int(mesh_x)  # round(mesh_x w / L) = across
         pm = _plate_mesh(length, nominal, int(mesh_x), mesh, seed)
@@ -266,6 +308,7 @@ def simulate_cantilever_koiter(
     gravity: float = 9.80665,
     seed: int = 0,
     normals: str = "edge-director",
+    graded: bool = True,
     tol: float = 1e-9,
     max_newton_iterations: int = 50,
     min_load_step: float = 1e-3,
@@ -299,6 +342,8 @@ def simulate_cantilever_koiter(
     normals : str
         Mid-edge normals: ``"edge-director"`` (default) or ``"average"``
         (:data:`solvers.koiter_shell.bending.NORMALS`).
+    graded : bool
+        Grade the mesh toward the clamp by Γ (:func:`clamp_grading`; default), else uniform.
     tol : float
         Newton stops when a full, unshifted step has ``max |Δx| ≤ tol L``. [-]
     max_newton_iterations : int
@@ -319,9 +364,10 @@ def simulate_cantilever_koiter(
         If the static solve does not converge.
     """
     t0 = time.perf_counter()
-    p = _build(length, width, thickness, density, young_modulus, poisson_ratio, mesh_x=mesh_x,
-               mesh=mesh, gravity=gravity, seed=seed, normals=normals)
     gamma = gravito_bending(length, thickness, density, young_modulus, poisson_ratio, gravity)
+    p = _build(length, width, thickness, density, young_modulus, poisson_ratio, mesh_x=mesh_x,
+               mesh=mesh, gravity=gravity, seed=seed, normals=normals,
+               gamma=gamma if graded else None)
     q, iters, steps, step_norm = _equilibrium(p, gamma, tol, max_newton_iterations,
                                               min_load_step, max_load_steps, _warm)
     x = _positions(p, q)
@@ -367,12 +413,16 @@ def simulate_cantilever_koiter_sweep(
         neighbour two times shorter in Γ (the thin membrane makes Newton take damped steps of
         about h until it is within its quadratic range, whatever the start).
     """
+    def gamma_of(length):
+        return gravito_bending(length, thickness, density, young_modulus, poisson_ratio,
+                               kw.get("gravity", 9.80665))
+
     return warm_started_sweep(
         lengths, width,
-        lambda length, w: _plate_mesh(length, w, int(kw.get("mesh_x", 20)),
-                                      kw.get("mesh", "regular"), kw.get("seed", 0)),
-        lambda length: gravito_bending(length, thickness, density, young_modulus,
-                                       poisson_ratio, kw.get("gravity", 9.80665)),
+        lambda length, w: koiter_mesh(length, w, int(kw.get("mesh_x", 20)),
+                                      kw.get("mesh", "regular"), kw.get("seed", 0),
+                                      gamma_of(length) if kw.get("graded", True) else None),
+        gamma_of,
         lambda length, w, warm: simulate_cantilever_koiter(
             length, w, thickness, density, young_modulus, poisson_ratio, _warm=warm, **kw),
         "koiter-shell")

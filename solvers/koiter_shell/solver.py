@@ -25,9 +25,15 @@ class KoiterShellSolver(PlateStripSolver):
     not depend on w); ``width=sample`` each sample's own width (lateral buckling always uses
     the sample's plate, :mod:`solvers.koiter_shell.lateral_protocol`).
 
-    Observed orders (regular mesh): cantilever against the elastica 2.2 at ν = 0, about 1.5
-    at ν = 0.4 (the directors' free edges, O(spacing)); lateral-buckling threshold against
-    fe-plate 1.9–2.1. ``order`` is the smaller, 1.5, so that u_num is not underestimated.
+    The cantilever mesh is graded toward the clamp by Γ (:func:`.solve.clamp_grading`), so that
+    the clamp layer of a hanging plate (length about L/√Γ) is resolved.
+
+    Observed orders (regular mesh): the cantilever convergence table (``physval convergence
+    cantilever``: Γ = 0.1–1000, ν = 0.4, the largest error of H/L and W/L against the exact
+    elastica) 0.217, 0.046, 0.0054 at mesh_x 10, 20, 40: order 2.24, then 3.09 (on the uniform
+    mesh the free end swung behind the clamp from Γ ≈ 240 at mesh_x 20); at ν = 0 2.2; the
+    lateral-buckling threshold against fe-plate 1.9–2.1. ``order`` is 2.0, the smallest of
+    them, for u_num.
     """
 
     name = "koiter-shell"
@@ -46,7 +52,7 @@ class KoiterShellSolver(PlateStripSolver):
                       reference="Chen et al. 2018 discrete Koiter shell (LibShell's mid-edge"
                                 " angle formulation: edge directors)")
     resolution = "mesh_x"
-    order = 1.5
+    order = 2.0
     in_report = False
     not_in_report_reason = ("its default sweeps take minutes on the 2-core CI machine under"
                             " load: the bundled cantilever campaign 1.8-5 min with the average"
