@@ -54,12 +54,11 @@ class KoiterShellSolver(PlateStripSolver):
     resolution = "mesh_x"
     order = 2.0
     in_report = False
-    not_in_report_reason = ("its default sweeps take minutes on the 2-core CI machine under"
-                            " load: the bundled cantilever campaign 1.8-5 min with the average"
-                            " normals and more with the edge directors (7.4 min wall with u_num's"
-                            " half-resolution run), the bundled tilted-clamp campaign 300 s of"
-                            " CPU (1005 s wall) before u_num's run (thin plates: Newton takes"
-                            " damped steps of about h); run it with"
+    not_in_report_reason = ("its lateral-buckling sweep takes minutes: the bundled tilted-clamp"
+                            " campaign 300 s of CPU (1005 s wall on the loaded 2-core machine)"
+                            " before u_num's run (thin plates: Newton takes damped steps of"
+                            " about h); the cantilever sweep fits (104.5 s of CPU plus 27.2 s"
+                            " for u_num's mesh_x 10 run, measured under load); run it with"
                             " 'physval report --include koiter-shell'")
 
     def resolve_variant(self, given=None):
