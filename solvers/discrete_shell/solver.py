@@ -81,7 +81,10 @@ class DiscreteShellSolver(PlateStripSolver):
                          description="plate width: seed (0.4125 L) or the sample's"),
     }
     info = SolverInfo(parameters="dimensional", time="static", adaptive=False,
-                      reference="Grinspun et al. 2003; Arcsim (Narain et al. 2012) hinge forms")
+                      reference="Grinspun et al. 2003; Arcsim (Narain et al. 2012) hinge forms",
+                      seed_codes=(("Discrete Shell (+ LibShell)", {"bending": "grinspun"}),
+                                  ("Arcsim", {"bending": "arcsim"}),
+                                  ("Discrete Shell + Arcsim", {"bending": "arcsim-fixed"})))
     resolution = "mesh_x"
     order = 1.0
     convergence_resolutions = (10, 20, 40)

@@ -50,7 +50,8 @@ class KoiterShellSolver(PlateStripSolver):
     }
     info = SolverInfo(parameters="dimensional", time="static", adaptive=False,
                       reference="Chen et al. 2018 discrete Koiter shell (LibShell's mid-edge"
-                                " angle formulation: edge directors)")
+                                " angle formulation: edge directors)",
+                      seed_codes=(("LibShell", {}),))
     resolution = "mesh_x"
     order = 2.0
     in_report = False
