@@ -156,6 +156,36 @@ def test_hidden_torsion_recovered_on_the_stand_in(tmp_path, seed):
         assert loc.start <= loc.stop and loc.to_dict()["variable"] == "length"
 
 
+def test_a_marginally_adequate_answer_is_flagged_outside_the_catalogue(tmp_path, monkeypatch):
+    """Plumbing of the marginal rule (as in the cantilever, lateral and stick-slip diagnoses):
+    the stand-in makes and fits the data, and the bootstrap p of the declared fit is replaced
+    by one between the two levels (a binary campaign with a given p is not made to order)."""
+    from physval_data.diagnosis.selection import (
+        MARGINAL_LEVEL,
+        OUTSIDE_CATALOGUE,
+        Adequacy,
+    )
+    from physval_data.protocols.bend_twist import diagnose as module
+
+    measured = _campaign(tmp_path, 11, 2.5, rods=MORE_RODS, lengths_per_rod=12)
+    clear = diagnose_bend_twist(measured, solver=FakeSolver())
+    assert clear.effect == "intrinsic_torsion" and OUTSIDE_CATALOGUE not in clear.degenerate_with
+    real = module.deviance_adequacy
+
+    def marginal(data, fit, *args):
+        found = real(data, fit, *args)
+        if fit.n_params == 0:
+            return found
+        return Adequacy(p_value=0.5 * MARGINAL_LEVEL, adequate=True, method=found.method)
+
+    monkeypatch.setattr(module, "deviance_adequacy", marginal)
+    result = diagnose_bend_twist(measured, solver=FakeSolver())
+    assert result.effect == "intrinsic_torsion", result.format()
+    assert OUTSIDE_CATALOGUE in result.degenerate_with, result.format()
+    assert any(n.startswith("intrinsic_torsion: adequate at the 0.01 level but not at 0.05")
+               for n in result.notes)
+
+
 def test_null_campaigns_give_none_on_the_stand_in(tmp_path):
     alarms, located = 0, 0
     for seed in range(20, 30):

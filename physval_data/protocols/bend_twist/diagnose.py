@@ -86,7 +86,11 @@ import xarray as xr
 
 from physval_data.diagnosis.catalogue import effects_for
 from physval_data.diagnosis.result import Diagnosis
-from physval_data.diagnosis.selection import settle_open_world
+from physval_data.diagnosis.selection import (
+    OUTSIDE_CATALOGUE,
+    marginal_note,
+    settle_open_world,
+)
 from physval_data.protocols.bend_twist.catalogue import TORSION_NOTE, registered_effects
 from physval_data.protocols.bend_twist.fit import deviance_adequacy, fit_effect, fit_none
 from physval_data.protocols.bend_twist.readings import OBSERVATION_BLUR, bend_twist_data
@@ -281,6 +285,10 @@ def diagnose_bend_twist(measured: xr.Dataset, solver=None, variant: dict | None 
                             key=lambda item: -item[1])
         if pair_parameters is not None:
             effect, mismatch, parameters, degenerate = paired, True, pair_parameters, []
+    marginal = marginal_note(effect, mismatch, adequacy[effect])
+    if marginal is not None:  # adequate, but only just: say it may be outside the catalogue
+        degenerate = [*degenerate, OUTSIDE_CATALOGUE]
+        notes.append(marginal)
     result = BendTwistDiagnosis(
         protocol="bend_twist", mismatch=bool(mismatch), effect=effect, parameters=parameters,
         located=locate_bend_twist(data, tables, none), fit_before=none,
