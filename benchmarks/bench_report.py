@@ -85,7 +85,7 @@ def print_run(name: str, total: float, clock: StageClock) -> None:
               " ran them, share of the run's wall total, cpu):")
         for key, (seconds, used) in sorted(variants.items(), key=lambda kv: -kv[1][0]):
             print(f"    {key:<52} {seconds:8.1f} s  {seconds / total:6.1%} {used:8.1f} s")
-    for stage in ("ingest", "convergence", "scoring", "tables"):
+    for stage in ("ingest", "convergence", "scoring", "diagnosis", "tables"):
         items, cpu_items = clock.items(stage), clock.cpu_items(stage)
         if items:
             print(f"  {stage}, per item:")
