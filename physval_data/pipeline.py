@@ -339,7 +339,7 @@ def _plan(store: Store, result: PipelineResult, solvers: list[str] | None,
                 if measured.id not in inputs:
                     inputs[measured.id] = get_protocol(protocol).sweep_inputs(
                         store.get(measured.id))
-                for variant in solver.sweep_variants():
+                for variant in solver.sweep_variants(protocol):
                     planned = plan_simulation(store, measured, solver, variant,
                                               inputs[measured.id].copy())
                     if isinstance(planned, int):

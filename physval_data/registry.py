@@ -104,12 +104,20 @@ class Solver:
             for key, spec in self.variants.items()
         }
 
-    def sweep_variants(self) -> list[dict[str, Any]]:
+    ignored_variants: ClassVar[dict[str, tuple[str, ...]]] = {}
+    """Per protocol, the variant parameters its run does not read (their one-at-a-time values
+    are not swept there: they would be the default under another label)."""
+
+    def sweep_variants(self, protocol: str | None = None) -> list[dict[str, Any]]:
         """The variants ``physval report`` runs: the default, then each listed value of each
-        parameter with the others at their defaults (one-at-a-time, as the seed's figures)."""
+        parameter with the others at their defaults (one-at-a-time, as the seed's figures);
+        on ``protocol``, not those of its :attr:`ignored_variants`."""
         base = self.resolve_variant()
         out = [base]
+        ignored = self.ignored_variants.get(protocol, ()) if protocol else ()
         for key, spec in self.variants.items():
+            if key in ignored:
+                continue
             for value in spec.values:
                 candidate = dict(base, **{key: value})
                 if candidate not in out:

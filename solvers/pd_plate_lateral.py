@@ -262,7 +262,8 @@ def run_lateral(inputs: pd.DataFrame, applicable: np.ndarray, variant: dict, nam
             gamma = a * float(length) ** 3
             try:
                 gc_here = lateral_threshold(wl, mesh_x=mesh_x, mesh=mesh, guess=gamma_c)
-                values, failures = tilted_sweep(wl, gamma, tilts, mesh_x=mesh_x, mesh=mesh)
+                values, failures = tilted_sweep(wl, gamma, tilts, mesh_x=mesh_x, mesh=mesh,
+                                                iterations=int(variant["iterations"]))
             except (ConvergenceError, ValueError) as exc:
                 messages.append(f"{sid} L={length:.4g} m: {exc}")
                 continue

@@ -101,6 +101,9 @@ class ProjectiveDynamicsPlateSolver(PlateStripSolver):
                       seed_codes=(("Projective Dynamics", {}),))
     resolution = "mesh_x"
     order = 1.0
+    ignored_variants = {"lateral_buckling": ("time_step",)}
+    """The lateral threshold is an eigen-analysis of the iteration and the tilted readings are
+    relaxed quasi-statically: no time step enters."""
     in_report = False
     not_in_report_reason = (
         "its sweeps take minutes on the 2-core machine: thousands of local/global iterations"
@@ -129,6 +132,10 @@ class ProjectiveDynamicsPlateSolver(PlateStripSolver):
         from solvers.pd_plate_lateral import run_lateral
 
         variant = self.resolve_variant(variant)
+        if variant["time_step"] != self.variants["time_step"].default:
+            raise UnknownSolverError(
+                f"variant time_step={variant['time_step']!r}: {self.name} on lateral_buckling"
+                " is quasi-static (threshold by eigen-analysis, tilts relaxed with h = inf)")
         applicable = self.applicable(protocol, inputs).to_numpy()
         return run_lateral(inputs, applicable, variant, self.name)
 

@@ -259,6 +259,22 @@ def test_a_shared_effect_that_is_the_physics_passes_the_per_sample_check(tmp_pat
     assert check.consistent and check.p_value > 0.05  # (thin samples barely feel the clamp)
 
 
+def test_a_per_sample_refit_that_fails_leaves_the_name_unconfirmed(tmp_path, monkeypatch):
+    from physval_data.protocols.cantilever import consistency
+
+    data = _data(_write_campaign(tmp_path, Physics(clamp_stiffness_per_width=0.3), WIDE))
+    white = whitener(data)
+    spec = CANTILEVER_EFFECTS["clamp_compliance"]
+    shared = fit_candidate(data, white, spec, eta_start=fit_candidate(data, white, None).eta)
+    monkeypatch.setattr(consistency, "safe_fit", lambda *args, **kwargs: None)
+    check = sample_consistency(data, white, spec, shared)
+    assert check is not None and np.isnan(check.p_value) and not check.consistent
+    # Whatever else the diagnosis says, a declared adequate name is not a confident one.
+    diagnosis = diagnose_data(data)
+    assert diagnosis.mismatch and diagnosis.adequacy_after.adequate, diagnosis.format()
+    assert OUTSIDE_CATALOGUE in diagnosis.degenerate_with, diagnosis.format()
+
+
 def test_pair_screen_keeps_the_pairs_that_matter(tmp_path):
     # One Gauss-Newton step from each member's single fit ranks the pairs; the screened search
     # fits every pair that the full search (all 28) finds within the rival margin of its best.

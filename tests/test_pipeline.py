@@ -4,6 +4,7 @@ campaign diagnoses."""
 
 from __future__ import annotations
 
+import json
 import shutil
 from pathlib import Path
 
@@ -116,6 +117,34 @@ def test_an_edited_reading_copies_the_solver_output_diagnoses(tmp_path, monkeypa
         new, old = store.entry(new_id), store.entry(old_id)
         assert new.variant == old.variant and new.parents != old.parents
         assert read_diagnosis(store.get(new_id))[0] == read_diagnosis(store.get(old_id))[0]
+    # The copy is what a fresh diagnosis of the new version gives (the digest covers it all).
+    monkeypatch.undo()
+    copied = store.entry(second[0])
+    measured_id, simulated_id = copied.parents
+    fresh = CantileverProtocol().diagnose_simulated(store.get(simulated_id),
+                                                    store.get(measured_id))
+    stored = read_diagnosis(store.get(second[0]))[0]
+    assert json.loads(fresh.to_json(extras=True)) == stored
+
+
+@pytest.mark.slow
+def test_campaign_diagnoses_on_two_workers_are_the_serial_ones(tmp_path):
+    pytest.importorskip("distributed", reason="dask.distributed (extra [dist]) not installed")
+    from physval_data.diagnosis.stored import read_diagnosis
+
+    experiments = _cantilever_experiments(tmp_path)
+    stores = []
+    for jobs in (1, 2):
+        store = Store(tmp_path / f"jobs{jobs}")
+        run_pipeline(store, experiments, solvers=["kirchhoff-rod"], jobs=jobs, progress=False,
+                     diagnose=True)
+        # (the input digests are left out: a campaign's carries its measured file's sha256,
+        # which differs between two stores)
+        stores.append([(e.id, e.kind, e.parents, read_diagnosis(store.get(e.id))[0])
+                       for e in store.entries(kind="diagnosis")])
+    serial, parallel = stores
+    assert len(serial) == 7  # the campaign and its six solver outputs
+    assert serial == parallel
 
 
 @pytest.mark.slow

@@ -178,3 +178,22 @@ def test_relaxed_strip_is_planar_below_and_buckled_above_the_threshold():
     assert not fails_below and not fails_above
     assert abs(below[0]) < 1e-3
     assert abs(above[0]) > 0.1
+
+
+def test_lateral_buckling_sweeps_no_time_step_and_refuses_one():
+    """The lateral run is quasi-static: its report sweep has no time-step variant (it would be
+    the default under another label), and one asked for is refused in one line."""
+    import math
+
+    import pandas as pd
+
+    from physval_data.errors import UnknownSolverError
+    from solvers.pd_plate_solver import ProjectiveDynamicsPlateSolver
+
+    solver = ProjectiveDynamicsPlateSolver()
+    lateral = solver.sweep_variants("lateral_buckling")
+    assert all(v["time_step"] == math.inf for v in lateral)
+    assert any(v["time_step"] == 1.0 for v in solver.sweep_variants("cantilever"))
+    assert len(lateral) == len(solver.sweep_variants("cantilever")) - 1
+    with pytest.raises(UnknownSolverError, match="time_step=1.0: .* quasi-static"):
+        solver.run("lateral_buckling", pd.DataFrame(), time_step=1.0)

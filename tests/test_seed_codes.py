@@ -90,9 +90,21 @@ def test_a_solver_left_out_of_the_report_says_how_to_grade_it() -> None:
     assert row[5] == "not in report (--include toy-arcsim)"
 
 
-def test_a_plugin_that_declares_an_invalid_variant_is_left_out() -> None:
+def test_a_plugin_that_declares_an_invalid_variant_is_shown_with_the_reason() -> None:
     class Broken(_Toy):
         info = SolverInfo(seed_codes=(("Arcsim", {"bending": "no-such"}),))
 
     table = seed_codes_table([], {"toy-arcsim": Broken}, {}, ["cantilever"])
-    assert [r[3] for r in table.rows if r[0] == "Arcsim"] == ["none"]
+    (row,) = [r for r in table.rows if r[0] == "Arcsim"]
+    assert row[3].startswith("toy-arcsim (bending=no-such): invalid declaration (")
+    assert "no-such" in row[3] and row[5] == tb.MISSING
+
+
+def test_a_solver_without_variants_is_named_alone() -> None:
+    class Bare(Solver):
+        name = "bare"
+        protocols: ClassVar[tuple[str, ...]] = ("cantilever",)
+        info = SolverInfo(seed_codes=(("Super-Clothoid", {}),))
+
+    table = seed_codes_table([], {"bare": Bare}, {}, ["cantilever"])
+    assert [r[3] for r in table.rows if r[0] == "Super-Clothoid"] == ["bare"]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sqlite3
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -103,3 +104,21 @@ def test_a_failed_diagnosis_is_tried_again(tmp_path, monkeypatch):
     assert diagnose_store(store) == [again]
     (row,) = campaign_diagnosis_table(stored_diagnoses(store, [(1, "C1")])).rows
     assert row[2] == "none"
+
+
+def test_a_changed_effect_catalogue_is_not_served_a_stored_diagnosis(store, monkeypatch):
+    """A plug-in effect installed (or removed, or upgraded) changes what a diagnosis fits, so
+    its digest changes and the stored diagnosis is not reused."""
+    from physval_data.diagnosis.catalogue import catalogue
+    from physval_data.diagnosis.stored import diagnosis_digest, simulated_digest
+
+    measured = store.entries(kind="measured")[0]
+    fake_simulated = replace(measured, kind="simulated", input_digest="abc")
+    before = diagnosis_digest(measured), simulated_digest(measured, fake_simulated)
+    monkeypatch.setitem(catalogue().origins, (measured.protocol, "lab_draft"),
+                        "lab_effects:DRAFT from lab-effects 1.0")
+    after = diagnosis_digest(measured), simulated_digest(measured, fake_simulated)
+    assert before[0] != after[0] and before[1] != after[1]
+    monkeypatch.setitem(catalogue().origins, (measured.protocol, "lab_draft"),
+                        "lab_effects:DRAFT from lab-effects 1.1")
+    assert diagnosis_digest(measured) not in (before[0], after[0])

@@ -47,11 +47,15 @@ class EffectCatalogue:
         (protocol, name) -> the entry point's name.
     errors : dict
         Entry-point name -> one-line reason it was left out.
+    origins : dict
+        (protocol, name) -> ``module:attr`` and the distribution that installed it, with its
+        version (what :meth:`fingerprint` hashes).
     """
 
     effects: dict[str, dict[str, PhysicalEffect]] = field(default_factory=dict)
     sources: dict[tuple[str, str], str] = field(default_factory=dict)
     errors: dict[str, str] = field(default_factory=dict)
+    origins: dict[tuple[str, str], str] = field(default_factory=dict)
 
     @classmethod
     def load(cls) -> EffectCatalogue:
@@ -85,6 +89,9 @@ class EffectCatalogue:
                         f"effect {effect.name!r} of {protocol} is registered twice: by entry "
                         f"points {out.sources[key]!r} and {point.name!r}")
                 out.sources[key] = point.name
+                dist = getattr(point, "dist", None)
+                out.origins[key] = (f"{point.value} from {getattr(dist, 'name', '?')} "
+                                    f"{getattr(dist, 'version', '?')}")
                 found.setdefault(protocol, []).append(effect)
         for protocol, effects in found.items():
             ordered = sorted(effects, key=lambda e: (getattr(e, "order", 1000), e.name))
@@ -94,6 +101,15 @@ class EffectCatalogue:
     def for_protocol(self, protocol: str) -> dict[str, PhysicalEffect]:
         """The catalogue of one protocol (a copy), in catalogue order."""
         return dict(self.effects.get(protocol, {}))
+
+    def fingerprint(self, protocol: str) -> str:
+        """What a stored diagnosis of ``protocol`` was fitted with: every registered effect's
+        name, entry point and installing distribution with its version, and the entry points
+        left out (a plug-in installed, removed or upgraded changes it)."""
+        rows = sorted(f"{name}={origin}" for (p, name), origin in self.origins.items()
+                      if p == protocol)
+        rows += sorted(f"left out {name}: {why}" for name, why in self.errors.items())
+        return "\n".join(rows)
 
 
 _CATALOGUE: EffectCatalogue | None = None

@@ -5,7 +5,9 @@ against its protocol's reference and stores the outcome; the report only reads i
 rebuild is fast and byte-identical. A diagnosis dataset holds, as attributes, the JSON of
 the diagnosis (the contract plus ``criterion``, ``notes`` and the like) or the error that
 prevented it, and, as a ``uint8`` variable ``figure_png``, the PNG bytes of its before/after
-figure when an effect was declared. It is reused while the measured file (sha256) and
+figure when an effect was declared. It is reused while the measured file (sha256), the
+registered effect catalogue of its protocol
+(:meth:`~physval_data.diagnosis.catalogue.EffectCatalogue.fingerprint`) and
 :data:`DIAGNOSIS_VERSION` are unchanged.
 """
 
@@ -50,7 +52,15 @@ def diagnosis_digest(measured: Entry) -> str:
 
 
 def _digest(measured: Entry) -> str:
-    return hashlib.sha256(f"{DIAGNOSIS_VERSION}|{measured.sha256}".encode()).hexdigest()
+    text = f"{DIAGNOSIS_VERSION}|{_catalogue(measured.protocol)}|{measured.sha256}"
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _catalogue(protocol: str) -> str:
+    """The effect catalogue a diagnosis of ``protocol`` fits (part of its digest)."""
+    from physval_data.diagnosis.catalogue import catalogue
+
+    return catalogue().fingerprint(protocol)
 
 
 def simulated_digest(measured: Entry, simulated: Entry) -> str:
@@ -61,10 +71,11 @@ def simulated_digest(measured: Entry, simulated: Entry) -> str:
     diagnosis reads from the measured dataset among them —, the solver, its variant and the
     code versions): a campaign version that only corrected a reading shares it. Outside
     results (no input digest) are identified by both files' sha256."""
+    head = f"{DIAGNOSIS_VERSION}|{_catalogue(simulated.protocol)}"
     if simulated.input_digest:
-        text = f"{DIAGNOSIS_VERSION}|simulated-inputs|{simulated.input_digest}"
+        text = f"{head}|simulated-inputs|{simulated.input_digest}"
     else:
-        text = f"{DIAGNOSIS_VERSION}|simulated|{measured.sha256}|{simulated.sha256}"
+        text = f"{head}|simulated|{measured.sha256}|{simulated.sha256}"
     return hashlib.sha256(text.encode()).hexdigest()
 
 

@@ -106,6 +106,9 @@ class Analogue:
         Its parameters / time / adaptive, in the seed's words.
     in_report : bool
         Whether ``physval report`` runs it without being asked.
+    invalid : str
+        Why the declared variant is not a variant of the solver ("" when it is); such a row
+        is shown with the reason and no grades.
     """
 
     solver: str
@@ -113,6 +116,7 @@ class Analogue:
     protocols: tuple[str, ...]
     setup: str
     in_report: bool = True
+    invalid: str = ""
 
 
 def _setup(parameters: str, time: str, adaptive: bool | str) -> str:
@@ -141,14 +145,16 @@ def declared_analogues(solvers: Mapping[str, type]) -> dict[str, list[Analogue]]
         cls = solvers[name]
         info = cls.info
         for code, partial in getattr(info, "seed_codes", ()):
+            invalid = ""
             try:
                 variant = cls().resolve_variant(dict(partial))
-            except Exception:  # a plugin's bad declaration must not break the report
-                continue
+            except Exception as exc:  # a plugin's bad declaration must not break the report
+                variant, invalid = dict(partial), str(exc).splitlines()[0] if str(exc) else ""
+                invalid = invalid or type(exc).__name__
             out.setdefault(code, []).append(Analogue(
                 solver=name, variant=variant, protocols=tuple(cls.protocols),
                 setup=_setup(info.parameters, info.time, info.adaptive),
-                in_report=bool(getattr(cls, "in_report", True))))
+                in_report=bool(getattr(cls, "in_report", True)), invalid=invalid))
     for analogues in out.values():
         analogues.sort(key=lambda a: (a.solver, tb.variant_key(a.variant)))
     return out
@@ -207,7 +213,12 @@ def seed_codes_table(scores: Sequence[tb.ScoreRow], solvers: Mapping[str, type],
             continue
         for a in found:
             text = tb.variant_text(a.variant)
-            rows.append(head + (f"{a.solver} ({text})" if text else a.solver, a.setup)
+            label = a.solver if text == tb.MISSING else f"{a.solver} ({text})"
+            if a.invalid:
+                rows.append(head + (f"{label}: invalid declaration ({a.invalid})", a.setup)
+                            + tuple(tb.MISSING for _ in protocols) + (tb.MISSING,))
+                continue
+            rows.append(head + (label, a.setup)
                         + tuple(_grades(a, p, scores) for p in protocols)
                         + (diagnosed.get((a.solver, text), tb.MISSING),))
     columns = COLUMNS + tuple(tb.Column(p.replace("_", " ").capitalize(),

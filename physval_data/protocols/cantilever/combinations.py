@@ -27,7 +27,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from physval_data.diagnosis.selection import FitResult
-from physval_data.errors import ConvergenceError
 from physval_data.protocols.cantilever.effects import CantileverData, Effect, model_inputs
 from physval_data.protocols.cantilever.fit import Whitener, fit_candidate, solve_inputs
 
@@ -234,8 +233,10 @@ def fit_combinations(data: CantileverData, white: Whitener, catalogue: dict[str,
     if screen:
         try:
             predicted = predicted_pair_chi2(data, white, catalogue, singles, none, names)
-        except (ConvergenceError, np.linalg.LinAlgError, ValueError):
-            predicted = {}  # the screen could not be evaluated: fit every pair
+        except Exception:  # noqa: BLE001 - a plug-in may raise anything: fit every pair
+            predicted = {}
+        if predicted and not all(np.isfinite(predicted[pair]) for pair in pairs):
+            predicted = {}  # a prediction that cannot be ranked: fit every pair
         if predicted:
             ranked = sorted(pairs, key=lambda pair: predicted[pair])
             best = predicted[ranked[0]]

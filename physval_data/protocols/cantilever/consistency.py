@@ -88,8 +88,9 @@ def sample_consistency(data: CantileverData, white: Whitener,
     -------
     SampleConsistency or None
         For a combination, the member with the smallest p-value, its p multiplied by the
-        number of members (Bonferroni). None with fewer than two samples, or when a refit
-        fails.
+        number of members (Bonferroni). None with fewer than two samples. A refit that fails,
+        or ends above the shared fit it is nested in and started from (an optimiser failure),
+        gives a p-value of NaN: the check could not be evaluated.
     """
     members = (effect,) if isinstance(effect, Effect) else tuple(effect)
     samples = [k for k in range(len(data.samples)) if np.any(data.sample_index == k)]
@@ -103,8 +104,8 @@ def sample_consistency(data: CantileverData, white: Whitener,
         starts = (*[shared_values[j]] * len(variants),
                   *(v for i, v in enumerate(shared_values) if i != j))
         fit = safe_fit(data, white, variants + others, shared.eta, starts, [])
-        if fit is None:
-            return None
+        if fit is None or fit.chi2 > shared.chi2 + 1e-6 * max(1.0, shared.chi2):
+            return SampleConsistency(float("nan"), len(samples) - 1, float("nan"), ())
         statistic = max(0.0, shared.chi2 - fit.chi2)
         dof = len(samples) - 1
         p_value = min(1.0, len(members) * float(chdtrc(dof, statistic)))

@@ -485,7 +485,12 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None,
             and OUTSIDE_CATALOGUE not in degenerate):
         check = sample_consistency(data, white, tuple(specs[m] for m in members[effect]),
                                    fits[effect])
-        if check is not None and check.p_value < MARGINAL_LEVEL:
+        if check is not None and not np.isfinite(check.p_value):
+            degenerate.append(OUTSIDE_CATALOGUE)
+            notes.append(f"{effect}: the per-sample check could not be evaluated (its refit "
+                         "failed): the name is not confirmed against physics outside the "
+                         "catalogue")
+        elif check is not None and check.p_value < MARGINAL_LEVEL:
             degenerate.append(OUTSIDE_CATALOGUE)
             notes.append(f"{effect}: one shared value does not fit every sample (refitted per "
                          f"sample, χ² drops by {check.statistic:.1f} on {check.dof} dof, p = "
