@@ -51,24 +51,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from physval_data.errors import ConvergenceError
 
-from .bending import (
-    BENDING_MODELS,
-    bending_energy,
-    bending_gradient,
-    bending_hessian,
-    hinge_model,
-    plate_rigidity,
-)
-from .membrane import membrane_energy, membrane_gradient, membrane_hessian_blocks, membrane_model
-from .mesh import assemble_blocks, build_hinges, lumped_masses, n_across, plate_mesh
+from .bending import BENDING_MODELS, HingeModel, hinge_model, plate_rigidity
+from .membrane import membrane_model
+from .mesh import BlockPattern, block_pattern, build_hinges, lumped_masses, n_across, plate_mesh
 from .predictor import cylinder_stiffness_ratio, elastica_guess
 from .remesh import RemeshStats, remesh
-from .solve import DEFAULT_WIDTH_RATIO, gravito_bending
+from .solve import DEFAULT_WIDTH_RATIO, gravito_bending, newton_at_load
 
 REMESH_MODES = ("adaptive", "fixed")
 LABEL = "adaptive-shell"
@@ -133,6 +124,8 @@ class _Plate:
     free: np.ndarray
     length: float
     rigidity: float
+    pattern: BlockPattern  # free-dof Hessian pattern (triangles, then hinges) of this mesh
+    constant: np.ndarray | None  # pattern data of a constant (quadratic) bending Hessian
 
 
 def sizing_parameters(sizing: int, length: float) -> tuple[float, float, float]:
@@ -181,70 +174,14 @@ def _plate(rest, triangles, length, thickness, density, young_modulus, poisson_r
            bending, gravity) -> _Plate:
     mem = membrane_model(rest, triangles, thickness, young_modulus, poisson_ratio)
     d = plate_rigidity(young_modulus, thickness, poisson_ratio)
-    ben = hinge_model(rest, triangles, build_hinges(triangles), bending, d)
+    hinges = build_hinges(triangles)
+    ben = hinge_model(rest, triangles, hinges, bending, d)
     weight = gravity * lumped_masses(rest, triangles, density * thickness)
     clamped = rest[:, 0] <= 1e-9 * length
-    return _Plate(rest, triangles, mem, ben, weight, np.flatnonzero(np.repeat(~clamped, 3)),
-                  length, d)
-
-
-def _energy(p: _Plate, x, lam):
-    return (membrane_energy(p.membrane, x) + bending_energy(p.bending, x)
-            + lam * float(np.dot(p.weight, x[:, 2])))
-
-
-def _gradient(p: _Plate, x, lam):
-    g = membrane_gradient(p.membrane, x) + bending_gradient(p.bending, x)
-    g[:, 2] += lam * p.weight
-    return g.ravel()[p.free]
-
-
-def _hessian(p: _Plate, x):
-    h = assemble_blocks(p.triangles, membrane_hessian_blocks(p.membrane, x), len(x))
-    h = h + bending_hessian(p.bending, x)
-    return h[p.free][:, p.free].tocsc()
-
-
-def _direction(h, g):
-    diag = h.diagonal()
-    base = 1e-3 * max(float(np.min(np.abs(diag))), 1e-300)
-    eye = sp.identity(h.shape[0], format="csc")
-    mu = 0.0
-    for _ in range(40):
-        try:
-            d = -spla.splu(h + mu * eye if mu else h).solve(g)
-            if np.all(np.isfinite(d)) and float(np.dot(g, d)) < 0.0:
-                return d, mu > 0.0
-        except RuntimeError:
-            pass
-        mu = base if mu == 0.0 else 10.0 * mu
-    raise ConvergenceError(f"{LABEL}: no descent direction even with a large Hessian shift")
-
-
-def _newton(p: _Plate, x, lam, tol, max_iter):
-    """Minimise at load factor lam. Returns (x, iterations, converged)."""
-    x = x.copy()
-    e = _energy(p, x, lam)
-    for it in range(1, max_iter + 1):
-        g = _gradient(p, x, lam)
-        d, shifted = _direction(_hessian(p, x), g)
-        step = float(np.max(np.abs(d))) / p.length
-        slope = float(np.dot(g, d))
-        alpha = 1.0
-        while True:
-            trial = x.ravel().copy()
-            trial[p.free] += alpha * d
-            xt = trial.reshape(x.shape)
-            et = _energy(p, xt, lam)
-            if et <= e + 1e-4 * alpha * slope + 1e-12 * abs(e):
-                break
-            alpha *= 0.5
-            if alpha < 1e-10:
-                return x, it, False
-        x, e = xt, et
-        if not shifted and alpha == 1.0 and step <= tol:
-            return x, it, True
-    return x, max_iter, False
+    free = np.flatnonzero(np.repeat(~clamped, 3))
+    pattern = block_pattern((triangles, hinges), len(rest), free)
+    constant = None if isinstance(ben, HingeModel) else pattern.scatter(ben.q, free)
+    return _Plate(rest, triangles, mem, ben, weight, free, length, d, pattern, constant)
 
 
 def _continuation(p: _Plate, gamma, tol, max_iter, min_step=1e-3, max_steps=200):
@@ -256,7 +193,7 @@ def _continuation(p: _Plate, gamma, tol, max_iter, min_step=1e-3, max_steps=200)
             raise ConvergenceError(f"{LABEL}: load continuation needs more than {max_steps}"
                                    f" steps (reached load factor {lam:.4g})")
         target = min(1.0, lam + dl)
-        x1, it, ok = _newton(p, x, target, tol, max_iter)
+        x1, it, ok, _ = newton_at_load(p, x, target, tol, max_iter)
         iters += it
         if ok:
             x, lam, dl = x1, target, min(2.0 * dl, 1.0)
@@ -274,12 +211,12 @@ def _static(p: _Plate, interpolated, gamma, tol, max_iter):
     """Equilibrium from the predictor, else from the interpolated state, else by continuation
     (see the module doc)."""
     ratio = cylinder_stiffness_ratio(p.rest, p.bending, p.rigidity)
-    x, iters, ok = _newton(p, elastica_guess(p.rest, p.length, gamma / ratio), 1.0, tol,
+    x, iters, ok, _ = newton_at_load(p, elastica_guess(p.rest, p.length, gamma / ratio), 1.0, tol,
                            4 * max_iter)
     if ok:
         return x, iters
     if interpolated is not None:
-        x, it, ok = _newton(p, interpolated, 1.0, tol, 4 * max_iter)
+        x, it, ok, _ = newton_at_load(p, interpolated, 1.0, tol, 4 * max_iter)
         iters += it
         if ok:
             return x, iters

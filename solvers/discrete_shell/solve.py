@@ -226,8 +226,10 @@ def _newton_direction(h: sp.csc_matrix, g: np.ndarray):
     raise ConvergenceError("discrete-shell: no descent direction even with a large Hessian shift")
 
 
-def _newton(p: _Problem, x: np.ndarray, lam: float, tol: float, max_iter: int):
-    """Minimise at fixed load. Returns (x, iterations, converged, step_norm)."""
+def newton_at_load(p: _Problem, x: np.ndarray, lam: float, tol: float, max_iter: int):
+    """Minimise at fixed load factor ``lam`` by damped Newton (module doc). ``p``: anything with
+    the fields of :class:`_Problem` but ``mesh`` (the adaptive solver passes its own).
+    Returns (x, iterations, converged, step_norm)."""
     x = x.copy()
     flat = x.reshape(-1)
     e = _energy(p, x, lam)
@@ -268,7 +270,7 @@ def _continuation(p: _Problem, x: np.ndarray, lam0: float, tol: float, max_iter:
                 f"discrete-shell: load continuation needs more than {max_steps} steps "
                 f"(reached load factor {lam:.4g})")
         target = min(1.0, lam + dl)
-        x1, it, ok, sn = _newton(p, x, target, tol, max_iter)
+        x1, it, ok, sn = newton_at_load(p, x, target, tol, max_iter)
         total_iters += it
         if ok:
             x, lam, step_norm = x1, target, sn
@@ -372,7 +374,8 @@ def simulate_cantilever_plate(
     else:  # isometric elastica predictor at the mesh's effective stiffness, full load
         ratio = cylinder_stiffness_ratio(p.mesh.rest, p.bending, p.rigidity)
         x0, lam0 = elastica_guess(p.mesh.rest, length, gamma / ratio), 1.0
-    x, it, ok, sn = _newton(p, x0, lam0, tol, 4 * max_newton_iterations)  # predictor: 4x budget
+    # the predictor gets 4x the budget
+    x, it, ok, sn = newton_at_load(p, x0, lam0, tol, 4 * max_newton_iterations)
     iters += it
     if ok and lam0 == 1.0:
         steps = 1
@@ -441,7 +444,7 @@ def _stable(p: _Problem, x: np.ndarray, tol: float, max_iter: int, step_norm: fl
             xt = flat.reshape(x.shape)
             trials.append((_energy(p, xt, 1.0), sign, xt))
         x_start = min(trials, key=lambda t: (t[0], -t[1]))[2]
-        x, it, ok, step_norm = _newton(p, x_start, 1.0, tol, max_iter)
+        x, it, ok, step_norm = newton_at_load(p, x_start, 1.0, tol, max_iter)
         iters += it
         if not ok:
             break
