@@ -34,10 +34,11 @@ COARSE_STEP = 3e-3
 """Clamp step of the test campaigns. [m]"""
 
 
-def _coulomb_campaign(tmp_path, seed: int, offset: float, angle_offset_deg: float = 0.0):
+def coulomb_campaign(tmp_path, seed: int, offset: float = 0.0, angle_offset_deg: float = 0.0,
+                     factor: float = 1.0):
     """A never-sliding campaign (μ 0.45 stated and true) whose Q/P readings are the Coulomb
-    rod's at Δy + ``offset`` [L] and the stated clamp angle plus ``angle_offset_deg``
-    (material at the stated values), plus the stated noise."""
+    rod's at ``factor`` Δy + ``offset`` [L] and the stated clamp angle plus
+    ``angle_offset_deg`` (material at the stated values), plus the stated noise."""
     from solvers.friction import simulate_stick_slip
 
     folder = write_stick_slip_campaign(tmp_path / f"c{seed}", seed=seed, step=COARSE_STEP)
@@ -53,7 +54,7 @@ def _coulomb_campaign(tmp_path, seed: int, offset: float, angle_offset_deg: floa
         run = simulate_stick_slip(float(inputs["gamma"].iloc[rows[0]]),
                                   float(measured.attrs["setting_clamp_angle"])
                                   + np.radians(angle_offset_deg), 5.0,
-                                  np.maximum(dy[rows] + offset, 0.0), law="coulomb",
+                                  np.maximum(factor * dy[rows] + offset, 0.0), law="coulomb",
                                   n_elements=20, step_time=3.0, dt=0.05)
         y[rows] = run.Q_over_P + sd[rows] * rng.standard_normal(rows.size)
     measured["Q_over_P"] = (measured["Q_over_P"].dims, y)
@@ -85,7 +86,7 @@ def test_shifted_model_is_the_stuck_curve_at_the_moved_displacements(tmp_path):
 @pytest.mark.parametrize(("seed", "truth"), [(2, 0.002), (3, -0.0015)])
 def test_offset_recovered_from_the_coulomb_rod(tmp_path, seed, truth):
     """A 0.3–0.4 mm first-contact error on the 20 cm strips (a tenth of a clamp step)."""
-    result = diagnose_stick_slip(_coulomb_campaign(tmp_path, seed, truth))
+    result = diagnose_stick_slip(coulomb_campaign(tmp_path, seed, truth))
     assert result.mismatch and result.effect == "displacement_offset", result.format()
     p = result.parameters["displacement_offset"]
     assert abs(p["value"] - truth) < 3 * p["sd"], p
@@ -97,7 +98,7 @@ def test_offset_recovered_from_the_coulomb_rod(tmp_path, seed, truth):
 
 @pytest.mark.slow
 def test_coulomb_rod_without_offset_gives_none(tmp_path):
-    result = diagnose_stick_slip(_coulomb_campaign(tmp_path, 1, 0.0))
+    result = diagnose_stick_slip(coulomb_campaign(tmp_path, 1, 0.0))
     assert not result.mismatch and result.effect == "none", result.format()
     assert dict(result.candidates)["displacement_offset"] < DETECTION_THRESHOLD
 
@@ -111,7 +112,7 @@ def test_pair_recovers_a_clamp_angle_and_a_displacement_offset(tmp_path):
     from physval_data.protocols.stick_slip.fit import fit_stick_slip
 
     truth_angle, truth_offset = np.radians(0.3), 0.002
-    measured = _coulomb_campaign(tmp_path, 4, truth_offset, angle_offset_deg=0.3)
+    measured = coulomb_campaign(tmp_path, 4, truth_offset, angle_offset_deg=0.3)
     model = StickSlipModel(stick_slip_data(measured))
     none = fit_stick_slip(model, "none")
     singles = {"clamp_angle": fit_stick_slip(model, "clamp_angle", start=none),

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from test_diagnosis_lateral import FakeSolver, fake_truth
+from test_diagnosis_stick_slip_effects import COARSE_STEP, coulomb_campaign
 
 from physval_data.diagnosis import catalogue as effect_catalogue
 from physval_data.io.campaign import read_campaign
@@ -102,37 +103,6 @@ def test_a_plugged_in_lateral_effect_stays_out_of_an_effect_free_campaign(plugge
 
 # --- stick-slip ----------------------------------------------------------------------------------
 
-COARSE_STEP = 3e-3
-"""Clamp step of the test campaigns. [m]"""
-
-
-def _coulomb_campaign(tmp_path, seed: int, factor: float):
-    """A never-sliding campaign (μ 0.45) whose Q/P readings are the dynamic Coulomb rod's
-    (``solvers/friction.py``) at ``factor`` times every read clamp displacement, plus the
-    stated noise (as ``tests/test_diagnosis_stick_slip_effects.py``'s offset campaigns)."""
-    from physval_data.protocols.stick_slip import reduce as protocol
-    from physval_data.protocols.stick_slip.synth import write_stick_slip_campaign
-    from solvers.friction import simulate_stick_slip
-
-    folder = write_stick_slip_campaign(tmp_path / f"c{seed}", seed=seed, step=COARSE_STEP)
-    measured = reduce_campaign(read_campaign(folder))
-    inputs = protocol.sweep_inputs(measured).reset_index(drop=True)
-    ids = inputs["sample_id"].to_numpy().astype(str)
-    dy = measured["clamp_displacement_over_L"].to_numpy().astype(float)
-    sd = measured["Q_over_P_sd"].to_numpy().astype(float)
-    y = np.empty_like(dy)
-    rng = np.random.default_rng(seed)
-    for sample in dict.fromkeys(ids):
-        rows = np.flatnonzero(ids == sample)
-        run = simulate_stick_slip(float(inputs["gamma"].iloc[rows[0]]),
-                                  float(measured.attrs["setting_clamp_angle"]), 5.0,
-                                  np.maximum(dy[rows] * factor, 0.0), law="coulomb",
-                                  n_elements=20, step_time=3.0, dt=0.05)
-        y[rows] = run.Q_over_P + sd[rows] * rng.standard_normal(rows.size)
-    measured["Q_over_P"] = (measured["Q_over_P"].dims, y)
-    return measured
-
-
 def test_broken_stick_slip_plug_ins_are_left_out_and_the_others_still_run(plugged, tmp_path):
     from physval_data.protocols.stick_slip.synth import write_stick_slip_campaign
 
@@ -175,7 +145,7 @@ def test_a_plugged_in_stick_slip_effect_is_found_in_the_coulomb_rod(plugged, tmp
     """No inverse crime: the readings come from the dynamic Coulomb rod at 1.06 times the
     read clamp displacements, the diagnosis fits the stuck elastica with the plug-in's
     ``apply`` on its data; the whole registered catalogue competes."""
-    result = diagnose_stick_slip(_coulomb_campaign(tmp_path, 2, 1.06))
+    result = diagnose_stick_slip(coulomb_campaign(tmp_path, 2, factor=1.06))
     assert "displacement_scale" in result.fits, result.format()
     assert result.mismatch and (result.effect == "displacement_scale"
                                 or "displacement_scale" in result.degenerate_with), \
