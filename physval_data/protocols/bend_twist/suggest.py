@@ -21,11 +21,10 @@ cantilever.
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 from scipy.special import log_ndtr, ndtr
 
+from physval_data.diagnosis.separation import pair_separations
 from physval_data.protocols.bend_twist.readings import OBSERVATION_BLUR
 from physval_data.protocols.cantilever.suggest import rivals
 
@@ -103,9 +102,8 @@ def suggest_measurements(diagnosis, top: int = 5) -> list[dict]:
     index, length, spread = map(np.concatenate, (samples, lengths, spreads))
     z = {n: (length - np.asarray(diagnosis.transitions[n], dtype=float)[index]) / spread
          for n in names}
-    pairs = list(itertools.combinations(names, 2))
-    by_pair = {f"{a} vs {b}": expected_deviance_gain(z[a], z[b]) for a, b in pairs}
-    leading = f"{pairs[0][0]} vs {pairs[0][1]}"  # the answer and its closest rival
+    by_pair, leading = pair_separations(  # leading: the answer and its closest rival
+        names, lambda a, b: expected_deviance_gain(z[a], z[b]))
     score = by_pair[leading]
     order = [i for i in np.argsort(-score, kind="stable")
              if np.isfinite(score[i]) and score[i] > 0][:top]

@@ -14,11 +14,11 @@ reach the large Γ where a tilt of the clamp and of the camera part).
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import replace
 
 import numpy as np
 
+from physval_data.diagnosis.separation import pair_separations
 from physval_data.errors import ConvergenceError, PhysvalError
 from physval_data.protocols.cantilever.effects import CantileverData
 from physval_data.protocols.cantilever.fit import predict, whitener
@@ -104,12 +104,12 @@ def suggest_measurements(diagnosis, top: int = 5) -> list[dict]:
                                         fit.values if specs else 0.0)
         except ConvergenceError:
             continue
-    pairs = list(itertools.combinations([n for n in names if n in predictions], 2))
-    if not pairs:
+    by_pair, leading = pair_separations(  # leading: the answer and its closest rival
+        [n for n in names if n in predictions],
+        lambda a, b: np.sum(white((predictions[a] - predictions[b])[:, :, None])[:, :, 0] ** 2,
+                            axis=1))
+    if leading is None:
         return []
-    by_pair = {f"{a} vs {b}": np.sum(white((predictions[a] - predictions[b])[:, :, None])
-                                     [:, :, 0] ** 2, axis=1) for a, b in pairs}
-    leading = f"{pairs[0][0]} vs {pairs[0][1]}"  # the answer and its closest rival
     score = by_pair[leading]
     order = [i for i in np.argsort(-score) if np.isfinite(score[i])][:top]
     return [{"sample": proposals.samples[int(proposals.sample_index[i])],

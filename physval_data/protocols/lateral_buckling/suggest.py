@@ -22,12 +22,12 @@ proposed tilt is reached along the same turning path as the sweep it joins.
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import replace
 
 import numpy as np
 import pandas as pd
 
+from physval_data.diagnosis.separation import pair_separations
 from physval_data.errors import ConvergenceError
 from physval_data.protocols.cantilever.suggest import rivals
 from physval_data.protocols.lateral_buckling.fit import noise_sd
@@ -181,12 +181,11 @@ def suggest_measurements(diagnosis, top: int = 5) -> list[dict]:
     noise = noise_sd(model, np.asarray(diagnosis.fit_before.eta, dtype=float))[proposed]
     predictions = {name: values[proposed]
                    for name, values in rival_predictions(diagnosis, model, names).items()}
-    pairs = list(itertools.combinations([n for n in names if n in predictions], 2))
-    if not pairs:
+    by_pair, leading = pair_separations(
+        [n for n in names if n in predictions],
+        lambda a, b: ((predictions[a] - predictions[b]) / noise) ** 2)
+    if leading is None:
         return []
-    by_pair = {f"{a} vs {b}": ((predictions[a] - predictions[b]) / noise) ** 2
-               for a, b in pairs}
-    leading = f"{pairs[0][0]} vs {pairs[0][1]}"
     score = by_pair[leading]
     order = [i for i in np.argsort(-score, kind="stable") if np.isfinite(score[i])][:top]
     index, length, tilt = (a[proposed] for a in (data.sample_index, data.length, data.tilt))

@@ -25,11 +25,11 @@ limit: the run may stop there (the tip slides), which is itself the information.
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import replace
 
 import numpy as np
 
+from physval_data.diagnosis.separation import pair_separations
 from physval_data.errors import ConvergenceError
 from physval_data.protocols.cantilever.suggest import rivals
 from physval_data.protocols.stick_slip.catalogue import STICK_SLIP_EFFECTS, effect_spec
@@ -157,12 +157,11 @@ def suggest_measurements(diagnosis, top: int = 5) -> list[dict]:
     except ConvergenceError:
         return []
     noise = _noise(data, grids, predictions["none"], normal)
-    pairs = list(itertools.combinations([n for n in names if n in predictions], 2))
-    if not pairs:
+    by_pair, leading = pair_separations(
+        [n for n in names if n in predictions],
+        lambda a, b: ((predictions[a] - predictions[b]) / noise) ** 2)
+    if leading is None:
         return []
-    by_pair = {f"{a} vs {b}": ((predictions[a] - predictions[b]) / noise) ** 2
-               for a, b in pairs}
-    leading = f"{pairs[0][0]} vs {pairs[0][1]}"
     score = by_pair[leading]
     index = np.concatenate([np.full(g.size, k) for k, g in enumerate(grids)])
     dy = np.concatenate(grids)
