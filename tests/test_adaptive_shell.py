@@ -154,8 +154,9 @@ def test_coarse_start_has_near_square_cells_and_short_edges():
 
 
 def test_fixed_mode_is_the_discrete_shell_solve():
-    """The non-adaptive fix: its own Newton on the discrete-shell regular mesh gives the
-    discrete-shell solution (another solve loop: solvers.discrete_shell.solve)."""
+    """The non-adaptive fix is the discrete-shell solve: the adaptive solver's own plate
+    (mesh, clamp, lumped weights, Hessian pattern), predictor and stages on the regular mesh
+    give discrete-shell's solution (both use discrete-shell's Newton, ``newton_at_load``)."""
     fixed = solve(3.0, sizing=10, remesh_mode="fixed")
     length = length_for(3.0)
     ref = simulate_cantilever_plate(length, WL * length, H_PET, RHO_PET, E_PET, NU_PET,

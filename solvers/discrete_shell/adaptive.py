@@ -1,9 +1,10 @@
 """Static sag of the clamped plate on an adaptively remeshed triangle mesh (Arcsim-style).
 
 The energy is the ``discrete-shell`` one (StVK membrane, :mod:`.membrane`; hinge bending,
-:mod:`.bending`; lumped gravity, :func:`.mesh.lumped_masses`), minimised by a damped sparse
-Newton (a shifted ``splu`` when the Hessian is indefinite, Armijo backtracking; converged when
-a full unshifted step has ``max |Δx| ≤ tol L``). What is new is the mesh:
+:mod:`.bending`; lumped gravity, :func:`.mesh.lumped_masses`), minimised by discrete-shell's
+damped sparse Newton (:func:`.solve.newton_at_load`: a shifted ``splu`` when the Hessian is
+indefinite, Armijo backtracking; converged when a full unshifted step has
+``max |Δx| ≤ tol L``) on a Hessian pattern built for each new mesh. What is new is the mesh:
 
 1. start from the coarse regular plate mesh of spacing ≤ ``ℓ_max`` with near-square cells
    (:func:`coarse_mesh_x`, :func:`.mesh.plate_mesh`);
