@@ -45,7 +45,7 @@ def run(store: Store, experiments: Path, out: Path, jobs: int, solvers: list[str
     start = time.perf_counter()
     run_pipeline(store, experiments, jobs=jobs, progress=False, solvers=solvers,
                  diagnose=diagnose, clock=clock)
-    build_report(store, out, clock=clock)
+    build_report(store, out, clock=clock, jobs=jobs)
     return time.perf_counter() - start, clock
 
 

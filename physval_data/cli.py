@@ -228,7 +228,7 @@ def cmd_protocol(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     """The main job: ingest the bundled campaigns, run every built-in solver variant, score,
     study convergence, and write the report."""
-    from physval_data.pipeline import resolve_jobs, run_pipeline
+    from physval_data.pipeline import machine_cores, resolve_jobs, run_pipeline
     from physval_data.report.build import build_report
 
     store = _store(args)
@@ -242,7 +242,9 @@ def cmd_report(args: argparse.Namespace) -> int:
         print(f"error: {problem}", file=sys.stderr)
     if not args.quiet:
         print("[6/6] report: tables, figures, HTML", file=sys.stderr, flush=True)
-    written = build_report(store, Path(args.out), clock=result.clock)
+    # the figures are drawn on this machine's cores even when the sweeps ran on a scheduler
+    written = build_report(store, Path(args.out), clock=result.clock,
+                           jobs=jobs if args.scheduler is None else machine_cores())
     print(f"ingested {len(result.ingested)} campaign(s); simulated {result.simulated} sweep(s),"
           f" reused {result.reused}; {len(result.scores)} grade(s);"
           f" {len(result.diagnoses)} campaign diagnosis(es);"

@@ -11,14 +11,13 @@ its directory.
 
 The campaign diagnoses (which need no simulation) run on the same workers as the sweeps, and
 are submitted first: they are the longest single tasks, and a worker that would otherwise idle
-at the end of the sweeps takes them from the start. They are stored after the sweeps, in
-campaign order, so dataset ids are the same serial and parallel.
+at the end of the sweeps takes them from the start. The convergence studies (which need no
+measured data either) follow them. Diagnoses and studies are stored after the sweeps and the
+scores, in plan order, so dataset ids are the same serial and parallel.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
 import sys
 import time
@@ -37,9 +36,9 @@ from physval_data.diagnosis.stored import (
 )
 from physval_data.errors import CampaignError, PhysvalError
 from physval_data.ingest import ingest_campaign
-from physval_data.protocols.registry import get_protocol, protocol_registry
+from physval_data.protocols.registry import get_protocol
 from physval_data.registry import registry
-from physval_data.scoring import score_protocol
+from physval_data.scoring import score_entry, score_protocol
 from physval_data.simulate import (
     SimulationTask,
     compute_simulation,
@@ -47,6 +46,12 @@ from physval_data.simulate import (
     store_simulation,
 )
 from physval_data.store import Store
+from physval_data.studies import (
+    ConvergenceTask,
+    compute_convergence,
+    plan_convergence,
+    store_convergence,
+)
 from physval_data.timing import StageClock
 
 STAGES = 6
@@ -118,50 +123,61 @@ def resolve_jobs(requested: int | None) -> tuple[int, str | None]:
     return requested, None
 
 
-Task = SimulationTask | DiagnosisTask
-"""What a worker runs: a sweep or a campaign diagnosis."""
+Task = SimulationTask | DiagnosisTask | ConvergenceTask
+"""What a worker runs: a sweep, a campaign diagnosis or a convergence study."""
+
+TASK_STAGES = {SimulationTask: "sweep", DiagnosisTask: "diagnosis",
+               ConvergenceTask: "convergence"}
+"""The timing stage of each kind of task."""
+
+COMPUTE = {SimulationTask: compute_simulation, DiagnosisTask: compute_diagnosis,
+           ConvergenceTask: compute_convergence}
+"""How a worker runs each kind of task."""
 
 
 def task_label(task: Task) -> str:
     """``solver key=value ...`` of a sweep task (its solver variant); ``diagnosis <protocol>``
-    of a campaign diagnosis."""
+    of a campaign diagnosis; ``<solver> convergence`` of a study."""
     if isinstance(task, DiagnosisTask):
         return f"diagnosis {task.protocol}"
+    if isinstance(task, ConvergenceTask):
+        return f"{task.solver} convergence"
     variant = " ".join(f"{k}={v}" for k, v in sorted(task.variant.items()))
     return f"{task.solver} {variant}".strip()
 
 
 def timed_compute(task: Task) -> tuple[Any, float, float]:
-    """:func:`compute_simulation` (or :func:`compute_diagnosis`), its wall-clock and CPU
-    seconds (on the process that ran it)."""
+    """:func:`compute_simulation` (or :func:`compute_diagnosis`,
+    :func:`compute_convergence`), its wall-clock and CPU seconds (on the process that ran
+    it)."""
     start, cpu = time.perf_counter(), time.process_time()
-    if isinstance(task, DiagnosisTask):
-        dataset = compute_diagnosis(task)
-    else:
-        dataset = compute_simulation(task)
+    dataset = COMPUTE[type(task)](task)
     return dataset, time.perf_counter() - start, time.process_time() - cpu
 
 
 def run_tasks(tasks: list[Task], *, jobs: int = 1, scheduler: str | None = None,
               progress: bool = True,
               clock: StageClock | None = None) -> Iterable[tuple[Task, Any]]:
-    """Compute sweep and diagnosis tasks locally or on dask.distributed; yields (task,
-    dataset) in the order they finish.
+    """Compute sweep, diagnosis and convergence tasks locally or on dask.distributed; yields
+    (task, dataset) in the order they finish.
 
     The seconds of each task (measured where it ran) go to ``clock`` as stage ``sweep`` (a
-    campaign diagnosis: ``diagnosis``), labelled ``<solver variant> | <protocol> C<campaign>``.
+    campaign diagnosis: ``diagnosis``, a study: ``convergence``), labelled
+    ``<solver variant> | <protocol> C<campaign>``.
     """
     if not tasks:
         return
     clock = clock if clock is not None else StageClock()
-    diagnoses = any(isinstance(t, DiagnosisTask) for t in tasks)
+    kinds = {type(t) for t in tasks}
+    others = [name for kind, name in ((ConvergenceTask, "convergence studies"),
+                                      (DiagnosisTask, "campaign diagnoses")) if kind in kinds]
     bar = tqdm(total=len(tasks), unit="task", disable=not progress,
-               desc=f"[2/{STAGES}] sweeps" + (" and campaign diagnoses" if diagnoses else ""))
+               desc=f"[2/{STAGES}] sweeps" + "".join(f", {n}" for n in others))
 
     def done(task: Task, seconds: float, cpu: float) -> None:
-        stage = "diagnosis" if isinstance(task, DiagnosisTask) else "sweep"
-        clock.add(stage, f"{task_label(task)} | {task.protocol} C{task.campaign_id}",
-                  seconds, cpu)
+        stage = TASK_STAGES[type(task)]
+        where = task.protocol + ("" if task.campaign_id is None else f" C{task.campaign_id}")
+        clock.add(stage, f"{task_label(task)} | {where}", seconds, cpu)
         bar.set_postfix_str(task_label(task)[:40], refresh=False)
         bar.update()
 
@@ -183,7 +199,9 @@ def run_tasks(tasks: list[Task], *, jobs: int = 1, scheduler: str | None = None,
                                dashboard_address=None)
     client = Client(scheduler if scheduler is not None else cluster)
     try:
-        futures = {client.submit(timed_compute, task, pure=False): task for task in tasks}
+        # explicit priorities: the workers take the tasks in the order given
+        futures = {client.submit(timed_compute, task, pure=False, priority=len(tasks) - k): task
+                   for k, task in enumerate(tasks)}
         for future in as_completed(futures):
             dataset, seconds, cpu = future.result()
             done(futures[future], seconds, cpu)
@@ -193,44 +211,6 @@ def run_tasks(tasks: list[Task], *, jobs: int = 1, scheduler: str | None = None,
         client.close()
         if cluster is not None:
             cluster.close()
-
-
-def _convergence_digest(solver_name: str, resolutions: list[int]) -> str:
-    from physval_data import __version__
-
-    text = json.dumps([solver_name, resolutions, __version__])
-    return hashlib.sha256(text.encode()).hexdigest()
-
-
-def run_convergence(store: Store, progress: bool = True, names: list[str] | None = None,
-                    clock: StageClock | None = None,
-                    protocols: list[str] | None = None) -> list[int]:
-    """Convergence study of every solver that states its resolutions
-    (:attr:`~physval_data.registry.Solver.convergence_resolutions`), on every protocol it runs
-    that has a study (:meth:`~physval_data.protocols.contract.Protocol.convergence_study`)
-    and, when ``protocols`` is given, is among them; stored, reused."""
-    clock = clock if clock is not None else StageClock()
-    ids = []
-    studies = [(protocol, solver) for protocol in protocol_registry()
-               if protocol.offers("convergence_study")
-               and (protocols is None or protocol.name in protocols)
-               for solver in registry().for_protocol(protocol.name)
-               if getattr(solver, "resolution", None) and solver.convergence_resolutions
-               and (names is None or solver.name in names)]
-    for protocol, solver in tqdm(studies, desc=f"[4/{STAGES}] convergence",
-                                 disable=not progress):
-        resolutions = list(solver.convergence_resolutions)
-        digest = _convergence_digest(solver.name, resolutions)
-        variant = {"resolutions": resolutions}
-        found = store.find("convergence", protocol.name, solver.name, variant, digest)
-        if found is not None:
-            ids.append(found.id)
-            continue
-        with clock.stage("convergence", solver.name):
-            study = protocol.convergence_study(solver, resolutions)
-        ids.append(store.put_result(study, "convergence", campaign_id=None, solver=solver.name,
-                                    variant=variant, input_digest=digest).id)
-    return ids
 
 
 def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs: int = 1,
@@ -278,26 +258,36 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
                     result.ingested.append(ingest_campaign(folder, store).put.message)
             except CampaignError as exc:
                 result.problems.extend(str(p) for p in exc.problems)
+    protocols = sorted({e.protocol for e in store.entries(kind="measured")})
     with clock.stage("planning"):
         tasks = _plan(store, result, solvers, include)
         diagnosis_plan = plan_diagnoses(store)[0] if diagnose else []
+        study_plan = plan_convergence(store, names=solvers, protocols=protocols)
     diagnosis_tasks = [item for item in diagnosis_plan if isinstance(item, DiagnosisTask)]
+    study_tasks = [item for item in study_plan if isinstance(item, ConvergenceTask)]
     diagnosed: dict[int, Any] = {}
+    studied: dict[int, Any] = {}
     with clock.stage("sweep"):
         # stored in plan order whatever the order the workers finish in, so that dataset ids
         # (and everything sorted by them) are the same serial and parallel
         order = {id(task): k for k, task in enumerate(tasks)}
         finished: dict[int, tuple[SimulationTask, Any]] = {}
-        for task, dataset in run_tasks(diagnosis_tasks + tasks, jobs=jobs,
+        for task, dataset in run_tasks(diagnosis_tasks + study_tasks + tasks, jobs=jobs,
                                        scheduler=scheduler, progress=progress, clock=clock):
             if isinstance(task, DiagnosisTask):
                 diagnosed[id(task)] = dataset
                 continue
+            if isinstance(task, ConvergenceTask):
+                studied[id(task)] = dataset
+                continue
             finished[order[id(task)]] = (task, dataset)
             while result.simulated in finished:
-                store_simulation(store, *finished.pop(result.simulated))
+                stored = store_simulation(store, *finished.pop(result.simulated))
                 result.simulated += 1
-    protocols = sorted({e.protocol for e in store.entries(kind="measured")})
+                # graded at once, while the workers go on (the scoring stage below then
+                # finds the grade stored)
+                with clock.stage("scoring", "beside the sweeps"):
+                    score_entry(store, store.entry(stored))
     with clock.stage("scoring"):
         for protocol in tqdm(protocols, desc=f"[3/{STAGES}] scoring", unit="protocol",
                              disable=not progress):
@@ -305,8 +295,14 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
                 with clock.stage("scoring", protocol):
                     result.scores.extend(score_protocol(store, protocol))
     with clock.stage("convergence"):
-        result.convergence = run_convergence(store, progress=progress, names=solvers,
-                                             clock=clock, protocols=protocols)
+        if progress and study_plan:
+            print(f"[4/{STAGES}] convergence: {len(study_tasks)} studies computed beside the"
+                  f" sweeps, {len(study_plan) - len(study_tasks)} reused",
+                  file=sys.stderr, flush=True)
+        # stored after the scores, in plan order
+        result.convergence = [item if isinstance(item, int)
+                              else store_convergence(store, item, studied[id(item)])
+                              for item in study_plan]
     if diagnose:
         from physval_data.diagnosis.stored import diagnose_simulated_store
 

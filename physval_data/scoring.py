@@ -65,7 +65,7 @@ from physval_data.errors import PhysvalError
 from physval_data.protocols.registry import get_protocol
 
 if TYPE_CHECKING:
-    from physval_data.store import Store
+    from physval_data.store import Entry, Store
 
 GRADES = ("pass", "OK", "fail", "refine")
 """Every grade word; ``refine`` says the solver's numerical error decides."""
@@ -450,6 +450,39 @@ def score_row(entry_solver: str, variant: dict, campaign: int | None, score: xr.
             "grade_rule_version": str(a.get("rule_version", RULE_VERSION))}
 
 
+def score_entry(store: Store, entry: Entry) -> dict[str, Any]:
+    """Grade one stored simulated dataset against its campaign (reused when stored with the
+    same inputs and rule); its score row.
+
+    Parameters
+    ----------
+    store : Store
+        The store holding the simulated dataset and its measured parent; the grade is put
+        there.
+    entry : Entry
+        The simulated dataset's catalog entry.
+
+    Returns
+    -------
+    dict
+        The score row (:func:`score_row`).
+    """
+    measured_id = entry.parents[0]
+    digest = hashlib.sha256(json.dumps(
+        [store.entry(measured_id).sha256, entry.sha256, rule_version(entry.protocol)]
+    ).encode()).hexdigest()
+    found = store.find("score", entry.protocol, entry.solver, entry.variant, digest,
+                       [measured_id, entry.id])
+    if found is not None:
+        score, score_id = store.get(found.id), found.id
+    else:
+        score = grade(store.get(measured_id), store.get(entry.id))
+        score_id = store.put_result(score, "score", campaign_id=entry.campaign_id,
+                                    solver=entry.solver, variant=entry.variant,
+                                    input_digest=digest, parents=[measured_id, entry.id]).id
+    return score_row(entry.solver or "", entry.variant, entry.campaign_id, score, score_id)
+
+
 def score_protocol(store: Store, protocol: str, campaign: int | None = None,
                    solver: str | None = None) -> list[dict[str, Any]]:
     """Grade every stored simulated dataset of a protocol against its campaign; store grades."""
@@ -458,22 +491,4 @@ def score_protocol(store: Store, protocol: str, campaign: int | None = None,
     if not simulated:
         raise PhysvalError(f"no simulated {protocol} dataset to score in {store.path}:"
                            " run 'physval simulate' first")
-    rows = []
-    for entry in simulated:
-        measured_id = entry.parents[0]
-        digest = hashlib.sha256(json.dumps(
-            [store.entry(measured_id).sha256, entry.sha256, rule_version(protocol)]
-        ).encode()).hexdigest()
-        found = store.find("score", protocol, entry.solver, entry.variant, digest,
-                           [measured_id, entry.id])
-        if found is not None:
-            score, score_id = store.get(found.id), found.id
-        else:
-            score = grade(store.get(measured_id), store.get(entry.id))
-            score_id = store.put_result(score, "score", campaign_id=entry.campaign_id,
-                                        solver=entry.solver, variant=entry.variant,
-                                        input_digest=digest,
-                                        parents=[measured_id, entry.id]).id
-        rows.append(score_row(entry.solver or "", entry.variant, entry.campaign_id, score,
-                              score_id))
-    return rows
+    return [score_entry(store, entry) for entry in simulated]

@@ -492,3 +492,16 @@ def test_protocol_figures_are_byte_identical_on_rebuild(
     second = {p.relative_to(tmp_path / "again"): p.read_bytes() for p in again
               if p.parent.name == "figures" or p.name == "index.html"}
     assert len(first) > 10 and first == second
+
+
+def test_figures_drawn_on_two_processes_are_byte_identical(
+        protocol_report: tuple[Store, Path, list[Path]], tmp_path: Path) -> None:
+    """``jobs=2`` draws the campaigns' figures on forked processes: the same files, byte for
+    byte, as the serial build (PNG, PDF and the page embedding them)."""
+    store, out, written = protocol_report
+    again = build_report(store, tmp_path / "two", jobs=2)
+    first = {p.relative_to(out): p.read_bytes() for p in written
+             if p.parent.name == "figures" or p.name == "index.html"}
+    second = {p.relative_to(tmp_path / "two"): p.read_bytes() for p in again
+              if p.parent.name == "figures" or p.name == "index.html"}
+    assert len(first) > 10 and first == second

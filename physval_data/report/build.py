@@ -21,6 +21,9 @@ gives the same bytes.
 
 from __future__ import annotations
 
+import multiprocessing
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -39,7 +42,7 @@ from physval_data.report.diagnosis_table import (
     solver_diagnoses,
     stored_diagnoses,
 )
-from physval_data.report.figure_cache import cached_figures
+from physval_data.report.figure_cache import cached, figure_digest, remember
 from physval_data.report.figure_style import Run
 from physval_data.report.html import render_html
 from physval_data.report.seed_codes import seed_codes_table
@@ -249,11 +252,40 @@ def notices(data: ReportData) -> list[str]:
     return out
 
 
-def _figures(store: Store, data: ReportData, folder: Path) -> list[tuple[str, Path]]:
+def _draw_campaign(protocol_name: str, measured: xr.Dataset, runs: list[Run], folder: Path,
+                   label: str, title: str) -> list[tuple[str, Path]]:
+    """Draw one campaign's figures (in this process or in a pool's); (caption, png) pairs."""
+    return get_protocol(protocol_name).campaign_figures(measured, runs, folder, label, title)
+
+
+def _draw_convergence(studies: list[xr.Dataset], folder: Path) -> list[tuple[str, Path]]:
+    """Draw the convergence figure; its (caption, png) pair."""
+    written = figs.convergence_figure(studies, folder / "convergence")
+    return [("Convergence: max error against the master curve vs resolution", written[0])]
+
+
+def _run_all(calls: list[tuple[Callable[..., Any], tuple]], jobs: int) -> list[Any]:
+    """``f(*args)`` of every call, in order: in this process, or on up to ``jobs`` forked
+    processes when there are several calls (each figure is drawn by one process, so the bytes
+    are those of a serial build)."""
+    if jobs <= 1 or len(calls) <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+        return [f(*args) for f, args in calls]
+    with ProcessPoolExecutor(max_workers=min(jobs, len(calls)),
+                             mp_context=multiprocessing.get_context("fork")) as pool:
+        futures = [pool.submit(f, *args) for f, args in calls]
+        return [future.result() for future in futures]
+
+
+def _figures(store: Store, data: ReportData, folder: Path,
+             jobs: int = 1) -> list[tuple[str, Path]]:
     """Every graded campaign's figures, drawn by its protocol
     (:meth:`~physval_data.protocols.contract.Protocol.campaign_figures`), and the convergence
-    figure; (caption, png) pairs."""
-    out = []
+    figure; (caption, png) pairs. A campaign whose figures are cached
+    (:mod:`~physval_data.report.figure_cache`) is not drawn again; the others are drawn on
+    up to ``jobs`` processes."""
+    slots: list[list[tuple[str, Path]] | None] = []
+    pending: list[tuple[int, str, str]] = []  # (slot, cache key, digest) of each call
+    calls: list[tuple[Callable[..., Any], tuple]] = []
     for c in data.campaigns:
         rows = tb.sort_scores(r for r in data.scores if r.campaign_id == c.campaign_id)
         scores = [data.score_entries[(s.protocol, s.campaign_id, s.solver,
@@ -263,24 +295,30 @@ def _figures(store: Store, data: ReportData, folder: Path) -> list[tuple[str, Pa
         protocol = get_protocol(c.protocol)
         measured_id = data.measured_ids[c.campaign_id]
         title = f"{c.title} v{c.version}"
-
-        def draw(protocol=protocol, measured_id=measured_id, title=title, rows=rows,
-                 scores=scores, label=c.label) -> list[tuple[str, Path]]:
-            runs = [Run(store.get(e.parents[1]), store.get(e.id), dict(s.variant), s.default)
-                    for s, e in zip(rows, scores, strict=True)]
-            return protocol.campaign_figures(store.get(measured_id), runs, folder, label, title)
-
         entries = [store.entry(measured_id)]
         for e in scores:
             entries += [store.entry(e.parents[1]), e]
-        out.extend(cached_figures(folder, f"{c.protocol}-{c.label}", protocol, entries,
-                                  [c.label, title, *(str(s.default) for s in rows)], draw))
+        key = f"{c.protocol}-{c.label}"
+        digest = figure_digest(protocol, entries,
+                               [c.label, title, *(str(s.default) for s in rows)])
+        slots.append(cached(folder, key, digest))
+        if slots[-1] is None:
+            runs = [Run(store.get(e.parents[1]), store.get(e.id), dict(s.variant), s.default)
+                    for s, e in zip(rows, scores, strict=True)]
+            pending.append((len(slots) - 1, key, digest))
+            calls.append((_draw_campaign, (c.protocol, store.get(measured_id), runs, folder,
+                                           c.label, title)))
     if data.convergence_ids:
-        written = figs.convergence_figure([store.get(i) for i in data.convergence_ids],
-                                          folder / "convergence")
-        out.append(("Convergence: max error against the master curve vs resolution",
-                    written[0]))
-    return out
+        slots.append(None)
+        calls.append((_draw_convergence, ([store.get(i) for i in data.convergence_ids],
+                                          folder)))
+    drawn = _run_all(calls, jobs)
+    for (slot, key, digest), figures in zip(pending, drawn, strict=False):
+        remember(folder, key, digest, figures)
+        slots[slot] = figures
+    if data.convergence_ids:
+        slots[-1] = drawn[-1]
+    return [figure for figures in slots for figure in figures or []]
 
 
 def _diagnosis_figures(diagnoses: list[tuple], folder: Path) -> list[tuple[str, Path]]:
@@ -297,7 +335,8 @@ def _diagnosis_figures(diagnoses: list[tuple], folder: Path) -> list[tuple[str, 
     return out
 
 
-def build_report(store: Store, out: Path, clock: StageClock | None = None) -> list[Path]:
+def build_report(store: Store, out: Path, clock: StageClock | None = None,
+                 jobs: int = 1) -> list[Path]:
     """Write the report of a store into a folder.
 
     Parameters
@@ -308,6 +347,8 @@ def build_report(store: Store, out: Path, clock: StageClock | None = None) -> li
         Output folder (created; files of the same names are overwritten).
     clock : StageClock, optional
         Where the timings of the stages ``tables``, ``figures`` and ``html`` go.
+    jobs : int
+        Processes that draw the figures (1: this one).
 
     Returns
     -------
@@ -353,7 +394,7 @@ def build_report(store: Store, out: Path, clock: StageClock | None = None) -> li
         write("report.md", head + "\n".join(tb.markdown(t) for t in tables))
         write("report.tex", tb.latex_document(tables, notes))
     with clock.stage("figures"):
-        figures = _figures(store, data, out / "figures")
+        figures = _figures(store, data, out / "figures", jobs=jobs)
         figures.extend(_diagnosis_figures(diagnoses, out / "figures"))
         for _, png in figures:
             written.extend(sorted(png.parent.glob(png.stem + ".*")))

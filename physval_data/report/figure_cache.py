@@ -21,7 +21,7 @@ from pathlib import Path
 import physval_data
 from physval_data.store import Entry
 
-__all__ = ["cached_figures"]
+__all__ = ["cached", "cached_figures", "figure_digest", "remember"]
 
 CACHE_FOLDER = ".cache"
 """Folder of the digests, inside the figures folder."""
@@ -46,6 +46,42 @@ def code_digest(protocol: object) -> str:
     return _source_digest(folders)
 
 
+def figure_digest(protocol: object, entries: Iterable[Entry], labels: Iterable[str]) -> str:
+    """Digest of one campaign's figures: the drawing code, every dataset they are drawn from
+    (id and catalog sha256), and the labels printed in them."""
+    digest = hashlib.sha256(code_digest(protocol).encode())
+    for entry in entries:
+        digest.update(f"{entry.id}:{entry.sha256}|".encode())
+    for label in labels:
+        digest.update(f"{label}|".encode())
+    return digest.hexdigest()
+
+
+def cached(folder: Path, key: str, digest: str) -> list[tuple[str, Path]] | None:
+    """The (caption, png) pairs remembered under ``key`` when their digest is ``digest`` and
+    every file is present; None otherwise (draw them, then :func:`remember`)."""
+    record = folder / CACHE_FOLDER / f"{key}.json"
+    if not record.is_file():
+        return None
+    try:
+        saved = json.loads(record.read_text())
+    except (OSError, ValueError):
+        return None
+    figures = [(caption, folder / name) for caption, name in saved.get("figures", [])]
+    files = [png for _, png in figures] + [png.with_suffix(".pdf") for _, png in figures]
+    if saved.get("digest") == digest and all(path.is_file() for path in files):
+        return figures
+    return None
+
+
+def remember(folder: Path, key: str, digest: str, figures: list[tuple[str, Path]]) -> None:
+    """Keep the digest and the (caption, png) pairs of freshly drawn figures."""
+    record = folder / CACHE_FOLDER / f"{key}.json"
+    record.parent.mkdir(parents=True, exist_ok=True)
+    record.write_text(json.dumps({"digest": digest, "figures": [
+        [caption, str(png.relative_to(folder))] for caption, png in figures]}, indent=1))
+
+
 def cached_figures(folder: Path, key: str, protocol: object, entries: Iterable[Entry],
                    labels: Iterable[str], draw: Callable[[], list[tuple[str, Path]]]
                    ) -> list[tuple[str, Path]]:
@@ -67,24 +103,9 @@ def cached_figures(folder: Path, key: str, protocol: object, entries: Iterable[E
     draw : callable
         Draws the figures and returns their (caption, png) pairs.
     """
-    digest = hashlib.sha256(code_digest(protocol).encode())
-    for entry in entries:
-        digest.update(f"{entry.id}:{entry.sha256}|".encode())
-    for label in labels:
-        digest.update(f"{label}|".encode())
-    value = digest.hexdigest()
-    record = folder / CACHE_FOLDER / f"{key}.json"
-    if record.is_file():
-        try:
-            saved = json.loads(record.read_text())
-        except (OSError, ValueError):
-            saved = {}
-        figures = [(caption, folder / name) for caption, name in saved.get("figures", [])]
-        files = [png for _, png in figures] + [png.with_suffix(".pdf") for _, png in figures]
-        if saved.get("digest") == value and all(path.is_file() for path in files):
-            return figures
-    figures = draw()
-    record.parent.mkdir(parents=True, exist_ok=True)
-    record.write_text(json.dumps({"digest": value, "figures": [
-        [caption, str(png.relative_to(folder))] for caption, png in figures]}, indent=1))
+    digest = figure_digest(protocol, entries, labels)
+    figures = cached(folder, key, digest)
+    if figures is None:
+        figures = draw()
+        remember(folder, key, digest, figures)
     return figures
