@@ -14,7 +14,10 @@ bias; (6) the plate's large-Γ error against the elastica of its own small-Γ ri
 linearised bending plus the soft membrane's stretch); (7) convergence under refinement of the
 cantilever H/L and of the lateral threshold; (8) the lateral threshold from brute-force growth of
 a perturbation over N iterations against the Lanczos threshold.
-Run on demand: ``python benchmarks/bench_projective_dynamics.py [--tables] [--plate]``.
+``--rod3d`` (alone): ``projective-dynamics`` on the bundled lateral campaign (3D Cosserat PD
+rod, threshold-only; seconds, grade) and its Γ*_c under refinement against ``kirchhoff-rod-3d``.
+
+Run on demand: ``python benchmarks/bench_projective_dynamics.py [--tables] [--plate] [--rod3d]``.
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ from solvers.pd_rod import build_rod, energy_minimum
 from solvers.projective_dynamics import STRETCH_RATIO, simulate_cantilevers
 
 CAMPAIGN = "experiments/cantilever/synthetic-pet-acetate-vps"
+LATERAL_CAMPAIGN = "experiments/lateral_buckling/synthetic-tilted-clamp-seed-plates"
 G = 9.80665
 
 
@@ -172,7 +176,44 @@ def plate_tables() -> None:
         print(f"  N={iterations}", "  ".join(cells))
 
 
+def rod3d() -> None:
+    """The 3D Cosserat PD rod on lateral buckling: the bundled campaign's sweep and grade, and
+    Γ*_c under refinement against ``kirchhoff-rod-3d`` (model "rod") on the same inputs."""
+    from physval_data.protocols.lateral_buckling import reduce as lateral
+    from physval_data.reference.rod3d_stability import lateral_buckling_threshold
+    from solvers.pd_rod3d import STRONG_RATIO_CAP, lateral_threshold
+
+    with tempfile.TemporaryDirectory() as tmp:
+        store = Store(tmp)
+        measured = store.get(ingest_campaign(LATERAL_CAMPAIGN, store).put.id)
+    inputs = lateral.sweep_inputs(measured)
+    solver = registry().get("projective-dynamics")
+    start = time.perf_counter()
+    ds = solver.run("lateral_buckling", inputs, **solver.resolve_variant())
+    elapsed = time.perf_counter() - start
+    score = lateral.grade(measured, ds)
+    print(f"rod3d: {len(inputs)} points ({int(ds['applicable'].sum())} applicable):"
+          f" {elapsed:.1f} s; converged {int(ds['converged'].sum())};"
+          f" Gamma*_c {float(np.nanmax(ds['gamma_star_c'])):.5f}; L_c"
+          f" {float(np.nanmax(ds['transition_length'])):.4f} m; grade"
+          f" {score.attrs.get('grade')} (P(pass) {score.attrs.get('p_pass')})")
+    ratio = 1.3
+    for n in (30, 60, 120):
+        value = lateral_buckling_threshold(n, torsion_ratio=ratio, strong_ratio=STRONG_RATIO_CAP)
+        print(f"  kirchhoff-rod-3d n={n}: {value:.6f}")
+    previous = None
+    for n in (10, 20, 40, 80):
+        start = time.perf_counter()
+        value = lateral_threshold(n, ratio)
+        note = "" if previous is None else f" (difference {previous - value:.2e})"
+        print(f"  PD rod n={n}: {value:.6f}{note} ({time.perf_counter() - start:.1f} s)")
+        previous = value
+
+
 if __name__ == "__main__":
+    if "--rod3d" in sys.argv[1:]:
+        rod3d()
+        sys.exit(0)
     if "--plate" in sys.argv[1:]:
         plate_sweep()
         plate_tables()

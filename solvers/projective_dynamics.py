@@ -27,9 +27,12 @@ local/global iteration contracts the slow bending modes only by about ``1 − 5 
 per iteration (a modal estimate, not a measurement), so the iterations needed grow like EA_pd
 (measured below).
 
-Scope: the planar cantilever only. Lateral buckling is not built for the rod: this
-positions-only rod has no material frame, so it has no twist (a 3D PD rod is not done); PD on
-lateral buckling is the plate's, ``projective-dynamics-plate`` (:mod:`solvers.pd_plate_solver`).
+Scope: this planar chain runs the cantilever. Lateral buckling needs twist, which this
+positions-only chain lacks: on that protocol the solver runs a 3D Cosserat PD rod (positions
+and per-edge quaternion frames, after Soler et al. 2018; :mod:`solvers.pd_rod3d`,
+:mod:`solvers.pd_rod3d_lateral`) with ``n_vertices − 1`` edges, threshold-only (the tilt-0
+readings; tilted readings not applicable). PD on the plate is ``projective-dynamics-plate``
+(:mod:`solvers.pd_plate_solver`).
 
 Dynamics (the paper's Algorithm 1)
 ----------------------------------
@@ -372,11 +375,16 @@ class ProjectiveDynamicsSolver(Solver):
     """``projective-dynamics``: Bouaziz et al. 2014's local/global implicit Euler on a planar
     rod with strain and quadratic bending constraints, integrated until static
     (:func:`simulate_cantilevers`; criteria in the module docstring). Points that are not
-    static, or stationary but out of equilibrium, are flagged unconverged.
+    static, or stationary but out of equilibrium, are flagged unconverged. On lateral
+    buckling: the 3D Cosserat PD rod, threshold from the lowest lateral mode of its linearised
+    iteration (:mod:`solvers.pd_rod3d_lateral`; tilt-0 readings only).
     """
 
     name = "projective-dynamics"
-    protocols = ("cantilever",)
+    protocols = ("cantilever", "lateral_buckling")
+    ignored_variants = {"lateral_buckling": ("iterations", "time_step")}
+    """Lateral buckling is quasi-static (eigen-analysis of the iteration about relaxed planar
+    states): no time step, no iterations per step."""
     in_report = False
     not_in_report_reason = (
         "its default sweep of the bundled cantilever campaign takes about 80 s on the 2-core"
@@ -409,8 +417,17 @@ class ProjectiveDynamicsSolver(Solver):
                 f"variant time_step={variant['time_step']}: must be positive and finite")
         return variant
 
+    def applicable(self, protocol: str, inputs):
+        """Lateral buckling: the tilt-0 readings of strips (a threshold-only model); every
+        cantilever case."""
+        if protocol == "lateral_buckling":
+            return (inputs["cross_section"] == "rectangle") & (inputs["tilt"] == 0.0)
+        return super().applicable(protocol, inputs)
+
     def run(self, protocol: str, inputs, **variant):
         variant = self.resolve_variant(variant)
+        if protocol == "lateral_buckling":
+            return self._run_lateral(inputs, variant)
         results = simulate_cantilevers(
             inputs["length"].to_numpy(float), inputs["bending_rigidity"].to_numpy(float),
             inputs["mass_per_length"].to_numpy(float), int(variant["n_vertices"]),
@@ -427,3 +444,16 @@ class ProjectiveDynamicsSolver(Solver):
             else:
                 H[k], W[k], ok[k] = result.H, result.W, True
         return _cantilever.simulated_dataset(inputs, H, W, ok, self.name, variant, messages)
+
+    def _run_lateral(self, inputs, variant):
+        """The 3D Cosserat PD rod (:func:`solvers.pd_rod3d_lateral.run_lateral`)."""
+        from solvers.pd_rod3d_lateral import run_lateral
+
+        for key in self.ignored_variants["lateral_buckling"]:
+            if variant[key] != self.variants[key].default:
+                raise UnknownSolverError(
+                    f"variant {key}={variant[key]!r}: {self.name} on lateral_buckling is"
+                    " quasi-static (threshold by eigen-analysis of the iteration)")
+        applicable = self.applicable("lateral_buckling", inputs).to_numpy()
+        return run_lateral(inputs, applicable, int(variant["n_vertices"]) - 1, self.name,
+                           variant)

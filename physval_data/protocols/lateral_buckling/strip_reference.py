@@ -25,7 +25,7 @@ from physval_data.reference.rod3d_stability import (
     tilted_clamp_sweep,
 )
 
-__all__ = ["lateral_transition", "lateral_truth"]
+__all__ = ["lateral_transition", "lateral_truth", "transition_band"]
 
 
 def lateral_transition(row: pd.Series, n: int, model: str, misalignment: float = 0.0
@@ -40,7 +40,6 @@ def lateral_transition(row: pd.Series, n: int, model: str, misalignment: float =
     ``L^3 = (B / q) Gamma*_c(w/L, nu)`` to first order in both cases (the nu-dependence of
     Gamma*_c taken as that of the rod limit, sqrt(1 - nu)).
     """
-    nu = float(row["poisson_ratio"])
     a = float(row["bending_rigidity"] / (row["mass_per_length"] * row["gravity"]))
     w = float(row["width"])
     ratio = float(row["torsional_rigidity"] / row["bending_rigidity"])
@@ -88,6 +87,15 @@ def lateral_transition(row: pd.Series, n: int, model: str, misalignment: float =
     s = 0.0
     if model == "plate-strip":
         s = float(np.log(gc(lc / 1.02, n) / gc(lc, n)) / np.log(1.02))
+    return lc, transition_band(row, lc, s), unum
+
+
+def transition_band(row: pd.Series, length: float, slope: float) -> float:
+    """Material sd of a strip sample's transition length ``length`` [m]: first-order
+    propagation of ``L^3 = (B / q) Gamma*_c(w/L, nu)`` with ``slope`` = d ln Gamma*_c /
+    d ln(w/L) and the nu-dependence of Gamma*_c taken as the rod limit's, sqrt(1 - nu). [m]"""
+    nu = float(row["poisson_ratio"])
+    s = float(slope)
     dlna = {"young_modulus": 1.0, "density": -1.0, "thickness": 2.0, "width": 0.0}
     var = 0.0
     for name, coeff in dlna.items():
@@ -97,7 +105,7 @@ def lateral_transition(row: pd.Series, n: int, model: str, misalignment: float =
     nu_sd = float(row.get("poisson_ratio_sd", 0.0) or 0.0)
     c_nu = 2 * nu / (1 - nu**2) - 1 / (2 * (1 - nu))
     var += (c_nu * nu_sd / (3 + s)) ** 2
-    return lc, lc * float(np.sqrt(var)), unum
+    return length * float(np.sqrt(var))
 
 
 def lateral_truth(*, length: float, tilts: np.ndarray, thickness: float, width: float,
