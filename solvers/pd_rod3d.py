@@ -29,10 +29,13 @@ Solver: PD's local/global iteration in its quasi-Newton form (Liu, Bouaziz and K
 global step is ``u ← u − L⁻¹ ∇E(u)`` with L PD's constant global matrix): the local step
 evaluates the constraint terms (here their exact gradient), the global step solves with one
 constant matrix L, Cholesky-factorised once per case — the Hessian of the elastic energy at the
-straight rest state plus ``|q|``'s gauge direction (the anisotropic rigidities do not fit PD's
-``Σ w AᵀA`` with rotation-free ``A``; the rest Hessian is the constant matrix that does) — with
-an energy-decreasing backtracking line search (Liu et al.'s safeguard). Quasi-static (h = ∞):
-no mass term.
+straight rest state plus ``|q|``'s gauge direction — with an energy-decreasing backtracking
+line search (Liu et al.'s safeguard). Quasi-static (h = ∞): no mass term. This is not Soler et
+al.'s solver: their local step projects the stretch-shear and bend-twist constraints onto
+target positions and quaternions and their global matrix is rotation-invariant but weights the
+three bend-twist directions alike; the strip needs B_strong/B = 1e3 and C ≠ B, which a PD
+``Σ w AᵀA`` with rotation-free ``A`` cannot carry, so the energy here is the exact anisotropic
+one and L its rest Hessian (Soler et al.'s projections were not built).
 
 Threshold (as ``projective-dynamics-plate``, :mod:`solvers.pd_plate_lateral`): linearised about
 the planar state (gravity −y, in the strong plane; z ≡ 0 by symmetry), one iteration maps a
