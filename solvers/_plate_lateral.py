@@ -1,7 +1,9 @@
 """Plate solvers on the Lateral Buckling protocol (threshold and tilted clamp), shared code.
 
-Used by ``koiter-shell`` (:mod:`solvers.koiter_shell.lateral_protocol`) and by
-``discrete-shell`` (:func:`solvers.discrete_shell.lateral.hinge_lateral_model`): a model gives
+Used by ``koiter-shell`` (:mod:`solvers.koiter_shell.lateral_protocol`), by
+``discrete-shell`` (:func:`solvers.discrete_shell.lateral.hinge_lateral_model`) and by
+``projective-dynamics-plate`` (:func:`solvers.pd_plate_lateral.lateral_model`, with its own
+transition prediction and per-tilt flagging through the model's optional hooks): a model gives
 its threshold Γ*_c(w/L, ν) on a mesh of fixed topology and, optionally, the lateral
 displacements along a tilt path (:class:`LateralShellModel`). For each sample: the tilt-0
 transition length ``L_c`` where Γ*(L) = Γ*_c(w/L) (:func:`transition_length`), its numerical
@@ -46,13 +48,19 @@ class LateralShellModel:
         Observed order of the threshold under refinement (for u_num). [-]
     tilted : callable, optional
         ``tilted(row, length, tilts) -> lateral displacements [m]`` for the tilts [rad] in the
-        given order (largest first); None: a threshold-only model.
+        given order (largest first), or ``(displacements, failures)``: a NaN displacement
+        flags its point and ``failures`` (messages) say why; None: a threshold-only model.
+    transition : callable, optional
+        ``transition(row) -> (L_c [m], sd [m], u_num [m], Γ*_c)`` of a sample, instead of
+        :func:`transition_prediction`; its Γ*_c is then the first guess of every length's
+        threshold (otherwise each length starts from the previous length's threshold).
     """
 
     threshold: Callable[..., float]
     mesh_x: int
     order: float
-    tilted: Callable[[pd.Series, float, np.ndarray], np.ndarray] | None = None
+    tilted: Callable[[pd.Series, float, np.ndarray], object] | None = None
+    transition: Callable[[pd.Series], tuple[float, float, float, float]] | None = None
 
 
 def transition_length(width: float, weight_over_rigidity: float, poisson_ratio: float,
@@ -151,26 +159,36 @@ def run_lateral(inputs: pd.DataFrame, applicable: np.ndarray, variant: dict, nam
     for sid, rows in inputs[applicable].groupby("sample_id", sort=False):
         first = rows.iloc[0]
         try:
-            sample_values = transition_prediction(first, model)
+            if model.transition is None:
+                sample_values, guess = transition_prediction(first, model), 16.0
+            else:
+                *sample_values, guess = model.transition(first)
         except (ConvergenceError, ValueError) as exc:
             messages.append(f"{sid}: transition: {exc}")
             continue  # without the sample's threshold none of its points is usable
-        guess = 16.0
         width, nu = float(first["width"]), float(first["poisson_ratio"])
         for length, group in rows.groupby("length", sort=True):
             where = positions[inputs.index.get_indexer(group.index)]
             order = np.argsort(-group["tilt"].to_numpy(), kind="stable")
             tilts = group["tilt"].to_numpy(dtype=float)[order]
+            failures: list[str] = []
             try:
-                guess = model.threshold(min(width / float(length), 1.0), nu, model.mesh_x,
-                                        None, guess)
+                here = model.threshold(min(width / float(length), 1.0), nu, model.mesh_x,
+                                       None, guess)
+                if model.transition is None:
+                    guess = here
                 if model.tilted is not None:
-                    lateral[where[order]] = model.tilted(first, float(length), tilts)
+                    values = model.tilted(first, float(length), tilts)
+                    if isinstance(values, tuple):
+                        values, failures = values
+                    lateral[where[order]] = values
             except (ConvergenceError, ValueError) as exc:
                 messages.append(f"{sid} L={length:.4g} m: {exc}")
                 continue
-            gcs[where] = guess
+            messages.extend(f"{sid} L={length:.4g} m: {text}" for text in failures)
+            gcs[where] = here
             lc[where], sd[where], unum[where] = sample_values
-            converged[where] = True
+            converged[where] = (np.isfinite(lateral[where]) if model.tilted is not None
+                                and failures else True)
     return _lateral.simulated_dataset(inputs, lateral, np.zeros(size), gcs, lc, sd, unum,
                                       converged, name, variant, messages, applicable)

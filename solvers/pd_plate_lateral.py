@@ -51,7 +51,8 @@ import pandas as pd
 import scipy.sparse.linalg as spla
 
 from physval_data.errors import ConvergenceError
-from physval_data.protocols.lateral_buckling import reduce as _lateral
+from solvers._plate_lateral import LateralShellModel
+from solvers._plate_lateral import run_lateral as _shared_run_lateral
 from solvers.pd_plate import GlobalStep, PDPlate, build_plate, residual
 from solvers.pd_plate_relax import plate_rigidity, relax
 
@@ -226,52 +227,49 @@ def tilted_sweep(w_over_l: float, gamma: float, tilts: np.ndarray, *, mesh_x: in
     return np.array(out), failures
 
 
-def run_lateral(inputs: pd.DataFrame, applicable: np.ndarray, variant: dict, name: str):
-    """The simulated lateral-buckling dataset of ``projective-dynamics-plate``: per sample the
-    transition length (u_num: Richardson from ``mesh_x`` and ``mesh_x // 2``, order 0.5), per
-    length the threshold Γ*_c at its w/L and the lateral displacement at every tilt."""
+def transition_prediction(row: pd.Series, *, mesh_x: int, mesh: str
+                          ) -> tuple[float, float, float, float]:
+    """Tilt-0 transition length of one sample [m], its material sd [m] (L³ ∝ D/(ρ g h) at
+    fixed Γ*_c, the w/L slope of Γ*_c neglected), its u_num [m] (Richardson from ``mesh_x``
+    and ``mesh_x // 2`` at the observed order 0.5 of the threshold, mesh_x 10, 20, 40) and
+    Γ*_c there [-]."""
+    d = plate_rigidity(float(row["young_modulus"]), float(row["thickness"]),
+                       float(row["poisson_ratio"]))
+    a = float(row["density"]) * float(row["gravity"]) * float(row["thickness"]) / d
+    width = float(row["width"])
+    length_c, gamma_c = transition_length(width, a, mesh_x=mesh_x, mesh=mesh)
+    coarse, _ = transition_length(width, a, mesh_x=max(4, mesh_x // 2), mesh=mesh)
+    var = sum((c * float(row.get(k + "_sd", 0.0) or 0.0) / float(row[k]) / 3.0) ** 2
+              for k, c in (("density", -1.0), ("young_modulus", 1.0), ("thickness", 2.0)))
+    return (length_c, length_c * math.sqrt(var), abs(length_c - coarse) / (2.0**0.5 - 1.0),
+            gamma_c)
+
+
+def lateral_model(variant: dict) -> LateralShellModel:
+    """``projective-dynamics-plate`` as a :class:`solvers._plate_lateral.LateralShellModel`:
+    per sample :func:`transition_prediction`; per length the threshold at its w/L (secant
+    started from the sample's Γ*_c) and :func:`tilted_sweep` (|lateral| at tilt 0; a tilt
+    that is not static flags its point)."""
     mesh_x, mesh = int(variant["mesh_x"]), str(variant["mesh"])
-    size = len(inputs)
-    lateral, gcs, lc, sd, unum = (np.full(size, np.nan) for _ in range(5))
-    converged = np.zeros(size, bool)
-    messages: list[str] = []
-    positions = np.arange(size)
-    for sid, rows in inputs[applicable].groupby("sample_id", sort=False):
-        first = rows.iloc[0]
-        d = plate_rigidity(float(first["young_modulus"]), float(first["thickness"]),
-                           float(first["poisson_ratio"]))
-        a = float(first["density"]) * float(first["gravity"]) * float(first["thickness"]) / d
-        width = float(first["width"])
-        try:
-            length_c, gamma_c = transition_length(width, a, mesh_x=mesh_x, mesh=mesh)
-            coarse, _ = transition_length(width, a, mesh_x=max(4, mesh_x // 2), mesh=mesh)
-        except (ConvergenceError, ValueError) as exc:
-            messages.append(f"{sid}: transition: {exc}")
-            continue
-        # material band: L³ ∝ D/(ρ g h) at fixed Γ*_c (the w/L slope of Γ*_c neglected)
-        var = sum((c * float(first.get(k + "_sd", 0.0) or 0.0) / float(first[k]) / 3.0) ** 2
-                  for k, c in (("density", -1.0), ("young_modulus", 1.0), ("thickness", 2.0)))
-        # u_num: Richardson at the observed order 0.5 of the threshold (mesh_x 10, 20, 40)
-        sample_values = (length_c, length_c * math.sqrt(var),
-                         abs(length_c - coarse) / (2.0**0.5 - 1.0))
-        for length, group in rows.groupby("length", sort=True):
-            where = positions[inputs.index.get_indexer(group.index)]
-            order = np.argsort(-group["tilt"].to_numpy(), kind="stable")
-            tilts = group["tilt"].to_numpy(dtype=float)[order]
-            wl = min(width / float(length), 1.0)
-            gamma = a * float(length) ** 3
-            try:
-                gc_here = lateral_threshold(wl, mesh_x=mesh_x, mesh=mesh, guess=gamma_c)
-                values, failures = tilted_sweep(wl, gamma, tilts, mesh_x=mesh_x, mesh=mesh,
-                                                iterations=int(variant["iterations"]))
-            except (ConvergenceError, ValueError) as exc:
-                messages.append(f"{sid} L={length:.4g} m: {exc}")
-                continue
-            messages.extend(f"{sid} L={length:.4g} m: {text}" for text in failures)
-            values = np.where(tilts == 0.0, np.abs(values), values) * float(length)
-            lateral[where[order]] = values
-            gcs[where] = gc_here
-            lc[where], sd[where], unum[where] = sample_values
-            converged[where[order]] = np.isfinite(values)
-    return _lateral.simulated_dataset(inputs, lateral, np.zeros(size), gcs, lc, sd, unum,
-                                      converged, name, variant, messages, applicable)
+    iterations = int(variant["iterations"])
+
+    def threshold(w_over_l, _nu, mesh_points, _across, guess):
+        return lateral_threshold(w_over_l, mesh_x=mesh_points, mesh=mesh, guess=guess)
+
+    def tilted(row, length, tilts):
+        d = plate_rigidity(float(row["young_modulus"]), float(row["thickness"]),
+                           float(row["poisson_ratio"]))
+        gamma = (float(row["density"]) * float(row["gravity"]) * float(row["thickness"]) / d
+                 * length**3)
+        values, failures = tilted_sweep(min(float(row["width"]) / length, 1.0), gamma, tilts,
+                                        mesh_x=mesh_x, mesh=mesh, iterations=iterations)
+        return np.where(tilts == 0.0, np.abs(values), values) * length, failures
+
+    return LateralShellModel(threshold, mesh_x, 0.5, tilted,
+                             lambda row: transition_prediction(row, mesh_x=mesh_x, mesh=mesh))
+
+
+def run_lateral(inputs: pd.DataFrame, applicable: np.ndarray, variant: dict, name: str):
+    """The simulated lateral-buckling dataset of ``projective-dynamics-plate``: the shared
+    plate path :func:`solvers._plate_lateral.run_lateral` with :func:`lateral_model`."""
+    return _shared_run_lateral(inputs, applicable, variant, name, lateral_model(variant))
