@@ -20,6 +20,13 @@ ratios 10, 100 and 1000 — the gradient zig-zags (max |∇E| 3.5, 2.1, 1.0, 1.9
 with line-search steps 1/4–1/2. The planar states of the threshold (in-plane sag under the
 strong rigidity, 2e−3 L) relax in 5 iterations. A rotation-invariant global
 matrix with Soler et al.'s projected stretch-shear targets would be needed for the tilt path.
+Two other constant matrices were tried and dropped (not in the code): the Hessian at the last
+static state, refactorised per tilt, with a 6-step load ramp at the first tilt (n = 30, Γ* =
+10.5 and 26.05: not static after 2000 iterations already at the ramp's first load, Γ* = 0.33);
+and a block-diagonal matrix in world positions and material-frame rotation increments (the
+bend-twist anisotropy is constant in the material frame; the position–frame coupling left
+out, as Soler et al. do): the first tilt (90°, n = 30, Γ* = 10.5) was not static within a
+20000-iteration budget (no tilt finished in 500 s).
 """
 
 from __future__ import annotations
