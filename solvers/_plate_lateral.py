@@ -30,6 +30,76 @@ from physval_data.errors import ConvergenceError
 from physval_data.protocols.lateral_buckling import reduce as _lateral
 from solvers.discrete_shell.mesh import n_across
 
+TILT_HALVINGS = 6
+"""A tilt step whose solve fails is halved, down to ``2**-TILT_HALVINGS`` of it."""
+
+
+def gravity_direction(tilt: float) -> np.ndarray:
+    """Unit gravity in the plate's frame (x along L, y across w, z normal) for a clamp whose
+    width is tilted ``tilt`` [rad] from the vertical: ``(0, −cos α, −sin α)``. [-]"""
+    return np.array([0.0, -math.cos(tilt), -math.sin(tilt)])
+
+
+def lateral_reading(tip: np.ndarray, tilt: float) -> float:
+    """Lateral displacement of the free end, ``y sin α − z cos α`` of its midpoint ``tip``:
+    the horizontal component normal to the clamp's axis, positive toward the side the tilt
+    leans the plate (the world's −y of
+    :func:`physval_data.reference.rod3d_stability.lateral_displacement`). [m]"""
+    return float(tip[1] * math.sin(tilt) - tip[2] * math.cos(tilt))
+
+
+def follow_tilts(at_tilt: Callable[[np.ndarray, float], np.ndarray | None], state: np.ndarray,
+                 start: float, tilts: np.ndarray,
+                 read: Callable[[np.ndarray, float], float], label: str) -> np.ndarray:
+    """Readings along a tilt path, each equilibrium continued from the previous one.
+
+    Parameters
+    ----------
+    at_tilt : callable
+        ``at_tilt(state, tilt) -> state`` of the equilibrium at ``tilt`` [rad] from ``state``,
+        or None if that solve did not converge.
+    state : numpy.ndarray
+        The equilibrium at tilt ``start``.
+    start : float
+        Its tilt. [rad]
+    tilts : numpy.ndarray
+        Tilts to visit, in order (the seed turns the clamp from π/2 down to 0). [rad]
+    read : callable
+        ``read(state, tilt) -> reading``.
+    label : str
+        Solver name for the error message.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``read`` at each tilt.
+
+    Raises
+    ------
+    ConvergenceError
+        When a step fails even after :data:`TILT_HALVINGS` halvings.
+    """
+    def step(state, a, b, depth):
+        new = at_tilt(state, b)
+        if new is not None:
+            return new
+        if depth >= TILT_HALVINGS:
+            raise ConvergenceError(f"{label} lateral: Newton failed from tilt"
+                                   f" {math.degrees(tilt_from):.3g} to {math.degrees(tilt_to):.3g}"
+                                   f" deg (even from {math.degrees(a):.3g} to"
+                                   f" {math.degrees(b):.3g} deg)")
+        middle = 0.5 * (a + b)
+        return step(step(state, a, middle, depth + 1), middle, b, depth + 1)
+
+    out, previous = [], float(start)
+    for alpha in np.asarray(tilts, dtype=float):
+        if alpha != previous:
+            tilt_from, tilt_to = previous, float(alpha)
+            state = step(state, previous, float(alpha), 0)
+            previous = float(alpha)
+        out.append(read(state, float(alpha)))
+    return np.array(out)
+
 
 @dataclass(frozen=True)
 class LateralShellModel:

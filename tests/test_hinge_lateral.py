@@ -46,18 +46,21 @@ def test_a_fixed_topology_threshold_is_the_scaled_mesh():
 
 def test_hinge_transition_on_the_bundled_campaign_is_far_too_long(bundled):
     """Grinspun's k_B = D/2 at mesh_x 10: Γ*_c ≈ 4x fe-plate's, so the predicted transition
-    length is about 4^(1/3) = 1.6x the plate's; Γ*(L_c) = Γ*_c(w/L_c) at the fixed point; the
-    tilted readings are not applicable (no tilt path) and get no tilt grade; without its u_num
-    the threshold misses the bracket (at mesh_x 10 u_num, from mesh_x 5, is most of the band:
-    refine). fe-plate's transition from the same fixed point on its Γ*_c(w/L)."""
+    length is about 4^(1/3) = 1.6x the plate's; Γ*(L_c) = Γ*_c(w/L_c) at the fixed point;
+    without its u_num the threshold misses the bracket (at mesh_x 10 u_num, from mesh_x 5, is
+    most of the band: refine). fe-plate's transition from the same fixed point on its
+    Γ*_c(w/L). The campaign's tilt-0 readings only (the tilt path's cost stays out of the fast
+    tier): no tilted reading, so no tilt grade; far below the hinge threshold every plate is
+    planar (lateral displacement 0)."""
     from physval_data.scoring import grade
 
     measured, inputs = bundled
+    flat = (inputs["tilt"] == 0.0).to_numpy()
+    measured, inputs = measured.isel(point=np.flatnonzero(flat)), inputs[flat]
     ds = registry().get("discrete-shell").run("lateral_buckling", inputs, mesh_x=10)
-    tilt = inputs["tilt"].to_numpy()
     applicable = ds["applicable"].to_numpy().astype(bool)
-    assert np.array_equal(applicable, tilt == 0.0)
-    assert ds["converged"].to_numpy()[applicable].all()
+    assert applicable.all() and ds["converged"].to_numpy().all()
+    assert np.abs(ds["lateral_displacement"].to_numpy()).max() < 1e-9
     lc = float(ds["transition_length"].to_numpy()[applicable][0])
     row = inputs.iloc[0]
     rigidity = (float(row["young_modulus"]) * float(row["thickness"]) ** 3
@@ -80,7 +83,8 @@ def test_hinge_grades_on_the_bundled_campaign(bundled):
     """The default resolution (mesh_x 20) with its Richardson u_num (mesh_x 10), as the
     pipeline runs it: Grinspun's eq. (1) fails (Γ*_c ≈ 4x fe-plate's, L_c about 1.5x the
     bracket); the heights form, 3x softer, grades better (measured: OK, L_c 23.0 cm against
-    the observed bracket 19–21 cm)."""
+    the observed bracket 19–21 cm). Every reading converges, the tilted ones along the tilt
+    path, and gets a tilt grade."""
     from physval_data.scoring import grade as grade_of
     from physval_data.simulate import numerical_uncertainty
 
@@ -93,6 +97,9 @@ def test_hinge_grades_on_the_bundled_campaign(bundled):
         for name, unum in numerical_uncertainty(solver, "lateral_buckling", inputs, variant,
                                                 ds).items():
             ds[f"{name}_unum"] = ("point", unum)
-        grades.append(grade_of(measured, ds).attrs["grade"])
+        assert ds["converged"].to_numpy().all()
+        score = grade_of(measured, ds)
+        assert score.attrs["tilt_grade"] in ("pass", "OK", "fail", "refine")
+        grades.append(score.attrs["grade"])
     assert grades[0] == "fail"
     assert grades[1] in ("pass", "OK")

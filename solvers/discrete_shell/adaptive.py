@@ -60,7 +60,7 @@ from .membrane import membrane_model
 from .mesh import BlockPattern, block_pattern, build_hinges, lumped_masses, n_across, plate_mesh
 from .predictor import cylinder_stiffness_ratio, elastica_guess
 from .remesh import RemeshStats, remesh
-from .solve import DEFAULT_WIDTH_RATIO, gravito_bending, newton_at_load
+from .solve import DEFAULT_WIDTH_RATIO, DOWN, gravito_bending, newton_at_load
 
 REMESH_MODES = ("adaptive", "fixed")
 LABEL = "adaptive-shell"
@@ -127,6 +127,7 @@ class _Plate:
     rigidity: float
     pattern: BlockPattern  # free-dof Hessian pattern (triangles, then hinges) of this mesh
     constant: np.ndarray | None  # pattern data of a constant (quadratic) bending Hessian
+    down: np.ndarray = field(default_factory=lambda: DOWN.copy())  # gravity direction [-]
 
 
 def sizing_parameters(sizing: int, length: float) -> tuple[float, float, float]:

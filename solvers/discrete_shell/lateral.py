@@ -9,9 +9,9 @@ out-of-plane (z) block of the constrained Hessian, membrane plus hinge bending (
 symmetry decouples it from the in-plane block). Γ*_c = ρ g h L³ / D is the root of that
 eigenvalue in the load (geometric scan, then Brent), on a plate of thickness ``h = 1e-3 L``.
 ``discrete-shell`` offers the Lateral Buckling protocol through :func:`hinge_lateral_model`
-and the shared :func:`solvers._plate_lateral.run_lateral`: a threshold-only model (the
-transition length per sample and the tilt-0 shape per reading; no tilt path, whose 3D solves
-would need the hinge solver to take a gravity direction).
+and the shared :func:`solvers._plate_lateral.run_lateral`: the transition length per sample,
+the tilt-0 shape per reading and the lateral displacement of every reading, along the tilt
+path of :mod:`.lateral_tilt` (the 3D equilibrium with gravity turned by the clamp's tilt).
 
 Measured (ν = 0.35, w/L = 0.2 / 0.4 / 0.59; fe-plate 16.15 / 19.17 / 22.27):
 
@@ -39,6 +39,7 @@ from physval_data.errors import ConvergenceError
 from solvers._plate_lateral import LateralShellModel
 
 from .bending import bending_hessian, hinge_model
+from .lateral_tilt import hinge_tilted
 from .membrane import membrane_energy, membrane_gradient, membrane_hessian_blocks, membrane_model
 from .mesh import assemble_blocks, lumped_masses
 from .solve import _build, _newton_direction
@@ -164,7 +165,8 @@ thresholds do not converge to the plate's, and not monotonically on irregular me
 
 
 def hinge_lateral_model(mesh_x: int, bending: str, mesh: str) -> LateralShellModel:
-    """``discrete-shell`` on the Lateral Buckling protocol: threshold only (see the module).
+    """``discrete-shell`` on the Lateral Buckling protocol: the threshold and the tilt path
+    (:func:`.lateral_tilt.hinge_tilted`).
 
     Parameters
     ----------
@@ -179,7 +181,10 @@ def hinge_lateral_model(mesh_x: int, bending: str, mesh: str) -> LateralShellMod
         return hinge_lateral_threshold(w_over_l, nu, bending=bending, mesh=mesh,
                                        mesh_x=mesh_x, guess=guess, across=across)
 
-    return LateralShellModel(threshold, int(mesh_x), ORDER, None)
+    def tilted(row, length, tilts):
+        return hinge_tilted(row, length, tilts, bending=bending, mesh=mesh, mesh_x=mesh_x)
+
+    return LateralShellModel(threshold, int(mesh_x), ORDER, tilted)
 
 
 __all__ = ["ORDER", "THICKNESS_RATIO", "hinge_lateral_model", "hinge_lateral_threshold"]

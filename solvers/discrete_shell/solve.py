@@ -1,14 +1,18 @@
 """Static equilibrium of a clamped triangle-mesh plate sagging under its own weight.
 
-Total energy ``E(x) = E_membrane(x) + E_bending(x) + λ Σ_i m_i g z_i`` (lumped masses
-``m_i = ρ h Σ A_t / 3``), minimised over the free vertices by Newton's method:
+Total energy ``E(x) = E_membrane(x) + E_bending(x) − λ Σ_i m_i g x_i · d`` (lumped masses
+``m_i = ρ h Σ A_t / 3``; gravity direction ``d``, :data:`DOWN` = −z for the cantilever, turned
+by a tilted clamp in :mod:`.lateral_tilt`), minimised over the free vertices by Newton's method:
 
 * sparse exact Hessian (closed-form membrane blocks, exact hinge blocks, scattered into the
   free-dof CSC pattern fixed once per mesh; scipy ``splu``); if the factorisation fails or
   the step is not a descent direction, a positive shift ``μ I`` (μ grown ×10 from ``1e-3``
   of the smallest diagonal entry) is added — the Hessian was indefinite there;
 * backtracking (Armijo) line search on the total energy, with a round-off allowance of
-  ``1e-12 |E|`` (energy differences below that are not resolvable);
+  ``1e-12 (|E| + λ Σ m_i g |x_i · d|)`` (energy differences below that are not resolvable; the
+  gravity term's size counts because on a tilted clamp's nearly planar states the terms
+  cancel, and for the hanging cantilever it changes nothing: measured, the bundled campaign's
+  H and W are bitwise the same);
 * load continuation: the load factor λ ramps gravity from 0 (or from a warm start) to 1; a step
   that fails is halved and retried, a step that succeeds grows the next one ×2.
 
@@ -69,6 +73,9 @@ from .mesh import (
 from .predictor import cylinder_stiffness_ratio, elastica_guess
 
 DEFAULT_WIDTH_RATIO = 0.4125  # w/L of the paper's cantilever plates
+DOWN = np.array([0.0, 0.0, -1.0])
+"""Gravity direction of the cantilever, along −z (a tilted clamp turns it, see
+:mod:`.lateral_tilt`)."""
 
 
 @dataclass(frozen=True)
@@ -136,6 +143,7 @@ class _Problem:
     rigidity: float  # D [N m]
     pattern: BlockPattern | None = None  # free-dof Hessian pattern (triangles, then hinges)
     constant: np.ndarray | None = None  # pattern data of a constant (quadratic) bending Hessian
+    down: np.ndarray = field(default_factory=lambda: DOWN.copy())  # gravity direction [-]
 
 
 def gravito_bending(length, thickness, density, young_modulus, poisson_ratio, gravity):
@@ -183,13 +191,14 @@ def _pattern(pm: PlateMesh, free: np.ndarray) -> BlockPattern:
 
 
 def _energy(p: _Problem, x: np.ndarray, lam: float) -> float:
+    # x @ −down is exactly z for the cantilever's down (0, 0, −1)
     return (membrane_energy(p.membrane, x) + bending_energy(p.bending, x)
-            + lam * float(np.dot(p.weight, x[:, 2])))
+            + lam * float(np.dot(p.weight, x @ -p.down)))
 
 
 def _gradient(p: _Problem, x: np.ndarray, lam: float) -> np.ndarray:
     g = membrane_gradient(p.membrane, x) + bending_gradient(p.bending, x)
-    g[:, 2] += lam * p.weight
+    g -= lam * p.weight[:, None] * p.down
     return g.ravel()[p.free]
 
 
@@ -239,7 +248,10 @@ def newton_at_load(p: _Problem, x: np.ndarray, lam: float, tol: float, max_iter:
         d, shifted, _ = _newton_direction(_hessian(p, x), g)
         step_norm = float(np.max(np.abs(d))) / p.length
         slope = float(np.dot(g, d))
-        allowance = 1e-12 * abs(e)
+        # round-off of the energy: relative to its terms' size, not to their sum (which
+        # cancels on a tilted clamp's nearly planar states: measured, Newton then stalled at
+        # max |Δx| / L = 4e-12 with its energy differences at 1e-21 J, below 1e-12 |E|)
+        allowance = 1e-12 * (abs(e) + lam * float(np.dot(p.weight, np.abs(x @ p.down))))
         alpha = 1.0
         while True:
             trial = flat.copy()

@@ -62,10 +62,10 @@ class DiscreteShellSolver(PlateStripSolver):
     ``width=seed`` simulates a plate of width 0.4125 L as the seed's meshes (Γ does not depend
     on w); ``width=sample`` uses each sample's own width.
 
-    Lateral buckling (the seed's Fig. 14 comparison): the threshold only, on the sample's own
-    plate (:func:`solvers.discrete_shell.lateral.hinge_lateral_model` through the shared
-    :func:`solvers._plate_lateral.run_lateral`, as ``koiter-shell``); the tilt-0 readings are
-    answered, the tilted readings are not applicable (no tilt path for the hinge solver).
+    Lateral buckling (the seed's Fig. 14 comparison): the threshold and the tilted clamp, on
+    the sample's own plate (:func:`solvers.discrete_shell.lateral.hinge_lateral_model` through
+    the shared :func:`solvers._plate_lateral.run_lateral`, as ``koiter-shell``): every reading
+    of a strip, the tilted ones along the tilt path of :mod:`solvers.discrete_shell.lateral_tilt`.
     """
 
     name = "discrete-shell"
@@ -88,11 +88,6 @@ class DiscreteShellSolver(PlateStripSolver):
     resolution = "mesh_x"
     order = 1.0
     convergence_resolutions = (10, 20, 40)
-
-    def applicable(self, protocol: str, inputs):
-        """Strips; on lateral buckling only the tilt-0 readings (a threshold-only model)."""
-        strips = super().applicable(protocol, inputs)
-        return strips & (inputs["tilt"] == 0.0) if protocol == "lateral_buckling" else strips
 
     def run(self, protocol: str, inputs, **variant):
         """Cantilever: :meth:`PlateStripSolver.run`; lateral buckling: the hinge threshold

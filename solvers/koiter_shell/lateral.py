@@ -42,7 +42,6 @@ The error falls at order 2 (1.9–2.1), from below; the rod limit with B = (1 �
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 
 import numpy as np
@@ -51,6 +50,7 @@ import scipy.sparse.linalg as spla
 from scipy.optimize import brentq
 
 from physval_data.errors import ConvergenceError
+from solvers._plate_lateral import follow_tilts, gravity_direction, lateral_reading
 
 from .bending import state
 from .solve import _build, _equilibrium, _hessian, _newton, _positions
@@ -61,11 +61,6 @@ _TILT_ITERATIONS = 400
 """Newton iterations per tilt step. A thin plate's Newton takes damped steps of about h until
 it is within its quadratic range (measured: 40–60 iterations for a 15° or a 1° tilt step
 alike, at h/L = 4e-4), so a generous budget wastes less than halving the step."""
-
-
-def gravity_direction(tilt: float) -> np.ndarray:
-    """Unit gravity in the plate's frame for a clamp tilted ``tilt`` from the vertical. [-]"""
-    return np.array([0.0, -math.cos(tilt), -math.sin(tilt)])
 
 
 def _out_of_plane(problem) -> np.ndarray:
@@ -179,8 +174,7 @@ def lateral_displacement(problem, q: np.ndarray, tilt: float) -> float:
     """Lateral displacement of the free edge's midpoint, ``y sin α − z cos α``. [m]"""
     x = _positions(problem, q)
     i, j, t = problem.mesh.tip
-    tip = (1.0 - t) * x[i] + t * x[j]
-    return float(tip[1] * math.sin(tilt) - tip[2] * math.cos(tilt))
+    return lateral_reading((1.0 - t) * x[i] + t * x[j], tilt)
 
 
 def _at_tilt(problem, q: np.ndarray, tilt: float) -> np.ndarray:
@@ -189,37 +183,20 @@ def _at_tilt(problem, q: np.ndarray, tilt: float) -> np.ndarray:
     return q if ok else None
 
 
-def _tilt_step(problem, q: np.ndarray, start: float, end: float, depth: int = 0):
-    """Equilibrium at tilt ``end`` followed from the one at ``start``; halves the step."""
-    new = _at_tilt(problem, q, end)
-    if new is not None:
-        return new
-    if depth >= 6:
-        raise ConvergenceError(f"koiter-shell lateral: Newton failed from tilt"
-                               f" {math.degrees(start):.3g} to {math.degrees(end):.3g} deg")
-    middle = 0.5 * (start + end)
-    q = _tilt_step(problem, q, start, middle, depth + 1)
-    return _tilt_step(problem, q, middle, end, depth + 1)
-
-
 def tilted_clamp_sweep(problem, gamma: float, tilts: np.ndarray, tol: float = 1e-9,
                        ) -> np.ndarray:
     """Lateral displacement [m] of the free end as the clamp tilt goes through ``tilts`` [rad].
 
     The first tilt is solved as the cantilever (:func:`solvers.koiter_shell.solve.
-    _equilibrium`, exact for π/2), each next one from the previous equilibrium.
-    ``gamma`` is the plate's Γ*. Raises ConvergenceError if a solve fails.
+    _equilibrium`, exact for π/2), each next one from the previous equilibrium
+    (:func:`solvers._plate_lateral.follow_tilts`). ``gamma`` is the plate's Γ*. Raises
+    ConvergenceError if a solve fails.
     """
     tilts = np.asarray(tilts, dtype=float)
     first = replace(problem, down=gravity_direction(float(tilts[0])))
     q = _equilibrium(first, gamma, tol, _TILT_ITERATIONS, 1e-3, 200)[0]
-    out, previous = [], float(tilts[0])
-    for alpha in tilts:
-        if alpha != previous:
-            q = _tilt_step(problem, q, previous, float(alpha))
-            previous = float(alpha)
-        out.append(lateral_displacement(problem, q, float(alpha)))
-    return np.array(out)
+    return follow_tilts(lambda q, tilt: _at_tilt(problem, q, tilt), q, float(tilts[0]), tilts,
+                        lambda q, tilt: lateral_displacement(problem, q, tilt), "koiter-shell")
 
 
 def untilted_state(problem, amplitude: float = 0.05) -> tuple[float, bool]:
