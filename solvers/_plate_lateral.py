@@ -15,6 +15,11 @@ the tilt-0 readings (their 3D/planar shape is Γ* against Γ*_c; no displacement
 marks the tilted readings not applicable. The plate is the sample's own (length, width,
 thickness, material). A solve that does not converge flags its sample's or length's points
 (no values).
+
+The tilt path's shared parts: gravity in the plate's frame (:func:`gravity_direction`), the
+reading (:func:`lateral_reading`) and the stepping along the tilts, each equilibrium
+continued from the previous one, a failed step halved (:func:`follow_tilts`); both plate
+models (``koiter-shell``, ``discrete-shell``) use them.
 """
 
 from __future__ import annotations
