@@ -17,7 +17,8 @@ A length read at tilt 0 only has no path: its planar equilibrium (in-plane Newto
 only: the hinge energy and its gradient vanish on planar states) and, if the out-of-plane
 block of the Hessian has a negative eigenvalue there (the plate is past its threshold), the
 state displaced along that mode (largest normal displacement 0.05 L) relaxed by Newton to the
-buckled equilibrium (its sign is arbitrary: the reading is |·|).
+buckled equilibrium (its sign is arbitrary: the reading is |·|); if that Newton fails, the
+length follows the tilt path from the cantilever down to 0 instead (:data:`FALLBACK_TILTS`).
 """
 
 from __future__ import annotations
@@ -41,6 +42,10 @@ TOL = 1e-9
 TILT_ITERATIONS = 400
 """Newton iterations per tilt step: a thin plate's Newton takes damped steps before it is in
 its quadratic range (as :data:`solvers.koiter_shell.lateral._TILT_ITERATIONS`)."""
+
+FALLBACK_TILTS = (90.0, 60.0, 30.0, 15.0, 5.0, 2.0, 0.0)
+"""Tilts [deg] of the path a tilt-0-only length follows when the push onto its buckled branch
+does not converge (measured: grinspun-heights, bundled plate at L = 25 cm, mesh_x 20)."""
 
 _AMPLITUDE = 0.05  # largest normal displacement / L of the push onto the buckled branch
 
@@ -142,7 +147,11 @@ def hinge_tilted(row, length: float, tilts: np.ndarray, *, bending: str, mesh: s
     if tilts[0] > 0.0:
         values = hinge_tilt_path(row, length, tilts, bending=bending, mesh=mesh, mesh_x=mesh_x)
         return np.where(tilts == 0.0, np.abs(values), values)
-    value, _ = hinge_untilted(row, length, bending=bending, mesh=mesh, mesh_x=mesh_x)
+    try:
+        value, _ = hinge_untilted(row, length, bending=bending, mesh=mesh, mesh_x=mesh_x)
+    except ConvergenceError:  # the push onto the buckled branch failed: turn the clamp down
+        value = hinge_tilt_path(row, length, np.radians(FALLBACK_TILTS), bending=bending,
+                                mesh=mesh, mesh_x=mesh_x)[-1]
     return np.full(len(tilts), abs(value))
 
 
