@@ -105,6 +105,17 @@ def clamp_grading(gamma: float) -> float:
     behind the clamp, W/L −0.047 where the elastica gives +0.10). ``p = 1`` (uniform) up to
     Γ = 10, then ``1 + 0.6 log10(Γ/10)``, at most 2.5: the same map at every resolution, so
     Richardson's pair is one mesh family.
+
+    Not enough at the default 20 points from Γ ≈ 500 (measured, PET-100 of the bundled
+    campaign, Γ = 489, p = 2.01: three elements in the layer L/√(2Γ) = 0.032 L; the midline's
+    segments leave the clamp at 135°, 102°, 102°, 92°, the free end behind it, W/L −0.010
+    against the elastica's 0.067; at 40 points 6°, 8°, 12°, 18°, … and W/L 0.0645). Newton
+    started from the 40-point equilibrium interpolated onto the 20-point mesh folds too
+    (E −0.04895 J, the fold −0.04946 J): no smooth minimum there. Measuring the clamped edges
+    with the bisector of the face and clamp normals (``2 h sin(α/2)``, monotone to 180°,
+    instead of ``h sin α``) only moves the fold one element out (W/L −0.017): not the clamp's
+    normal treatment but the unresolved layer, where the sine measure of the mid-edge angles
+    undercharges per-edge turns above about 60°.
     """
     return float(np.clip(1.0 + 0.6 * math.log10(max(gamma, 1e-300) / 10.0), 1.0, 2.5))
 
