@@ -114,8 +114,9 @@ def clamp_grading(gamma: float) -> float:
     (E −0.04895 J, the fold −0.04946 J): no smooth minimum there. Measuring the clamped edges
     with the bisector of the face and clamp normals (``2 h sin(α/2)``, monotone to 180°,
     instead of ``h sin α``) only moves the fold one element out (W/L −0.017): not the clamp's
-    normal treatment but the unresolved layer, where the sine measure of the mid-edge angles
-    undercharges per-edge turns above about 60°.
+    normal treatment but the unresolved layer. Untested hypothesis: the sine measure of the
+    mid-edge angles (α = θ/2 at an edge turned by θ) charges a 130° turn 0.64x its quadratic
+    energy, so a coarse layer can fold; LibShell's tangent formulation would charge it 3.6x.
     """
     return float(np.clip(1.0 + 0.6 * math.log10(max(gamma, 1e-300) / 10.0), 1.0, 2.5))
 
