@@ -62,10 +62,14 @@ class DiscreteShellSolver(PlateStripSolver):
     ``width=seed`` simulates a plate of width 0.4125 L as the seed's meshes (Γ does not depend
     on w); ``width=sample`` uses each sample's own width.
 
-    Lateral buckling (the seed's Fig. 14 comparison): the threshold only, on the sample's own
-    plate (:func:`solvers.discrete_shell.lateral.hinge_lateral_model` through the shared
-    :func:`solvers._plate_lateral.run_lateral`, as ``koiter-shell``); the tilt-0 readings are
-    answered, the tilted readings are not applicable (no tilt path for the hinge solver).
+    Lateral buckling (the seed's Fig. 14 comparison): the threshold and the tilted clamp, on
+    the sample's own plate (:func:`solvers.discrete_shell.lateral.hinge_lateral_model` through
+    the shared :func:`solvers._plate_lateral.run_lateral`, as ``koiter-shell``). With
+    ``tilt_path=on`` every reading of a strip, the tilted ones along the tilt path of
+    :mod:`solvers.discrete_shell.lateral_tilt`; with ``tilt_path=off`` (the default) the
+    threshold and the tilt-0 readings only, the tilted readings not applicable. The path costs
+    about 3x the threshold-only sweep (76.7 against 25.2 s of CPU for the default on the bundled
+    campaign; 160 s for ``arcsim``), so the report runs it once, on the default variant.
     """
 
     name = "discrete-shell"
@@ -79,7 +83,11 @@ class DiscreteShellSolver(PlateStripSolver):
         "mesh_x": Variant(20, values=(10, 40), description="mesh points along L"),
         "width": Variant("seed", choices=("seed", "sample"),
                          description="plate width: seed (0.4125 L) or the sample's"),
+        "tilt_path": Variant("off", values=("on",), choices=("off", "on"),
+                             description="lateral buckling: the tilted readings along the"
+                                         " tilt path (on) or the tilt-0 readings only (off)"),
     }
+    ignored_variants = {"cantilever": ("tilt_path",)}
     info = SolverInfo(parameters="dimensional", time="static", adaptive=False,
                       reference="Grinspun et al. 2003; Arcsim (Narain et al. 2012) hinge forms",
                       seed_codes=(("Discrete Shell (+ LibShell)", {"bending": "grinspun"}),
@@ -88,11 +96,6 @@ class DiscreteShellSolver(PlateStripSolver):
     resolution = "mesh_x"
     order = 1.0
     convergence_resolutions = (10, 20, 40)
-
-    def applicable(self, protocol: str, inputs):
-        """Strips; on lateral buckling only the tilt-0 readings (a threshold-only model)."""
-        strips = super().applicable(protocol, inputs)
-        return strips & (inputs["tilt"] == 0.0) if protocol == "lateral_buckling" else strips
 
     def run(self, protocol: str, inputs, **variant):
         """Cantilever: :meth:`PlateStripSolver.run`; lateral buckling: the hinge threshold
@@ -104,10 +107,13 @@ class DiscreteShellSolver(PlateStripSolver):
         from .lateral import hinge_lateral_model
 
         variant = self.resolve_variant(variant)
+        tilt_path = variant["tilt_path"] == "on"
         model = hinge_lateral_model(int(variant["mesh_x"]), str(variant["bending"]),
-                                    str(variant["mesh"]))
-        return run_lateral(inputs, self.applicable(protocol, inputs).to_numpy(), variant,
-                           self.name, model)
+                                    str(variant["mesh"]), tilt_path=tilt_path)
+        answered = self.applicable(protocol, inputs).to_numpy()
+        if not tilt_path:  # a threshold-only model: the tilted readings are not applicable
+            answered = answered & (inputs["tilt"].to_numpy() == 0.0)
+        return run_lateral(inputs, answered, variant, self.name, model)
 
     def sweep(self, lengths, width, sample, variant):
         """The solutions of one sample's lengths (see :meth:`PlateStripSolver.sweep`)."""
