@@ -53,12 +53,15 @@ def _former_hessian(p, x):
 @contextmanager
 def former_path():
     """Swap the solver's Hessian and SuperLU options for the former ones (benchmark only)."""
-    hessian, options = shell_solve._hessian, shell_solve._SPLU_OPTIONS
+    hessian, options, diagonal = (shell_solve._hessian, shell_solve._SPLU_OPTIONS,
+                                  shell_solve._USE_DIAGONAL)
     shell_solve._hessian, shell_solve._SPLU_OPTIONS = _former_hessian, {}
+    shell_solve._USE_DIAGONAL = False
     try:
         yield
     finally:
         shell_solve._hessian, shell_solve._SPLU_OPTIONS = hessian, options
+        shell_solve._USE_DIAGONAL = diagonal
 
 
 def _sweep(inputs, variant):

@@ -57,7 +57,14 @@ from physval_data.errors import ConvergenceError
 
 from .bending import BENDING_MODELS, HingeModel, hinge_model, plate_rigidity
 from .membrane import membrane_model
-from .mesh import BlockPattern, block_pattern, build_hinges, lumped_masses, n_across, plate_mesh
+from .mesh import (
+    BlockPattern,
+    build_hinges,
+    lumped_masses,
+    n_across,
+    ordered_block_pattern,
+    plate_mesh,
+)
 from .predictor import cylinder_stiffness_ratio, elastica_guess
 from .remesh import RemeshStats, remesh
 from .solve import DEFAULT_WIDTH_RATIO, gravito_bending, newton_at_load
@@ -179,8 +186,8 @@ def _plate(rest, triangles, length, thickness, density, young_modulus, poisson_r
     ben = hinge_model(rest, triangles, hinges, bending, d)
     weight = gravity * lumped_masses(rest, triangles, density * thickness)
     clamped = rest[:, 0] <= 1e-9 * length
-    free = np.flatnonzero(np.repeat(~clamped, 3))
-    pattern = block_pattern((triangles, hinges), len(rest), free)
+    free, pattern = ordered_block_pattern((triangles, hinges), len(rest),
+                                          np.flatnonzero(np.repeat(~clamped, 3)))
     constant = None if isinstance(ben, HingeModel) else pattern.scatter(ben.q, free)
     return _Plate(rest, triangles, mem, ben, weight, free, length, d, pattern, constant)
 

@@ -359,7 +359,8 @@ def block_pattern(element_sets, n_vertices: int, free: np.ndarray) -> BlockPatte
         the dof order ``3 a + c`` of :func:`assemble_blocks`.
     n_vertices : int
     free : numpy.ndarray
-        Free dof indices into the flattened (3n) vector, increasing.
+        Free dof indices into the flattened (3n) vector; row and column ``k`` of the pattern
+        is dof ``free[k]`` (any order, e.g. :func:`fill_reducing_order`'s).
 
     Returns
     -------
@@ -384,3 +385,60 @@ def block_pattern(element_sets, n_vertices: int, free: np.ndarray) -> BlockPatte
     cols, rows = np.divmod(stored, size)
     indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=size))])
     return BlockPattern(indptr.astype(np.int32), rows.astype(np.int32), size, slots, stored)
+
+
+def fill_reducing_order(pattern: BlockPattern) -> np.ndarray:
+    """A fill-reducing symmetric ordering of a block pattern: ``order[k]`` is the pattern row
+    (and column) that goes to position ``k``.
+
+    SuperLU's minimum degree on ``A + Aᵀ`` (``permc_spec="MMD_AT_PLUS_A"``), the ordering the
+    solver's factorisations used to compute at every Newton step, here computed once from the
+    structure alone (a diagonally dominant matrix with this pattern, factorised with diagonal
+    pivots; the column ordering depends only on the structure). Free dofs listed in this
+    order (``free[order]``) give a pattern whose matrices factorise with no ordering of their
+    own (``permc_spec="NATURAL"``).
+
+    Parameters
+    ----------
+    pattern : BlockPattern
+
+    Returns
+    -------
+    numpy.ndarray
+        Permutation of ``range(pattern.size)``.
+    """
+    from scipy.sparse import csc_matrix
+    from scipy.sparse.linalg import splu
+
+    counts = np.diff(pattern.indptr).astype(float)
+    data = -np.ones(pattern.nnz)
+    cols = np.repeat(np.arange(pattern.size), np.diff(pattern.indptr))
+    diagonal = pattern.indices == cols
+    data[diagonal] = counts[cols[diagonal]] + 1.0
+    if diagonal.sum() != pattern.size:
+        raise ValueError("the pattern lacks diagonal entries")
+    a = csc_matrix((data, pattern.indices, pattern.indptr), shape=(pattern.size,) * 2)
+    lu = splu(a, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+              options={"SymmetricMode": True})
+    return np.argsort(lu.perm_c)
+
+
+def ordered_block_pattern(element_sets, n_vertices: int,
+                          free: np.ndarray) -> tuple[np.ndarray, BlockPattern]:
+    """The free dofs in a fill-reducing order (:func:`fill_reducing_order`) and the block
+    pattern (:func:`block_pattern`) built in that order.
+
+    Parameters
+    ----------
+    element_sets, n_vertices, free
+        As :func:`block_pattern`.
+
+    Returns
+    -------
+    free : numpy.ndarray
+        The same dofs, reordered.
+    pattern : BlockPattern
+    """
+    order = fill_reducing_order(block_pattern(element_sets, n_vertices, free))
+    free = np.asarray(free)[order]
+    return free, block_pattern(element_sets, n_vertices, free)

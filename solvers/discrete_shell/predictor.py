@@ -8,12 +8,19 @@ flat mesh isometrically (cylindrical bending, no membrane strain) onto the plana
 ``s_mesh`` is the discrete bending energy of the mesh bent into a shallow cylinder divided by
 the continuum value ``½ D κ² × area`` (the model's effective stiffness on this mesh). It only
 seeds Newton: the returned equilibrium is the discrete model's own, to the Newton tolerance.
+
+Along a sweep of lengths the imposed-cylinder ratio ``s_mesh`` is a poor guess of the mesh's
+stiffness in the solved state (the vertices relax: 2.3 to 2.5 against 2.9 on the regular
+mesh, :mod:`.lattice`, and it drifts with Γ), so a sweep may pass the ratio at which the
+elastica reproduces its previous solution (:func:`matching_gamma`) instead.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
-from scipy.integrate import cumulative_trapezoid, solve_bvp
+from scipy.integrate import cumulative_trapezoid, solve_bvp, trapezoid
 
 from physval_data.errors import ConvergenceError
 
@@ -58,10 +65,12 @@ def elastica_angle(gamma: float, n: int = 401) -> tuple[np.ndarray, np.ndarray]:
         Arclength fraction [-] and angle [rad].
     """
     s = np.linspace(0.0, 1.0, n)
-    # linear solution as the first guess, then continuation in Γ
+    # linear solution as the first guess, then continuation in Γ from 5, ending at Γ (at
+    # least two levels: with one, 5 < Γ < 10 used to stop at the Γ = 5 solution)
     th = np.vstack([gamma * (s**3 / 6 - s**2 / 2 + s / 2), gamma * (s**2 / 2 - s + 0.5)])
     th = np.clip(th, -np.pi / 2, np.pi / 2)
-    levels = [gamma] if gamma <= 5.0 else list(np.geomspace(5.0, gamma, 1 + int(np.log10(gamma))))
+    levels = ([gamma] if gamma <= 5.0
+              else list(np.geomspace(5.0, gamma, max(2, 1 + int(np.log10(gamma))))))
     for g in levels:
         def rhs(t, y, g=g):
             return np.vstack([y[1], -g * (1.0 - t) * np.cos(y[0])])
@@ -90,3 +99,57 @@ def elastica_guess(rest: np.ndarray, length: float, gamma_eff: float) -> np.ndar
     out[inside, 0] = length * np.interp(u[inside], s, xs)
     out[inside, 2] = length * np.interp(u[inside], s, zs)
     return out
+
+
+def elastica_tip(gamma: float, n: int = 101) -> tuple[float, float]:
+    """Drop and reach of the elastica's free end over its length, (H/L, W/L). [-]
+
+    Parameters
+    ----------
+    gamma : float
+        Gravito-bending parameter. [-]
+    n : int
+        Nodes on s ∈ [0, 1] (:func:`elastica_angle`).
+    """
+    s, th = elastica_angle(gamma, n)
+    return float(trapezoid(np.sin(th), s)), float(trapezoid(np.cos(th), s))
+
+
+def matching_gamma(drop: float, reach: float, guess: float, *, rtol: float = 1e-2,
+                   max_solves: int = 6) -> float:
+    """Γ of the elastica whose free end lies in the direction of ``(reach, −drop)`` from the
+    clamp: the root of ``ln(H/W)(Γ) = ln(drop/reach)`` (monotone in Γ), by secant steps in
+    ln Γ from ``guess``. [-]
+
+    A predictor's input, not a result: ``rtol`` on Γ is loose and the last iterate is returned
+    after ``max_solves`` elastica solves.
+
+    Parameters
+    ----------
+    drop, reach : float
+        H and W of a solved plate, in any common unit (only their ratio is used).
+    guess : float
+        Starting Γ, e.g. the one the predictor used for that plate. [-]
+    rtol : float
+        Relative change of Γ at which the iteration stops. [-]
+    max_solves : int
+        Elastica solves allowed.
+    """
+    target = math.log(drop / reach)
+
+    def mismatch(log_gamma: float) -> float:
+        h, w = elastica_tip(math.exp(log_gamma))
+        return math.log(h / w) - target
+
+    x0, x1 = math.log(guess), math.log(guess) + 0.2
+    f0, f1 = mismatch(x0), mismatch(x1)
+    for _ in range(max_solves - 2):
+        if f1 == f0:
+            break
+        x2 = x1 - f1 * (x1 - x0) / (f1 - f0)
+        x2 = min(max(x2, x1 - 2.0), x1 + 2.0)  # at most a factor e² per step
+        x0, f0, x1 = x1, f1, x2
+        if abs(x1 - x0) <= rtol:
+            break
+        f1 = mismatch(x1)
+    return math.exp(x1)

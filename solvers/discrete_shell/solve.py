@@ -18,7 +18,12 @@ start makes Newton crawl, see the predictor's docstring).
 
 Convergence criterion (per load step): the Newton step is a descent step of the unshifted
 Hessian with ``max |Δx| ≤ tol · L`` (displacement increment relative to the free length), after
-which it is taken. Stability: an equilibrium whose Hessian has a negative eigenvalue (a saddle,
+which it is taken whole, without the line search: the energy change of so small a step is below
+the energy's round-off, and the line search used to reject it on round-off alone (the former
+code then hovered at the equilibrium until ``max_newton_iterations``: 200 iterations and a
+fall-back to load continuation in 5 of the 30 bundled ``linear`` solves).
+
+Stability: an equilibrium whose Hessian has a negative eigenvalue (a saddle,
 which Newton can reach: the former code returned three on the bundled campaign, at Γ = 29 to
 2076) is left along that eigenvector and solved again (:func:`unstable_direction`). Failure
 (``max_newton_iterations`` reached at a load increment below ``min_load_step``, line search
@@ -62,11 +67,11 @@ from .mesh import (
     MESH_KINDS,
     BlockPattern,
     PlateMesh,
-    block_pattern,
     lumped_masses,
+    ordered_block_pattern,
     plate_mesh,
 )
-from .predictor import cylinder_stiffness_ratio, elastica_guess
+from .predictor import cylinder_stiffness_ratio, elastica_guess, matching_gamma
 
 DEFAULT_WIDTH_RATIO = 0.4125  # w/L of the paper's cantilever plates
 
@@ -106,6 +111,9 @@ class ShellSolution:
         Mesh points along the free length.
     seconds : float
         Wall-clock time of the solve. [s]
+    predictor_ratio : float
+        Stiffness ratio ``s_mesh`` the elastica predictor used (:mod:`.predictor`); NaN for a
+        warm start. [-]
     """
 
     H: float
@@ -123,6 +131,7 @@ class ShellSolution:
     mesh: str = "regular"
     mesh_x: int = 0
     seconds: float = 0.0
+    predictor_ratio: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -162,8 +171,7 @@ def _build(length, width, thickness, density, young_modulus, poisson_ratio, *, m
     d = plate_rigidity(young_modulus, thickness, poisson_ratio)
     ben = hinge_model(pm.rest, pm.triangles, pm.hinges, bending, d)
     weight = gravity * lumped_masses(pm.rest, pm.triangles, density * thickness)
-    free = np.flatnonzero(np.repeat(~pm.clamped, 3))
-    pattern = _pattern(pm, free)
+    free, pattern = _pattern(pm, np.flatnonzero(np.repeat(~pm.clamped, 3)))
     constant = None if isinstance(ben, HingeModel) else pattern.scatter(ben.q, free)
     return _Problem(pm, mem, ben, weight, free, length, d, pattern, constant)
 
@@ -172,13 +180,15 @@ _PATTERNS: dict = {}  # free-dof Hessian patterns by mesh topology (a sweep's le
 _PATTERNS_KEPT = 4
 
 
-def _pattern(pm: PlateMesh, free: np.ndarray) -> BlockPattern:
-    """The Hessian pattern of this mesh topology, built once and reused across a sweep."""
+def _pattern(pm: PlateMesh, free: np.ndarray) -> tuple[np.ndarray, BlockPattern]:
+    """The free dofs in fill-reducing order and the Hessian pattern in that order
+    (:func:`.mesh.ordered_block_pattern`), built once per mesh topology and reused across a
+    sweep."""
     key = (len(pm.rest), pm.triangles.tobytes(), pm.hinges.tobytes(), free.tobytes())
     if key not in _PATTERNS:
         if len(_PATTERNS) >= _PATTERNS_KEPT:
             _PATTERNS.pop(next(iter(_PATTERNS)))
-        _PATTERNS[key] = block_pattern((pm.triangles, pm.hinges), len(pm.rest), free)
+        _PATTERNS[key] = ordered_block_pattern((pm.triangles, pm.hinges), len(pm.rest), free)
     return _PATTERNS[key]
 
 
@@ -201,11 +211,47 @@ def _hessian(p: _Problem, x: np.ndarray) -> sp.csc_matrix:
     return p.pattern.matrix(blocks, p.constant)
 
 
+# SuperLU on the pattern's own fill-reducing order (the free dofs are listed in it), diagonal
+# pivots only: an LDU factorisation of the symmetric matrix with no ordering or pivot search
+# of its own, a third of the time of the threshold-pivoting factorisation below. Diagonal
+# pivots are not backward stable for every indefinite matrix, so the solve is kept only if it
+# stayed on the diagonal and its normwise backward error ‖H x − g‖∞ / (‖H‖∞ ‖x‖∞ + ‖g‖∞) is at
+# round-off (after one step of iterative refinement if needed; measured on the bundled
+# campaign: ~1e-16, as the threshold-pivoting solve's); otherwise the threshold-pivoting
+# factorisation is used.
+_SPLU_DIAGONAL = {"permc_spec": "NATURAL", "diag_pivot_thresh": 0.0,
+                  "options": {"SymmetricMode": True}}
+_BACKWARD_ERROR = 1e-14  # accepted normwise backward error of the diagonal-pivot solve [-]
+_USE_DIAGONAL = True  # False: threshold pivoting only (the former path; tests, benchmarks)
+_FIT_RATIO = True  # sweeps pass the previous solution's effective stiffness ratio (predictor)
 # SuperLU for a structurally symmetric matrix: minimum-degree ordering on A + Aᵀ, diagonal
 # pivots preferred (partial pivoting still taken below 0.1 of the column maximum) — about half
 # the fill and time of the default COLAMD ordering on these plate Hessians.
 _SPLU_OPTIONS = {"permc_spec": "MMD_AT_PLUS_A", "diag_pivot_thresh": 0.1,
                  "options": {"SymmetricMode": True}}
+
+
+def _diagonal_solve(h: sp.csc_matrix, g: np.ndarray):
+    """``H⁻¹ g`` by the diagonal-pivot factorisation (see :data:`_SPLU_DIAGONAL`): (x,
+    solve), or None if that factorisation left the diagonal or is not accurate."""
+    try:
+        lu = spla.splu(h, **_SPLU_DIAGONAL)
+    except RuntimeError:  # exactly zero pivot
+        return None
+    if not np.array_equal(lu.perm_r, lu.perm_c):
+        return None
+    x = lu.solve(g)
+    scale = float(abs(h).sum(axis=0).max())
+    for refined in (False, True):
+        r = g - h @ x
+        if not np.all(np.isfinite(r)):
+            return None
+        size = scale * float(np.max(np.abs(x))) + float(np.max(np.abs(g)))
+        if float(np.max(np.abs(r))) <= _BACKWARD_ERROR * size:
+            return x, lu.solve
+        if not refined:
+            x = x + lu.solve(r)
+    return None
 
 
 def _newton_direction(h: sp.csc_matrix, g: np.ndarray):
@@ -215,11 +261,17 @@ def _newton_direction(h: sp.csc_matrix, g: np.ndarray):
     base = 1e-3 * max(float(np.min(np.abs(diag))), 1e-300)
     eye = sp.identity(h.shape[0], format="csc")
     for _ in range(40):
+        m = h + mu * eye if mu else h
+        fast = _diagonal_solve(m, g) if _USE_DIAGONAL else None
         try:
-            lu = spla.splu(h + mu * eye if mu else h, **_SPLU_OPTIONS)
-            d = -lu.solve(g)
+            if fast is not None:
+                x, solve = fast
+            else:
+                lu = spla.splu(m, **_SPLU_OPTIONS)
+                x, solve = lu.solve(g), lu.solve
+            d = -x
             if np.all(np.isfinite(d)) and float(np.dot(g, d)) < 0.0:
-                return d, mu > 0.0, lu.solve
+                return d, mu > 0.0, solve
         except RuntimeError:  # exactly singular factor
             pass
         mu = base if mu == 0.0 else 10.0 * mu
@@ -238,6 +290,10 @@ def newton_at_load(p: _Problem, x: np.ndarray, lam: float, tol: float, max_iter:
         g = _gradient(p, x, lam)
         d, shifted, _ = _newton_direction(_hessian(p, x), g)
         step_norm = float(np.max(np.abs(d))) / p.length
+        if not shifted and step_norm <= tol:  # converged: the full step, no line search
+            trial = flat.copy()
+            trial[p.free] += d
+            return trial.reshape(x.shape), it, True, step_norm
         slope = float(np.dot(g, d))
         allowance = 1e-12 * abs(e)
         alpha = 1.0
@@ -252,8 +308,6 @@ def newton_at_load(p: _Problem, x: np.ndarray, lam: float, tol: float, max_iter:
             if alpha < 1e-10:
                 return x, it, False, step_norm
         x, flat, e = xt, trial, et
-        if not shifted and alpha == 1.0 and step_norm <= tol:
-            return x, it, True, step_norm
     return x, max_iter, False, step_norm
 
 
@@ -292,13 +346,15 @@ def _tip(pm: PlateMesh, x: np.ndarray) -> tuple[float, float]:
     return float(-p[2]), float(p[0])
 
 
-def _solution(p, x, iters, steps, step_norm, gamma, bending, mesh, mesh_x, t0) -> ShellSolution:
+def _solution(p, x, iters, steps, step_norm, gamma, bending, mesh, mesh_x, t0,
+              ratio=math.nan) -> ShellSolution:
     h_drop, w_reach = _tip(p.mesh, x)
     g = _gradient(p, x, 1.0)
     f = p.weight[~p.mesh.clamped]
     res = float(np.linalg.norm(g) / np.linalg.norm(f))
     return ShellSolution(h_drop, w_reach, x, p.mesh.triangles, iters, True, len(x), gamma,
-                         steps, step_norm, res, bending, mesh, mesh_x, time.perf_counter() - t0)
+                         steps, step_norm, res, bending, mesh, mesh_x, time.perf_counter() - t0,
+                         ratio)
 
 
 def simulate_cantilever_plate(
@@ -319,6 +375,7 @@ def simulate_cantilever_plate(
     min_load_step: float = 1e-3,
     max_load_steps: int = 200,
     _warm: np.ndarray | None = None,
+    _ratio: float | None = None,
 ) -> ShellSolution:
     """Static sag of a plate clamped along its edge ``x = 0``, under its own weight.
 
@@ -369,10 +426,12 @@ def simulate_cantilever_plate(
                bending=bending, mesh=mesh, gravity=gravity, seed=seed)
     gamma = gravito_bending(length, thickness, density, young_modulus, poisson_ratio, gravity)
     iters = 0
+    ratio = math.nan
     if _warm is not None:
         x0, lam0 = _warm, 1.0
     else:  # isometric elastica predictor at the mesh's effective stiffness, full load
-        ratio = cylinder_stiffness_ratio(p.mesh.rest, p.bending, p.rigidity)
+        ratio = (_ratio if _ratio is not None
+                 else cylinder_stiffness_ratio(p.mesh.rest, p.bending, p.rigidity))
         x0, lam0 = elastica_guess(p.mesh.rest, length, gamma / ratio), 1.0
     # the predictor gets 4x the budget
     x, it, ok, sn = newton_at_load(p, x0, lam0, tol, 4 * max_newton_iterations)
@@ -387,7 +446,7 @@ def simulate_cantilever_plate(
         iters += it
     x, it, sn = _stable(p, x, tol, 4 * max_newton_iterations, sn)
     iters += it
-    return _solution(p, x, iters, steps, sn, gamma, bending, mesh, mesh_x, t0)
+    return _solution(p, x, iters, steps, sn, gamma, bending, mesh, mesh_x, t0, ratio)
 
 
 _MAX_ESCAPES = 3  # departures from a saddle before giving up
@@ -482,16 +541,25 @@ def simulate_cantilever_plate_sweep(
         by the length ratio, at the previous load factor Γ_prev/Γ) is used when the mesh
         topology is the same; otherwise the solve starts flat.
     """
+    fitted: list[float] = []  # the previous solution's effective stiffness ratio
+
+    def solve(length, w, warm):
+        sol = simulate_cantilever_plate(length, w, thickness, density, young_modulus,
+                                        poisson_ratio, _warm=None if warm is None else warm[0],
+                                        _ratio=fitted[-1] if fitted and _FIT_RATIO else None,
+                                        **kw)
+        if _FIT_RATIO and sol.H > 0.0 and sol.W > 0.0 and math.isfinite(sol.predictor_ratio):
+            fitted.append(sol.gamma / matching_gamma(sol.H, sol.W,
+                                                     sol.gamma / sol.predictor_ratio))
+        return sol
+
     return warm_started_sweep(
         lengths, width,
         lambda length, w: plate_mesh(length, w, kw.get("mesh_x", 40), kw.get("mesh", "regular"),
                                      kw.get("seed", 0)),
         lambda length: gravito_bending(length, thickness, density, young_modulus,
                                        poisson_ratio, kw.get("gravity", 9.80665)),
-        lambda length, w, warm: simulate_cantilever_plate(
-            length, w, thickness, density, young_modulus, poisson_ratio,
-            _warm=None if warm is None else warm[0], **kw),
-        "discrete-shell")
+        solve, "discrete-shell")
 
 
 def warm_started_sweep(lengths: Sequence[float], width: float | Sequence[float] | None,
