@@ -5,18 +5,19 @@ The former path (restored here by :func:`former_path`, benchmark only): the elas
 with one continuation level for 5 < Γ* < 10 (it returned the Γ* = 5 shape there), every solve
 of a sweep started from the imposed-cylinder stiffness ratio, the free dofs in their natural
 order with SuperLU's threshold-pivoting factorisation ordered at every step, and the converged
-step subject to the line search. The current path: the predictor continued to Γ*, a sweep's
-solves started from the stiffness ratio fitted to the previous solution, the free dofs in a
-fill-reducing order fixed per mesh with a diagonal-pivot factorisation (threshold pivoting kept
-as the fall-back), the converged step taken whole.
+step subject to the line search. The current path: the predictor continued to Γ*, the free
+dofs in a fill-reducing order fixed per mesh with a diagonal-pivot factorisation (threshold
+pivoting kept as the fall-back), the converged step taken whole; with ``--fit`` also a sweep's
+solves started from the stiffness ratio fitted to the previous solution (off by default in the
+solver: it reaches other equilibria at Γ ≥ 1000).
 
 For each report variant (discrete-shell's, adaptive-shell's default and ``remesh=fixed``, and
 adaptive-shell's convergence sizings 5 and 20), prints the CPU seconds of both paths, their
 ratio, the Newton iterations, and the largest |ΔH/L|, |ΔW/L| between the two, with the points
 (sample, Γ) where they differ by more than 1e-8.
 
-Run on demand: ``nice python benchmarks/bench_plate_newton.py [discrete|adaptive] [--quick]``
-(``--quick``: discrete-shell's default variant only).
+Run on demand: ``nice python benchmarks/bench_plate_newton.py [discrete|adaptive] [--quick]
+[--fit]`` (``--quick``: discrete-shell's default variant only).
 """
 
 from __future__ import annotations
@@ -160,6 +161,7 @@ def main() -> None:
         measured = store.get(ingest_campaign(CAMPAIGN, store).put.id)
     inputs = cantilever.sweep_inputs(measured)
     strips = inputs[inputs["cross_section"] == "rectangle"]
+    shell_solve._FIT_RATIO = "--fit" in sys.argv
     print(f"{CAMPAIGN}: {len(strips)} strip points")
     print(f"{'solver:variant':<44} {'former':>8} {'new':>7} {'ratio':>6} {'newton its':>12}"
           f" {'max|dH/L|':>9} {'|dW/L|':>8}  points differing > 1e-8 (sample, Γ)")

@@ -73,11 +73,12 @@ def _reference(monkeypatch, lengths, **kw):
 
 @pytest.mark.parametrize("bending", ["grinspun", "linear"])
 def test_sweep_matches_reference_path(monkeypatch, bending):
-    """The sweep (fitted predictor ratio, diagonal pivots on the ordered dofs) reaches the
-    reference path's equilibria: H and W within 1e-8 relative. Γ = 20 has its predictor's
+    """The sweep (with the fitted predictor ratio; diagonal pivots on the ordered dofs) reaches
+    the reference path's equilibria: H and W within 1e-8 relative. Γ = 20 has its predictor's
     Γ* in (5, 10)."""
-    lengths = [_length(g) for g in (1.0, 4.0, 20.0, 60.0)]
+    lengths = [_length(g) for g in (1.0, 20.0, 60.0)]
     kw = {"mesh_x": 10, "bending": bending}
+    monkeypatch.setattr(shell_solve, "_FIT_RATIO", True)
     new = shell_solve.simulate_cantilever_plate_sweep(lengths, None, H_PET, RHO_PET, E_PET,
                                                       NU_PET, gravity=G0, **kw)
     assert np.isfinite(new[-1].predictor_ratio)

@@ -223,7 +223,7 @@ _SPLU_DIAGONAL = {"permc_spec": "NATURAL", "diag_pivot_thresh": 0.0,
                   "options": {"SymmetricMode": True}}
 _BACKWARD_ERROR = 1e-14  # accepted normwise backward error of the diagonal-pivot solve [-]
 _USE_DIAGONAL = True  # False: threshold pivoting only (the former path; tests, benchmarks)
-_FIT_RATIO = True  # sweeps pass the previous solution's effective stiffness ratio (predictor)
+_FIT_RATIO = False  # sweeps fit the predictor's stiffness ratio (simulate_cantilever_plate_sweep)
 # SuperLU for a structurally symmetric matrix: minimum-degree ordering on A + Aᵀ, diagonal
 # pivots preferred (partial pivoting still taken below 0.1 of the column maximum) — about half
 # the fill and time of the default COLAMD ordering on these plate Hessians.
@@ -540,6 +540,15 @@ def simulate_cantilever_plate_sweep(
         In the order of ``lengths``. A warm start (the previous solution's displacement scaled
         by the length ratio, at the previous load factor Γ_prev/Γ) is used when the mesh
         topology is the same; otherwise the solve starts flat.
+
+    Notes
+    -----
+    With :data:`_FIT_RATIO` (off), each solve's predictor uses the stiffness ratio at which the
+    elastica reproduces the previous solution's H/W (:func:`.predictor.matching_gamma`)
+    instead of the imposed-cylinder one. Measured on the bundled campaign (mesh_x = 20): 35 %
+    fewer Newton iterations (grinspun 1093 → 693), but at Γ ≥ 1000 the plate has several
+    stable equilibria close together and the other start reaches another one (|ΔH/L| up to
+    8e-4, |ΔW/L| up to 3e-3 on PET-100); off, so that the reported numbers stay.
     """
     fitted: list[float] = []  # the previous solution's effective stiffness ratio
 
