@@ -21,7 +21,7 @@ Hessian with ``max |Δx| ≤ tol · L`` (displacement increment relative to the 
 which it is taken whole, without the line search: the energy change of so small a step is below
 the energy's round-off, and the line search used to reject it on round-off alone (the former
 code then hovered at the equilibrium until ``max_newton_iterations``: 200 iterations and a
-fall-back to load continuation in 5 of the 30 bundled ``linear`` solves).
+fall-back to load continuation in 6 of the 30 bundled ``linear`` solves).
 
 Stability: an equilibrium whose Hessian has a negative eigenvalue (a saddle,
 which Newton can reach: the former code returned three on the bundled campaign, at Γ = 29 to
