@@ -59,14 +59,17 @@ def _left_out(notes: list[str], name: str) -> list[str]:
 # --- lateral buckling ----------------------------------------------------------------------------
 
 
-def _tilt_scaled_campaign(tmp_path, seed: int, factor: float):
-    """The stand-in's campaign with the clamp truly at ``factor`` times every stated tilt."""
+def _tilt_scaled_campaign(tmp_path, seed: int, factor: float, misalignment_deg: float = 0.0,
+                          truth_of=fake_truth):
+    """The campaign of ``truth_of`` (default the stand-in) with the clamp truly at ``factor``
+    times every stated tilt (and misaligned by ``misalignment_deg``)."""
     def truth(**values):
-        return fake_truth(**{**values, "tilts": np.asarray(values["tilts"]) * factor})
+        return truth_of(**{**values, "tilts": np.asarray(values["tilts"]) * factor})
 
     folder = tmp_path / f"lateral{seed}"
     folder.mkdir()
-    for file, text in lateral_buckling_campaign(seed, truth, misalignment_deg=0.0).items():
+    for file, text in lateral_buckling_campaign(seed, truth,
+                                                misalignment_deg=misalignment_deg).items():
         (folder / file).write_text(text)
     return reduce_campaign(read_campaign(folder))
 
@@ -99,6 +102,61 @@ def test_a_plugged_in_lateral_effect_stays_out_of_an_effect_free_campaign(plugge
     result = diagnose_lateral(_tilt_scaled_campaign(tmp_path, 7, 1.0), solver=FakeSolver())
     assert "tilt_scale" in result.fits
     assert result.effect == "none" and not result.mismatch, result.format()
+
+
+def _pairs_left_out(notes: list[str], name: str) -> list[str]:
+    return [n for n in notes if " left out" in n and name in n.split(" left out")[0]
+            and "+" in n.split(" left out")[0]]
+
+
+def test_a_plugged_in_lateral_effect_enters_the_pairs(plugged, tmp_path):
+    """Plumbing, not power (the stand-in makes the data and is the model): tilts 0.9 times
+    the stated ones and a 1.5 deg misalignment at once. Every single is inadequate; the pair
+    of the plug-in and the built-in is fitted with the other pairs, declared and named in
+    full, each member's parameter reported; the broken plug-ins stay out of every pair."""
+    from physval_data.protocols.lateral_buckling.effects import fit_pair
+
+    result = diagnose_lateral(_tilt_scaled_campaign(tmp_path, 23, 0.9, 1.5),
+                              solver=FakeSolver())
+    assert {"imperfection+rigidity_scale", "imperfection+tilt_scale",
+            "rigidity_scale+tilt_scale"} <= set(result.fits), result.format()
+    assert not any("lateral_broken" in key or "lateral_nan" in key for key in result.fits)
+    assert result.effect == "imperfection+tilt_scale", result.format()
+    assert not result.candidate_adequacy["tilt_scale"].adequate
+    assert result.adequacy_after.adequate
+    p = result.parameters
+    assert set(p) == {"imperfection", "tilt_scale"} and p["tilt_scale"]["units"] == "1"
+    assert abs(p["imperfection"]["value"] - 1.5) < 3 * p["imperfection"]["sd"], p
+    assert abs(p["tilt_scale"]["value"] - 0.9) < 3 * p["tilt_scale"]["sd"], p
+    assert len(_left_out(result.notes, "lateral_broken")) == 1
+    assert len(_left_out(result.notes, "lateral_nan")) == 1
+    assert not _pairs_left_out(result.notes, "lateral_"), result.notes
+    # a pair with a broken plug-in fitted directly raises (the diagnosis leaves it out)
+    with pytest.raises(RuntimeError, match="broken on purpose"):
+        fit_pair(result.model, result.noise,
+                 {**result.fits, "lateral_broken": result.fits["tilt_scale"]},
+                 members=("imperfection", "lateral_broken"))
+
+
+@pytest.mark.slow
+def test_a_plugged_in_lateral_pair_is_found_in_the_strip_reference(plugged, tmp_path):
+    """Not the diagnosis model: the readings come from the strip reference's own tilted-clamp
+    continuation (:func:`~physval_data.protocols.lateral_buckling.strip_reference.
+    lateral_truth`, 60 elements, each tilt warm-started from the previous shape turned with
+    the clamp) with the clamp truly at 1.15 times every stated tilt and misaligned by 1 deg;
+    the diagnosis fits the 3D rod's sweeps at 30 elements with the plug-in's ``apply``."""
+    from physval_data.protocols.lateral_buckling.strip_reference import lateral_truth
+
+    def truth(**values):
+        return lateral_truth(**values, n=60)
+
+    result = diagnose_lateral(_tilt_scaled_campaign(tmp_path, 11, 1.15, 1.0, truth))
+    assert result.effect == "imperfection+tilt_scale", result.format()
+    p = result.parameters
+    assert abs(p["imperfection"]["value"] - 1.0) < 3 * p["imperfection"]["sd"], p
+    assert abs(p["tilt_scale"]["value"] - 1.15) < 3 * p["tilt_scale"]["sd"], p
+    assert not any("lateral_broken" in key or "lateral_nan" in key for key in result.fits)
+    assert len(_left_out(result.notes, "lateral_broken")) == 1
 
 
 # --- stick-slip ----------------------------------------------------------------------------------
@@ -154,3 +212,20 @@ def test_a_plugged_in_stick_slip_effect_is_found_in_the_coulomb_rod(plugged, tmp
     assert abs(p["value"] - 1.06) < 3 * p["sd"], p
     assert len(_left_out(result.notes, "stick_slip_broken")) == 1
     assert len(_left_out(result.notes, "stick_slip_nan")) == 1
+
+
+@pytest.mark.slow
+def test_a_plugged_in_stick_slip_pair_is_found_in_the_coulomb_rod(plugged, tmp_path):
+    """No inverse crime: the Coulomb rod at 1.06 times the read clamp displacements and a
+    clamp 0.3 deg further down than stated; the pair of the plug-in and the built-in clamp
+    angle is named in full, the broken plug-ins left out of every pair."""
+    result = diagnose_stick_slip(coulomb_campaign(tmp_path, 4, factor=1.06,
+                                                  angle_offset_deg=0.3))
+    assert "clamp_angle+displacement_scale" in result.fits, result.format()
+    assert not any("broken" in key or "nan" in key for key in result.fits)
+    assert result.effect == "clamp_angle+displacement_scale", result.format()
+    p = result.parameters
+    assert abs(p["clamp_angle"]["value"] - np.radians(0.3)) < 3 * p["clamp_angle"]["sd"], p
+    assert abs(p["displacement_scale"]["value"] - 1.06) < 3 * p["displacement_scale"]["sd"], p
+    assert p["displacement_scale"]["units"] == "1"
+    assert len(_left_out(result.notes, "stick_slip_broken")) == 1

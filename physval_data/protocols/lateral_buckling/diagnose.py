@@ -229,13 +229,14 @@ def diagnose_lateral(measured: xr.Dataset, solver=None, variant: dict | None = N
         notes.append(f"imperfection: {IMPERFECTION_NOTE}")
     adequacy = {name: chi2_adequacy(fit) for name, fit in fits.items()}
     if not adequacy[effect].adequate:  # both effects at once?
-        from physval_data.protocols.lateral_buckling.effects import PAIR, settle_pair
+        from physval_data.protocols.lateral_buckling.effects import settle_pairs
 
-        pair_parameters = settle_pair(model, noise, fits, adequacy, effect, notes)
+        settled = settle_pairs(model, noise, fits, adequacy, effect, notes)
         candidates = sorted(((name, float(none.bic - fit.bic)) for name, fit in fits.items()),
                             key=lambda item: -item[1])
-        if pair_parameters is not None:
-            effect, mismatch, parameters, degenerate = PAIR, True, pair_parameters, []
+        if settled is not None:
+            effect, parameters = settled
+            mismatch, degenerate = True, []
     marginal = marginal_note(effect, mismatch, adequacy[effect])
     if marginal is not None:  # adequate, but only just: say it may be outside the catalogue
         degenerate = [*degenerate, OUTSIDE_CATALOGUE]

@@ -35,13 +35,14 @@ from physval_data.protocols.lateral_buckling.fit import fit_imperfection, fit_re
 from physval_data.protocols.lateral_buckling.model import LateralModel
 
 __all__ = ["ADDED_EFFECTS", "PAIR", "RIGIDITY_SCALE_BOUNDS", "ScaledRigidity", "fit_pair",
-           "fit_rigidity_scale", "settle_pair"]
+           "fit_rigidity_scale", "pairable", "settle_pairs"]
 
 RIGIDITY_SCALE_BOUNDS = LATERAL_EFFECTS["rigidity_scale"].prior
 """Prior range of the factor on the plate rigidity. [-]"""
 
 class ScaledRigidity:
-    """The lateral model with every strip's plate rigidity multiplied by ``exp(−shift)``.
+    """The lateral model with every strip's plate rigidity multiplied by ``exp(−shift)`` (and
+    any held effects applied).
 
     Parameters
     ----------
@@ -49,11 +50,14 @@ class ScaledRigidity:
         The campaign's model (its cache and counters are shared).
     shift : float
         s = −ln c, added to every sample's log-Γ* factor. [-]
+    applied : tuple of (LateralEffect, float)
+        Effects with an ``apply`` held at their values (the other member of a pair).
     """
 
-    def __init__(self, base: LateralModel, shift: float):
+    def __init__(self, base: LateralModel, shift: float, applied: tuple = ()):
         self.base = base
         self.shift = float(shift)
+        self.applied = tuple(applied)
         self.data = base.data
 
     @property
@@ -61,10 +65,12 @@ class ScaledRigidity:
         """Solver runs of the shared model."""
         return self.base.evaluations
 
-    def __call__(self, eta: np.ndarray, misalignment: float) -> np.ndarray:
-        """Model d/L per reading at log-Γ* factors ``eta + shift`` (see
-        :meth:`LateralModel.__call__`)."""
-        return self.base(np.asarray(eta, dtype=float) + self.shift, misalignment)
+    def __call__(self, eta: np.ndarray, misalignment: float, effect=None,
+                 value: float = 0.0, applied: tuple = ()) -> np.ndarray:
+        """Model d/L per reading at log-Γ* factors ``eta + shift``, the held effects applied
+        (see :meth:`LateralModel.__call__`)."""
+        return self.base(np.asarray(eta, dtype=float) + self.shift, misalignment, effect, value,
+                         applied=self.applied + tuple(applied))
 
 
 def fit_rigidity_scale(model: LateralModel, u: np.ndarray, reference: FitResult,
@@ -141,60 +147,164 @@ ADDED_EFFECTS = {"rigidity_scale": fit_rigidity_scale}
 """Effect name -> fit(model, noise, reference fit) for the effects fitted in this module."""
 
 PAIR = "imperfection+rigidity_scale"
-"""The one pair of the lateral catalogue (catalogue order)."""
+"""The pair of the two built-in effects (catalogue order)."""
+
+
+class _State:
+    """Where a pair's alternating fit stands: each member's value and sd, the nuisances (in
+    the coordinates of the model at the current rigidity shift) and the model values."""
+
+    def __init__(self, members: tuple[str, str], start: str, single: FitResult):
+        self.values = {name: (single.value if name == start else None) for name in members}
+        self.sds = {name: (single.sd if name == start else float("inf")) for name in members}
+        self.eta = np.asarray(single.eta, dtype=float)
+        self.f = single.model
+
+    def shift(self) -> float:
+        c = self.values.get("rigidity_scale")
+        return -float(np.log(c)) if c is not None else 0.0
+
+    def held(self, specs: dict, free: str) -> tuple:
+        """The plug-in members other than ``free``, at their current values."""
+        return tuple((specs[name], value) for name, value in self.values.items()
+                     if name not in (free, "imperfection", "rigidity_scale")
+                     and value is not None)
+
+    def misalignment(self) -> float:
+        m = self.values.get("imperfection")
+        return float(m) if m is not None else 0.0
+
+
+def _fit_member(model: LateralModel, u: np.ndarray, name: str, specs: dict, state: _State
+                ) -> FitResult:
+    """One member's 1-D fit with the other member held at its current value (the nuisances
+    re-fitted), from the state's nuisances."""
+    from physval_data.protocols.lateral_buckling.fit import EffectModel, fit_effect
+
+    held = state.held(specs, name)
+    if name == "rigidity_scale":  # its own fit starts from the unscaled nuisances
+        base = ScaledRigidity(model, 0.0, held)
+        start = fit_result("none", base, u, state.eta + state.shift(), state.f, np.nan, np.nan,
+                           1)
+        return fit_rigidity_scale(base, u, start, misalignment=state.misalignment())
+    base = ScaledRigidity(model, state.shift(), held)
+    if name == "imperfection":
+        # the profile of m at the other's value starts from its m = 0 point
+        eta, f, _ = profile_eta(base, u, 0.0, state.eta, iterations=1)
+        return fit_imperfection(base, u, fit_result("none", base, u, eta, f, np.nan, np.nan,
+                                                    0))[0]
+    effect, m = specs[name], state.misalignment()
+    null_model = EffectModel(base, effect, m)
+    eta, f, _ = profile_eta(null_model, u, float(effect.null), state.eta, iterations=1)
+    fit, _ = fit_effect(base, u, fit_result("none", null_model, u, eta, f, np.nan, np.nan, 0),
+                        effect, misalignment=m)
+    return fit
 
 
 def fit_pair(model: LateralModel, u: np.ndarray, singles: dict[str, FitResult],
-             rounds: int = 2) -> FitResult:
-    """Fit the clamp imperfection and the rigidity scale together, by alternating their
-    1-D fits (the imperfection's profile at the current scale, then the scale at the current
-    misalignment), from the rigidity single; ``rounds`` alternations.
+             rounds: int = 2, members: tuple[str, str] = ("imperfection", "rigidity_scale"),
+             specs: dict | None = None) -> FitResult:
+    """Fit two effects together by alternating their 1-D fits, each with the other held.
+
+    The start is the single fit of the member later in catalogue order; the earlier member is
+    fitted at its value, then the later at the earlier's, ``rounds`` times (for the built-in
+    pair: the imperfection's profile at the rigidity single's scale, then the scale at that
+    misalignment). The members are ``imperfection`` (its profile,
+    :func:`~physval_data.protocols.lateral_buckling.fit.fit_imperfection`), ``rigidity_scale``
+    (:func:`fit_rigidity_scale`) and any :class:`LateralEffect` with an ``apply`` (a plug-in:
+    :func:`~physval_data.protocols.lateral_buckling.fit.fit_effect`, the other member held
+    through the solver inputs).
+
+    Parameters
+    ----------
+    model : LateralModel
+        The model.
+    u : numpy.ndarray
+        Total sd per reading. [-]
+    singles : dict
+        The single fits (the later member's starts the pair).
+    rounds : int
+        Alternations.
+    members : tuple of str
+        The two effects, catalogue order.
+    specs : dict, optional
+        Effect name -> :class:`LateralEffect` for plug-in members (default: the registry).
 
     Returns
     -------
     FitResult
-        ``effect`` :data:`PAIR`, ``values`` (m [deg], c [-]) and their ``sds`` (each
+        ``effect`` the members joined by ``+``, ``values`` and their ``sds`` (each
         conditional on the other).
+
+    Raises
+    ------
+    ConvergenceError
+        If the solver fails; whatever a plug-in's ``apply`` raises.
     """
-    scale_fit = singles["rigidity_scale"]
-    m, m_sd = 0.0, float("inf")
+    from physval_data.protocols.lateral_buckling.catalogue import effect_spec
+
+    specs = dict(specs or {})
+    for name in members:
+        if name not in ("imperfection", "rigidity_scale") and name not in specs:
+            specs[name] = effect_spec(name)
+    first, later = members
+    state = _State(members, later, singles[later])
+    fit = singles[later]
     for _ in range(rounds):
-        s = -np.log(scale_fit.value)
-        scaled = ScaledRigidity(model, s)
-        # the profile of m at this scale starts from its m = 0 point
-        eta, f, _ = profile_eta(scaled, u, 0.0, np.asarray(scale_fit.eta), iterations=1)
-        imperfect, _ = fit_imperfection(scaled, u, fit_result("none", scaled, u, eta, f, np.nan,
-                                                           np.nan, 0))
-        m, m_sd = imperfect.value, imperfect.sd
-        at_m = fit_result("imperfection", model, u, imperfect.eta + s, imperfect.model, m, m_sd,
-                       1)
-        scale_fit = fit_rigidity_scale(model, u, at_m, misalignment=m)
-    s = -np.log(scale_fit.value)
-    pair = fit_result(PAIR, ScaledRigidity(model, s), u, scale_fit.eta, scale_fit.model,
-                   np.nan, np.nan, 2)
-    return dataclasses.replace(pair, values=(m, scale_fit.value), sds=(m_sd, scale_fit.sd))
+        for name in (first, later):
+            fit = _fit_member(model, u, name, specs, state)
+            state.values[name], state.sds[name] = fit.value, fit.sd
+            state.eta, state.f = np.asarray(fit.eta, dtype=float), fit.model
+    final = ScaledRigidity(model, state.shift(), state.held(specs, ""))
+    pair = fit_result("+".join(members), final, u, state.eta, state.f, np.nan, np.nan, 2)
+    return dataclasses.replace(pair, values=tuple(state.values[n] for n in members),
+                               sds=tuple(state.sds[n] for n in members))
 
 
-def settle_pair(model: LateralModel, u: np.ndarray, fits: dict, adequacy: dict, effect: str,
-                notes: list[str]) -> dict | None:
-    """Fit the pair (the settled single is inadequate); ``fits``/``adequacy`` receive it.
+def pairable(name: str, spec) -> bool:
+    """Whether an effect can be a member of a pair: a built-in, or a :class:`LateralEffect`
+    with an ``apply``."""
+    from physval_data.protocols.lateral_buckling.catalogue import LateralEffect
 
-    Returns the pair's contract ``parameters`` when it is declared (adequate and better than
-    the settled single by :data:`~physval_data.diagnosis.selection.DETECTION_THRESHOLD` in
-    BIC), else None.
+    return name in ("imperfection", "rigidity_scale") or (
+        isinstance(spec, LateralEffect) and spec.apply is not None)
+
+
+def settle_pairs(model: LateralModel, u: np.ndarray, fits: dict, adequacy: dict, effect: str,
+                 notes: list[str]) -> tuple[str, dict] | None:
+    """Fit every pair of the fitted effects (the settled single is inadequate); ``fits`` and
+    ``adequacy`` receive them, ``notes`` one line per pair left out (a plug-in that raises, a
+    solver failure).
+
+    Returns ``(name, contract parameters)`` of the best pair by BIC when it is declared
+    (adequate and better than the settled single by
+    :data:`~physval_data.diagnosis.selection.DETECTION_THRESHOLD`), else None.
     """
-    from physval_data.diagnosis.selection import DETECTION_THRESHOLD, chi2_adequacy
+    import itertools
 
-    if not all(name in fits for name in PAIR.split("+")):
+    from physval_data.diagnosis.selection import DETECTION_THRESHOLD, chi2_adequacy
+    from physval_data.protocols.lateral_buckling.catalogue import registered_effects
+
+    catalogue = registered_effects()
+    names = [n for n, spec in catalogue.items() if n in fits and pairable(n, spec)]
+    pairs = {}
+    for members in itertools.combinations(names, 2):
+        key = "+".join(members)
+        try:
+            pair = fit_pair(model, u, fits, members=members, specs=catalogue)
+            if not (np.isfinite(pair.chi2) and np.all(np.isfinite(pair.model))):
+                raise ValueError("its model is not finite")
+        except Exception as exc:  # noqa: BLE001 - a broken plug-in never stops the others
+            notes.append(f"{key} left out: {type(exc).__name__}: {exc}".replace("\n", " "))
+            continue
+        pairs[key] = fits[key] = pair
+        adequacy[key] = chi2_adequacy(pair)
+    if not pairs:
         return None
-    try:
-        pair = fit_pair(model, u, fits)
-    except ConvergenceError as exc:
-        notes.append(f"{PAIR} not fitted: {exc}".split("\n")[0])
+    top = min(pairs, key=lambda key: pairs[key].bic)
+    pair = pairs[top]
+    if not (adequacy[top].adequate and fits[effect].bic - pair.bic > DETECTION_THRESHOLD):
         return None
-    fits[PAIR], adequacy[PAIR] = pair, chi2_adequacy(pair)
-    if not (adequacy[PAIR].adequate and fits[effect].bic - pair.bic > DETECTION_THRESHOLD):
-        return None
-    return {name: {"value": v, "sd": sd * max(1.0, np.sqrt(pair.chi2_per_dof)),
-                   "units": LATERAL_EFFECTS[name].units}
-            for name, v, sd in zip(PAIR.split("+"), pair.values, pair.sds, strict=True)}
+    scale = max(1.0, np.sqrt(pair.chi2_per_dof))
+    return top, {name: {"value": v, "sd": sd * scale, "units": catalogue[name].units}
+                 for name, v, sd in zip(top.split("+"), pair.values, pair.sds, strict=True)}

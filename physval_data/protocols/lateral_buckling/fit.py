@@ -224,8 +224,8 @@ class EffectModel:
         return self.base(eta, self.misalignment, self.effect, value)
 
 
-def fit_effect(model: LateralModel, u: np.ndarray, reference: FitResult, effect
-               ) -> tuple[FitResult, list[tuple[float, float]]]:
+def fit_effect(model: LateralModel, u: np.ndarray, reference: FitResult, effect,
+               misalignment: float = 0.0) -> tuple[FitResult, list[tuple[float, float]]]:
     """Fit a catalogued effect with an ``apply`` (a plug-in) as the imperfection is fitted.
 
     The profile χ²(value) over the effect's prior, η re-fitted at each value, the reference
@@ -243,6 +243,8 @@ def fit_effect(model: LateralModel, u: np.ndarray, reference: FitResult, effect
         The ``none`` fit (the effect's null value).
     effect : LateralEffect
         The effect.
+    misalignment : float
+        Clamp misalignment held fixed (0: the single effect; a pair's current value). [deg]
 
     Returns
     -------
@@ -257,7 +259,8 @@ def fit_effect(model: LateralModel, u: np.ndarray, reference: FitResult, effect
         raise ValueError(f"its null value {null:g} is outside its prior [{lo:g}, {hi:g}]")
     grid = tuple(null + f * (bound - null) for bound in (lo, hi) for f in (0.4, 0.15))
     width = hi - lo
-    fit, profile = fit_profile(EffectModel(model, effect), u, reference, effect.name,
+    fit, profile = fit_profile(EffectModel(model, effect, misalignment), u, reference,
+                               effect.name,
                                (lo, hi), null, tuple(sorted(grid)), 0.003 * width,
                                0.012 * width)
     if not (np.isfinite(fit.chi2) and np.all(np.isfinite(fit.model))):

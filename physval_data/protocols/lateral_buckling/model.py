@@ -202,7 +202,7 @@ class LateralModel:
         return rows
 
     def __call__(self, eta: np.ndarray, misalignment: float, effect=None,
-                 value: float = 0.0) -> np.ndarray:
+                 value: float = 0.0, applied: tuple = ()) -> np.ndarray:
         """Model d/L per reading.
 
         Parameters
@@ -216,6 +216,9 @@ class LateralModel:
             (:class:`~physval_data.protocols.lateral_buckling.catalogue.LateralEffect`).
         value : float
             Its parameter. [its units]
+        applied : tuple of (LateralEffect, float)
+            Further effects with their values, applied in turn before ``effect`` (the other
+            members of a pair, held). [their units]
 
         Returns
         -------
@@ -231,10 +234,13 @@ class LateralModel:
         """
         eta = np.atleast_1d(np.asarray(eta, dtype=float))
         key = (tuple(np.round(eta, 12)), round(float(misalignment), 12),
-               None if effect is None else effect.name, round(float(value), 12))
+               None if effect is None else effect.name, round(float(value), 12),
+               tuple((e.name, round(float(v), 12)) for e, v in applied))
         if key in self._cache:
             return self._cache[key]
         rows = self.inputs(eta)
+        for held, held_value in applied:
+            rows = _applied(held, rows, float(held_value))
         if effect is not None:
             rows = _applied(effect, rows, float(value))
         start = time.perf_counter()

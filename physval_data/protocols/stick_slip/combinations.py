@@ -2,11 +2,12 @@
 
 When the best single effect is not adequate (:mod:`physval_data.diagnosis.selection`), two
 effects may be present at once (a clamp set at the wrong angle whose first contact was also
-called late). Every pair of the three built-in effects is fitted, each with its own parameter (μ
-without its prior when ``friction_coefficient`` is a member; the clamp-angle offset δ; the
-displacement offset c through
-:class:`~physval_data.protocols.stick_slip.effects.ShiftedModels`), from the singles' fitted
-values, by one bounded least squares over (η per sample, μ, the members' parameters). A pair is
+called late). Every pair of the fitted effects is fitted — the three built-ins and any
+registered plug-in with an ``apply`` on the data (:func:`pairable`) — each with its own
+parameter (μ without its prior when ``friction_coefficient`` is a member; the clamp-angle
+offset δ; the displacement offset c and a plug-in's value through the data they transform,
+:class:`ComposedModels`), from the singles' fitted values, by one bounded least squares over
+(η per sample, μ, the members' parameters). A pair is
 declared, as for the cantilever, when it is adequate and beats the settled single by
 :data:`~physval_data.diagnosis.selection.DETECTION_THRESHOLD` in BIC (``k = 2``). The sds are
 the Jacobian's (for μ too: inside a pair the profile bracket of the single is not computed).
@@ -25,19 +26,86 @@ import scipy.optimize
 from physval_data.protocols.stick_slip.catalogue import (
     CLAMP_ANGLE_BOUNDS,
     FRICTION_BOUNDS,
-    STICK_SLIP_EFFECTS,
+    StickSlipEffect,
+    effect_spec,
+    registered_effects,
 )
-from physval_data.protocols.stick_slip.effects import DISPLACEMENT_OFFSET_BOUNDS, ShiftedModels
+from physval_data.protocols.stick_slip.effects import (
+    DISPLACEMENT_OFFSET_BOUNDS,
+    checked_apply,
+    shifted_data,
+)
 from physval_data.protocols.stick_slip.fit import CLAMP_ANGLE_LIMIT, StickSlipFit, residuals
 from physval_data.protocols.stick_slip.model import StickSlipModel
 
-__all__ = ["PAIRABLE", "StickSlipPairFit", "fit_pair", "fit_pairs"]
+__all__ = ["PAIRABLE", "ComposedModels", "StickSlipPairFit", "fit_pair", "fit_pairs",
+           "pairable"]
 
 PAIRABLE = ("friction_coefficient", "clamp_angle", "displacement_offset")
-"""The effects a pair is made of (catalogue order)."""
+"""The built-in effects a pair is made of (catalogue order); a registered plug-in with an
+``apply`` on the data pairs too (:func:`pairable`)."""
 
 MIN_READINGS_PER_PARAMETER = 3
 """A pair is fitted only with at least this many readings per free parameter. [-]"""
+
+
+def pairable(name: str) -> bool:
+    """Whether an effect can be a member of a pair: a built-in of :data:`PAIRABLE`, or a
+    :class:`StickSlipEffect` with an ``apply`` on the data (a plug-in entering only as μ or
+    as a clamp-angle offset would repeat a built-in's parameter)."""
+    if name in PAIRABLE:
+        return True
+    spec = effect_spec(name)
+    return isinstance(spec, StickSlipEffect) and spec.apply is not None
+
+
+def _data_member(name: str) -> tuple:
+    """``(transform(data, value) -> data, null, bounds, scale)`` of an effect on the data."""
+    if name == "displacement_offset":
+        return shifted_data, 0.0, DISPLACEMENT_OFFSET_BOUNDS, 2e-3
+    spec = effect_spec(name)
+    lo, hi = (float(b) for b in spec.prior)
+
+    def transform(data, value):
+        return checked_apply(spec, data, value)
+
+    return transform, float(spec.null), (lo, hi), 0.02 * (hi - lo)
+
+
+class ComposedModels:
+    """The reference model with the data changed by one or more effects on the data, each at
+    its value (applied in the given order), cached per tuple of values.
+
+    Parameters
+    ----------
+    base : StickSlipModel
+        The reference model (every effect at its null value).
+    transforms : list of (callable, float)
+        ``(transform(data, value) -> data, null value)`` per effect.
+    """
+
+    def __init__(self, base: StickSlipModel, transforms: list[tuple]):
+        self.base = base
+        self.transforms = list(transforms)
+        self.nulls = tuple(round(float(null), 12) for _, null in self.transforms)
+        self._models: dict[tuple, StickSlipModel] = {self.nulls: base}
+
+    def at(self, *values: float) -> StickSlipModel:
+        """The model of the data transformed at ``values`` (one per effect)."""
+        key = tuple(round(float(v), 12) for v in values)
+        if key not in self._models:
+            data = self.base.data
+            for (transform, _), value, null in zip(self.transforms, key, self.nulls,
+                                                   strict=True):
+                if value != null:
+                    data = transform(data, value)
+            self._models[key] = StickSlipModel(data, self.base.degree)
+        return self._models[key]
+
+    @property
+    def evaluations(self) -> int:
+        """Reference curves solved by the transformed models (the base excluded)."""
+        return sum(m.evaluations for k, m in self._models.items() if k != self.nulls)
 
 
 @dataclass(frozen=True)
@@ -58,29 +126,39 @@ class StickSlipPairFit(StickSlipFit):
 
 
 def fit_pair(model: StickSlipModel, members: tuple[str, str], singles: dict[str, StickSlipFit],
-             none: StickSlipFit, models: ShiftedModels | None = None) -> StickSlipPairFit:
+             none: StickSlipFit, models: dict | None = None) -> StickSlipPairFit:
     """Fit two effects at once with the reference's nuisances.
 
     Parameters
     ----------
     model : StickSlipModel
-        The reference model (its counters grow by the solves of the shifted models).
+        The reference model (its counters grow by the solves of the transformed models).
     members : tuple of str
-        Two names of :data:`PAIRABLE`.
+        Two pairable effects (:func:`pairable`), catalogue order.
     singles : dict
         The fitted singles (their values start the pair).
     none : StickSlipFit
         The reference fit (its η and μ start the pair).
-    models : ShiftedModels, optional
-        Shared shifted models (cache) for the displacement offset.
+    models : dict, optional
+        Shared :class:`ComposedModels` by tuple of effects on the data (a cache across pairs).
 
     Returns
     -------
     StickSlipPairFit
+
+    Raises
+    ------
+    Exception
+        Whatever a plug-in's ``apply`` raises (the caller leaves the pair out).
     """
     data = model.data
-    models = models or ShiftedModels(model)
-    before = models.evaluations
+    models = {} if models is None else models
+    on_data = tuple(m for m in members if m not in ("friction_coefficient", "clamp_angle"))
+    described = [_data_member(m) for m in on_data]
+    if on_data not in models:
+        models[on_data] = ComposedModels(model, [(t, null) for t, null, _, _ in described])
+    composed = models[on_data]
+    before = composed.evaluations
     n_s = len(data.samples)
     friction = "friction_coefficient" in members
     mu_free = friction or data.mu_sd > 0
@@ -98,26 +176,24 @@ def fit_pair(model: StickSlipModel, members: tuple[str, str], singles: dict[str,
                          lower[-1] + 1e-6))
         x0.append(singles["clamp_angle"].value)
         scale.append(np.radians(0.5))
-    if "displacement_offset" in members:
-        lower.append(DISPLACEMENT_OFFSET_BOUNDS[0])
-        upper.append(DISPLACEMENT_OFFSET_BOUNDS[1])
-        x0.append(singles["displacement_offset"].value)
-        scale.append(2e-3)
+    for name, (_, _, bounds, step) in zip(on_data, described, strict=True):
+        lower.append(bounds[0])
+        upper.append(bounds[1])
+        x0.append(singles[name].value)
+        scale.append(step)
     x0 = np.clip(np.nan_to_num(np.asarray(x0, float)), np.array(lower) + 1e-12,
                  np.array(upper) - 1e-12)
     prior_effect = "friction_coefficient" if friction else "none"
+    first_data = n_s + int(mu_free) + int("clamp_angle" in members)
 
-    def unpack(x: np.ndarray) -> tuple[np.ndarray, float, float, float]:
-        k = n_s
-        mu = float(x[k]) if mu_free else data.mu
-        k += int(mu_free)
-        delta = float(x[k]) if "clamp_angle" in members else 0.0
-        c = float(x[-1]) if "displacement_offset" in members else 0.0
-        return x[:n_s], mu, delta, c
+    def unpack(x: np.ndarray) -> tuple[np.ndarray, float, float, np.ndarray]:
+        mu = float(x[n_s]) if mu_free else data.mu
+        delta = float(x[n_s + int(mu_free)]) if "clamp_angle" in members else 0.0
+        return x[:n_s], mu, delta, x[first_data:]
 
     def parts(x: np.ndarray):
-        eta, mu, delta, c = unpack(x)
-        return residuals(models.at(c), prior_effect, eta, mu, delta)
+        eta, mu, delta, values = unpack(x)
+        return residuals(composed.at(*values), prior_effect, eta, mu, delta)
 
     def fun(x: np.ndarray) -> np.ndarray:
         z, term_z, prior, _ = parts(x)
@@ -126,7 +202,7 @@ def fit_pair(model: StickSlipModel, members: tuple[str, str], singles: dict[str,
     result = scipy.optimize.least_squares(fun, x0, bounds=(lower, upper), x_scale=scale,
                                           diff_step=1e-6, method="trf", xtol=1e-10,
                                           ftol=1e-10, max_nfev=60)
-    eta, mu, delta, c = unpack(result.x)
+    eta, mu, delta, values = unpack(result.x)
     z, term_z, prior, f = parts(result.x)
     try:
         cov = np.linalg.pinv(result.jac.T @ result.jac)
@@ -134,10 +210,11 @@ def fit_pair(model: StickSlipModel, members: tuple[str, str], singles: dict[str,
     except np.linalg.LinAlgError:
         sd_all = np.full(result.x.size, np.inf)
     position = {"friction_coefficient": n_s, "clamp_angle": n_s + int(mu_free),
-                "displacement_offset": result.x.size - 1}
-    value_of = {"friction_coefficient": mu, "clamp_angle": delta, "displacement_offset": c}
+                **{name: first_data + i for i, name in enumerate(on_data)}}
+    value_of = {"friction_coefficient": mu, "clamp_angle": delta,
+                **{name: float(v) for name, v in zip(on_data, values, strict=True)}}
     chi2_data = float(np.sum(z**2) + np.nansum(term_z**2))
-    model.evaluations += models.evaluations - before
+    model.evaluations += composed.evaluations - before
     return StickSlipPairFit(
         effect="+".join(members), value=float("nan"), sd=float("nan"), eta=eta, mu=mu,
         offset=delta, chi2=chi2_data + float(np.sum(prior**2)), chi2_data=chi2_data,
@@ -149,12 +226,16 @@ def fit_pair(model: StickSlipModel, members: tuple[str, str], singles: dict[str,
 
 def fit_pairs(model: StickSlipModel, singles: dict[str, StickSlipFit], none: StickSlipFit,
               notes: list[str]) -> dict[str, StickSlipPairFit]:
-    """Every pair of the fitted singles of :data:`PAIRABLE` (``"a+b"`` -> fit).
+    """Every pair of the fitted pairable singles, built-in and plug-in (``"a+b"`` -> fit, the
+    names in catalogue order).
 
     A campaign with too few readings for two effects and the nuisances gets a note in
-    ``notes`` instead of a fit.
+    ``notes`` instead of a fit; a pair whose plug-in raises or is not finite is left out with
+    a one-line note naming it, the other pairs still fitted.
     """
-    names = [n for n in PAIRABLE if n in singles]
+    order = list(registered_effects())
+    names = sorted((n for n in singles if pairable(n)),
+                   key=lambda n: order.index(n) if n in order else len(order))
     n_free = len(model.data.samples) + int(model.data.mu_sd > 0)
     if len(names) < 2:
         notes.append("combinations not fitted: fewer than two effects were fitted")
@@ -163,14 +244,24 @@ def fit_pairs(model: StickSlipModel, singles: dict[str, StickSlipFit], none: Sti
         notes.append(f"combinations not fitted: {model.data.n_data} readings are too few for "
                      f"two effects and {n_free} nuisances")
         return {}
-    models = ShiftedModels(model)
-    return {"+".join(pair): fit_pair(model, pair, singles, none, models)
-            for pair in itertools.combinations(names, 2)}
+    models: dict = {}
+    pairs = {}
+    for pair in itertools.combinations(names, 2):
+        key = "+".join(pair)
+        try:
+            fit = fit_pair(model, pair, singles, none, models)
+            if not np.isfinite(fit.chi2):
+                raise ValueError("its fit is not finite")
+        except Exception as exc:  # noqa: BLE001 - a broken plug-in never stops the others
+            notes.append(f"{key} left out: {type(exc).__name__}: {exc}".replace("\n", " "))
+            continue
+        pairs[key] = fit
+    return pairs
 
 
 def pair_parameters(fit: StickSlipPairFit) -> dict:
     """Contract ``parameters`` of a declared pair: each member's value, sd and units."""
-    return {name: {"value": value, "sd": sd, "units": STICK_SLIP_EFFECTS[name].units}
+    return {name: {"value": value, "sd": sd, "units": effect_spec(name).units}
             for name, value, sd in zip(fit.members, fit.values, fit.sds, strict=True)}
 
 

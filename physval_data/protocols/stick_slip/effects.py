@@ -36,7 +36,7 @@ from physval_data.protocols.stick_slip.model import StickSlipModel
 from physval_data.protocols.stick_slip.readings import StickSlipData
 
 __all__ = ["ADDED_EFFECTS", "DISPLACEMENT_OFFSET_BOUNDS", "MIN_DISPLACEMENT", "ShiftedModels",
-           "TransformedModels", "fit_applied_effect", "fit_data_effect",
+           "TransformedModels", "checked_apply", "fit_applied_effect", "fit_data_effect",
            "fit_displacement_offset", "shifted_data"]
 
 DISPLACEMENT_OFFSET_BOUNDS = STICK_SLIP_EFFECTS["displacement_offset"].prior
@@ -146,7 +146,7 @@ def fit_applied_effect(model: StickSlipModel, reference: StickSlipFit, effect
         raise ValueError(f"its null value {null:g} is outside its prior [{lo:g}, {hi:g}]")
 
     def transform(data: StickSlipData, value: float) -> StickSlipData:
-        return _checked(effect, data, value)
+        return checked_apply(effect, data, value)
 
     models = TransformedModels(model, transform, null)
     grid = (null + 0.2 * (lo - null), null + 0.2 * (hi - null))
@@ -157,7 +157,7 @@ def fit_applied_effect(model: StickSlipModel, reference: StickSlipFit, effect
     return fit
 
 
-def _checked(effect, data: StickSlipData, value: float) -> StickSlipData:
+def checked_apply(effect, data: StickSlipData, value: float) -> StickSlipData:
     """``effect.apply(data, value)``, checked to be data of the same campaign, finite."""
     out = effect.apply(data, float(value))
     if not isinstance(out, type(data)) or len(out.path_dy) != len(data.path_dy):
