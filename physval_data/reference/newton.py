@@ -15,8 +15,8 @@ from numpy.typing import NDArray
 
 from physval_data.errors import ConvergenceError
 
-__all__ = ["NewtonFailure", "armijo", "capped_newton_step", "cholesky_or_none", "mesh_nodes",
-           "solve_shifted"]
+__all__ = ["NewtonFailure", "armijo", "armijo_energy", "capped_newton_step", "cholesky_or_none",
+           "mesh_nodes", "solve_shifted"]
 
 
 class NewtonFailure(Exception):
@@ -52,13 +52,26 @@ def armijo(
     decrease: Callable[[float], float],
 ) -> NDArray[np.float64]:
     """Backtrack ``x + t p`` (t = 1, 1/2, ...) until ``E <= E(x) - decrease(t)``."""
-    e0 = energy(x)
+    return armijo_energy(energy, x, p, decrease)[0]
+
+
+def armijo_energy(
+    energy: Callable[[NDArray[np.float64]], float],
+    x: NDArray[np.float64],
+    p: NDArray[np.float64],
+    decrease: Callable[[float], float],
+    e0: float | None = None,
+) -> tuple[NDArray[np.float64], float]:
+    """:func:`armijo`, also returning the energy at the accepted point; ``e0`` is ``E(x)`` when
+    the caller has it (the accepted energy of the previous search: one evaluation fewer)."""
+    if e0 is None:
+        e0 = energy(x)
     step = 1.0
     while step >= 1e-12:
         x_try = x + step * p
         e_try = energy(x_try)
         if np.isfinite(e_try) and e_try <= e0 - decrease(step):
-            return x_try
+            return x_try, e_try
         step *= 0.5
     raise NewtonFailure("line search failed")
 

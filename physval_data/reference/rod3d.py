@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from physval_data.errors import ConvergenceError
 from physval_data.reference.newton import NewtonFailure as _NewtonFailure
-from physval_data.reference.newton import armijo as _armijo
+from physval_data.reference.newton import armijo_energy as _armijo_energy
 from physval_data.reference.newton import cholesky_or_none as _cholesky_or_none
 from physval_data.reference.newton import mesh_nodes
 from physval_data.reference.newton import solve_shifted as _solve_shifted
@@ -77,6 +77,7 @@ def _newton(problem: Rod3DEnergy, frames: NDArray[np.float64], free: NDArray[np.
     tol_abs = problem.gradient_tolerance(tol)
     shift = max(1.0, abs(problem.gamma) + abs(problem.end_load)) * 1e-2 / problem.n
     gnorm = float("nan")
+    e_frames = None  # energy of the current frames, once a line search has found it
     for it in range(max_iter + 1):
         g_all, h_all = problem.gradient_hessian(frames)
         g = g_all[free]
@@ -96,8 +97,9 @@ def _newton(problem: Rod3DEnergy, frames: NDArray[np.float64], free: NDArray[np.
             if np.dot(g, mode) > 0.0:
                 mode = -mode
             slack = problem.energy_noise(frames)
-            frames = _rotate(frames, free, _armijo(energy, x0, mode,
-                                                   lambda t, s=slack: 10.0 * s * t))
+            x, e_frames = _armijo_energy(energy, x0, mode, lambda t, s=slack: 10.0 * s * t,
+                                         e_frames)
+            frames = _rotate(frames, free, x)
             continue
         if it == max_iter:
             break
@@ -107,7 +109,8 @@ def _newton(problem: Rod3DEnergy, frames: NDArray[np.float64], free: NDArray[np.
             p *= max_step / biggest
         slope = float(np.dot(g, p))
         slack = problem.energy_noise(frames)
-        step = _armijo(energy, x0, p, lambda t, a=slope, b=slack: -1e-4 * t * a - b)
+        step, e_frames = _armijo_energy(energy, x0, p,
+                                        lambda t, a=slope, b=slack: -1e-4 * t * a - b, e_frames)
         frames = _rotate(frames, free, step)
     raise _NewtonFailure(f"not converged in {max_iter} Newton steps: |grad|_1 = {gnorm:.3e}")
 

@@ -46,6 +46,7 @@ it is banded with 3 unknowns per node (half-bandwidth 5, 8 with the warping term
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -84,16 +85,28 @@ def skew_axial(q: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def expm_so3(v: ArrayLike) -> NDArray[np.float64]:
-    """Rotation matrices exp(v^) (Rodrigues), shape (..., 3) -> (..., 3, 3)."""
+    """Rotation matrices exp(v^) (Rodrigues), shape (..., 3) -> (..., 3, 3).
+
+    ``I + c1 v^ + c2 v^ v^`` written as ``(1 − c2 |v|²) I + c1 v^ + c2 v v^T``."""
     v = np.asarray(v, dtype=float)
-    angle = np.linalg.norm(v, axis=-1)[..., None, None]
-    small = angle < 1e-4
-    a2 = angle * angle
-    safe = np.where(small, 1.0, angle)
+    a2 = np.einsum("...i,...i->...", v, v)
+    small = a2 < 1e-8  # |v| < 1e-4
+    safe = np.sqrt(np.where(small, 1.0, a2))
     c1 = np.where(small, 1.0 - a2 / 6.0 + a2 * a2 / 120.0, np.sin(safe) / safe)
     c2 = np.where(small, 0.5 - a2 / 24.0 + a2 * a2 / 720.0, (1.0 - np.cos(safe)) / (safe * safe))
-    k = _hat(v)
-    return np.eye(3) + c1 * k + c2 * (k @ k)
+    out = c2[..., None, None] * (v[..., :, None] * v[..., None, :])
+    diag = 1.0 - c2 * a2
+    sv = c1[..., None] * v
+    out[..., 0, 0] += diag
+    out[..., 1, 1] += diag
+    out[..., 2, 2] += diag
+    out[..., 0, 1] -= sv[..., 2]
+    out[..., 0, 2] += sv[..., 1]
+    out[..., 1, 0] += sv[..., 2]
+    out[..., 1, 2] -= sv[..., 0]
+    out[..., 2, 0] -= sv[..., 1]
+    out[..., 2, 1] += sv[..., 0]
+    return out
 
 
 _GEN = _hat(np.eye(3))  # generators G_c = e_c^, shape (3, 3, 3)
@@ -116,6 +129,30 @@ def _derivative_tensors() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
 ROTATION_D1, ROTATION_D2 = _derivative_tensors()
 """First (6, 3, 3) and second (6, 6, 3, 3) derivatives of the relative rotation
 ``exp(-a^) exp(b^)`` of an element's end frames at a = b = 0 (variables a, b). [-]"""
+
+
+def _strain_curvature(ra: NDArray[np.float64], rb: NDArray[np.float64],
+                      sigma: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Second derivatives of ``skew_axial(Ra^T exp(-a^) exp(b^) Rb)`` at a = b = 0 per
+    element, shape (n, 6, 6, 3) (variables a, b), in closed form.
+
+    With ``α_d = Ra^T e_d``, ``β_c = Rb^T e_c`` and ``σ = skew_axial(Ra^T Rb)``:
+    ``Ra^T G_c G_d Rb = α_d β_c^T − δ_cd Ra^T Rb``, whose skew axial vector is
+    ``C_cd − δ_cd σ`` with ``C_cd = (β_c × α_d) / 2``; the (a, a) and (b, b) blocks take its
+    symmetric part, the (a, b) and (b, a) blocks minus it (:data:`ROTATION_D2`). Equal to the
+    contraction of :data:`ROTATION_D2` to round-off, without its (n, 36, 3, 3) products.
+    """
+    # β_c = Rb^T e_c is row c of Rb, α_d row d of Ra
+    cross = 0.5 * np.cross(rb[:, :, None, :], ra[:, None, :, :])  # C[:, c, d]
+    delta = np.eye(3)[None, :, :, None] * sigma[:, None, None, :]
+    sym = 0.5 * (cross + np.swapaxes(cross, 1, 2)) - delta
+    mixed = delta - cross  # (a_c, b_d)
+    out = np.empty((ra.shape[0], 6, 6, 3))
+    out[:, :3, :3] = sym
+    out[:, 3:, 3:] = sym
+    out[:, :3, 3:] = mixed
+    out[:, 3:, :3] = np.swapaxes(mixed, 1, 2)
+    return out
 
 
 @dataclass(frozen=True)
@@ -162,18 +199,31 @@ class Rod3DEnergy:
         return np.concatenate(([0.0], np.cumsum(self.h)))
 
     def load_weights(self) -> NDArray[np.float64]:
-        """Nodal weights c_j of the tangents' z components in the energy, shape (n+1,)."""
+        """Nodal weights c_j of the tangents' z components in the energy, shape (n+1,)
+        (computed once per rod, read-only)."""
+        return self._load_weights
+
+    @cached_property
+    def _load_weights(self) -> NDArray[np.float64]:
         a = self.s_nodes[:-1]
         h = self.h
         c = np.zeros(self.n + 1)
         c[:-1] += self.gamma * h * ((1.0 - a) / 2.0 - h / 6.0) + self.end_load * h / 2.0
         c[1:] += self.gamma * h * ((1.0 - a) / 2.0 - h / 3.0) + self.end_load * h / 2.0
+        c.flags.writeable = False
         return c
 
     def rest_strains(self) -> NDArray[np.float64]:
-        """Skew measure of the natural relative rotations, shape (n, 3). [-]"""
+        """Skew measure of the natural relative rotations, shape (n, 3) (computed once per
+        rod, read-only). [-]"""
+        return self._rest_strains
+
+    @cached_property
+    def _rest_strains(self) -> NDArray[np.float64]:
         q = expm_so3(self.natural * self.h[:, None])
-        return skew_axial(q) / self.h[:, None]
+        out = skew_axial(q) / self.h[:, None]
+        out.flags.writeable = False
+        return out
 
     def strains(self, frames: NDArray[np.float64]) -> NDArray[np.float64]:
         """Element strains omega_i (times L), material frame, shape (n, 3). [-]"""
@@ -208,30 +258,38 @@ class Rod3DEnergy:
         """
         n = self.n
         ra, rb = frames[:-1], frames[1:]
-        rat = np.swapaxes(ra, 1, 2)[:, None]
-        q1 = rat @ ROTATION_D1[None] @ rb[:, None]
-        q2 = (rat @ ROTATION_D2.reshape(36, 3, 3)[None] @ rb[:, None]).reshape(n, 6, 6, 3, 3)
+        q = np.einsum("nji,njk->nik", ra, rb)  # Ra^T Rb
         inv_h = 1.0 / self.h
-        jac = skew_axial(q1) * inv_h[:, None, None]  # (n, 6, 3): d omega_k / d var
-        curv = skew_axial(q2) * inv_h[:, None, None, None]  # (n, 6, 6, 3)
-        omega = self.strains(frames)
+        # d omega / d b_c = skew_axial(Ra^T G_c Rb) / h = (tr(Q) I - Q) α_c / (2 h), α_c row c
+        # of Ra; d omega / d a_c is minus it (:data:`ROTATION_D1`)
+        m = 0.5 * (np.trace(q, axis1=1, axis2=2)[:, None, None] * np.eye(3) - q)
+        jb = np.einsum("nij,ncj->nci", m, ra) * inv_h[:, None, None]
+        jac = np.concatenate((-jb, jb), axis=1)  # (n, 6, 3): d omega_k / d var
+        omega = skew_axial(q) * inv_h[:, None]  # self.strains(frames)
+        curv = _strain_curvature(ra, rb, omega * self.h[:, None]) * inv_h[:, None, None, None]
         km = self.stiffness * (omega - self.rest_strains())
         ge = self.h[:, None] * np.einsum("nvk,nk->nv", jac, km)
         he = self.h[:, None, None] * (np.einsum("nvk,k,nwk->nvw", jac, self.stiffness, jac)
                                       + np.einsum("nvwk,nk->nvw", curv, km))
-        size = 3 * (n + 1)  # including the clamp node, dropped at the end
-        g = np.zeros(size)
-        hess = np.zeros((size, size))
-        idx = 3 * np.arange(n)[:, None] + np.arange(6)[None, :]
-        np.add.at(g, idx, ge)
-        np.add.at(hess, (idx[:, :, None], idx[:, None, :]), he)
+        # assembled by 3x3 node blocks (the clamp node included, dropped at the end); every
+        # entry receives its terms in the order of an element-by-element assembly
+        grad = np.zeros((n + 1, 3))
+        blocks = np.zeros((n + 1, n + 1, 3, 3))
+        i = np.arange(n)
+        grad[:-1] += ge[:, :3]
+        grad[1:] += ge[:, 3:]
+        blocks[i, i] += he[:, :3, :3]
+        blocks[i, i + 1] += he[:, :3, 3:]
+        blocks[i + 1, i] += he[:, 3:, :3]
+        blocks[i + 1, i + 1] += he[:, 3:, 3:]
         if self.warping:
             tau = omega[:, 2]
             dtau = jac[:, :, 2]
             d2tau = curv[:, :, :, 2]
             w0 = self.warping / (0.5 * self.h[0])
-            g[:6] += w0 * tau[0] * dtau[0]
-            hess[:6, :6] += w0 * (np.outer(dtau[0], dtau[0]) + tau[0] * d2tau[0])
+            grad[:2] += (w0 * tau[0] * dtau[0]).reshape(2, 3)
+            first = w0 * (np.outer(dtau[0], dtau[0]) + tau[0] * d2tau[0])
+            blocks[:2, :2] += first.reshape(2, 3, 2, 3).transpose(0, 2, 1, 3)
             if n > 1:
                 ell = 0.5 * (self.h[1:] + self.h[:-1])
                 wk = self.warping / ell
@@ -242,19 +300,24 @@ class Rod3DEnergy:
                 d2 = np.zeros((n - 1, 9, 9))
                 d2[:, 3:, 3:] += d2tau[1:]
                 d2[:, :6, :6] -= d2tau[:-1]
-                idx9 = 3 * np.arange(n - 1)[:, None] + np.arange(9)[None, :]
-                np.add.at(g, idx9, (wk * delta)[:, None] * dd)
+                gp = (wk * delta)[:, None] * dd
                 hp = wk[:, None, None] * (dd[:, :, None] * dd[:, None, :]
                                           + delta[:, None, None] * d2)
-                np.add.at(hess, (idx9[:, :, None], idx9[:, None, :]), hp)
+                k = np.arange(n - 1)
+                for a in (2, 1, 0):  # an entry's terms in increasing k, as element by element
+                    grad[k + a] += gp[:, 3 * a:3 * a + 3]
+                    for b in range(3):
+                        blocks[k + a, k + b] += hp[:, 3 * a:3 * a + 3, 3 * b:3 * b + 3]
         t = frames[:, :, 2]
         c = self.load_weights()
-        gg = c[:, None] * np.cross(t, E_Z)
-        g += gg.ravel()
+        grad += c[:, None] * np.cross(t, E_Z)
         hg = 0.5 * (t[:, :, None] * E_Z[None, None, :] + E_Z[None, :, None] * t[:, None, :])
         hg -= t[:, 2, None, None] * np.eye(3)[None]
-        for j in range(n + 1):
-            hess[3 * j:3 * j + 3, 3 * j:3 * j + 3] += c[j] * hg[j]
+        nodes = np.arange(n + 1)
+        blocks[nodes, nodes] += c[:, None, None] * hg
+        size = 3 * (n + 1)
+        g = grad.ravel()
+        hess = blocks.transpose(0, 2, 1, 3).reshape(size, size)
         return g[3:], hess[3:, 3:]
 
     def torque_scale(self) -> float:
