@@ -29,7 +29,7 @@ __all__ = ["DIAGNOSIS_VERSION", "DiagnosisTask", "compute_diagnosis", "diagnose_
            "latest_measured", "plan_diagnoses", "read_diagnosis", "simulated_digest",
            "store_diagnosis"]
 
-DIAGNOSIS_VERSION = "physval-diagnosis v6"
+DIAGNOSIS_VERSION = "physval-diagnosis v7"
 """Bumped whenever a catalogue, a fit or the selection rule changes (stored results of an
 older version are not reused)."""
 
