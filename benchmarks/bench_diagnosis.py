@@ -9,6 +9,10 @@ The lateral-buckling diagnosis is timed twice: with its default model (the refer
 readings only, solves reused: :mod:`physval_data.protocols.lateral_buckling.rod_sweeps`) and
 with the solver's full ``run`` on every evaluation (how it was fitted before), with the
 speed-up and the largest change of the fitted parameters in units of their sds.
+
+``--only TEXT`` times the campaigns whose folder contains TEXT (``--only lateral``: the
+lateral diagnosis alone, with its CPU time and the reference rod's Newton steps, and without
+the full-run comparison when ``--no-full`` is given).
 """
 
 from __future__ import annotations
@@ -50,17 +54,41 @@ def lateral_with_solver_runs(measured):
     return diagnose_lateral(measured, model_factory=full_runs)
 
 
+def _newton_steps() -> list[int]:
+    """Count the reference rod's Newton steps (its gradient/Hessian evaluations) from now on."""
+    from physval_data.reference.rod3d_energy import Rod3DEnergy
+
+    count = [0]
+    evaluate = Rod3DEnergy.gradient_hessian
+
+    def counted(self, frames):
+        count[0] += 1
+        return evaluate(self, frames)
+
+    Rod3DEnergy.gradient_hessian = counted
+    return count
+
+
 def main() -> None:
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--only", default="", help="campaigns whose folder contains this")
+    parser.add_argument("--no-full", action="store_true",
+                        help="lateral buckling: skip the solver's full run per evaluation")
+    args = parser.parse_args()
     base = baseline()
     print(f"baseline (20 master curves of 200 points): {base:.2f} s")
-    for folder in CAMPAIGNS:
+    steps = _newton_steps()
+    for folder in (c for c in CAMPAIGNS if args.only in c):
         measured = reduce_campaign(read_campaign(folder))
-        start = time.perf_counter()
+        start, cpu, before = time.perf_counter(), time.process_time(), steps[0]
         result = diagnose(measured)
         seconds = time.perf_counter() - start
         print(f"{folder}: {seconds:.1f} s ({seconds / base:.0f}x baseline), "
+              f"{time.process_time() - cpu:.1f} s CPU, {steps[0] - before} rod Newton steps, "
               f"effect {result.effect}")
-        if measured.attrs.get("protocol") == "lateral_buckling":
+        if measured.attrs.get("protocol") == "lateral_buckling" and not args.no_full:
             start = time.perf_counter()
             full = lateral_with_solver_runs(measured)
             slow = time.perf_counter() - start
