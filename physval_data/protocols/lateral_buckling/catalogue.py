@@ -5,7 +5,8 @@
 described in :mod:`physval_data.protocols.lateral_buckling.diagnose`. Any other registered
 lateral-buckling effect (entry-point group ``physval.effects``) is a :class:`LateralEffect`
 carrying its physics, an ``apply`` on the solver inputs, and is fitted like the imperfection
-(a 1-D profile of χ² over its prior, the nuisances re-fitted at each value).
+(a 1-D profile of χ² over its prior, the nuisances re-fitted at each value), and enters the
+pairs as the built-ins do (:func:`~physval_data.protocols.lateral_buckling.effects.fit_pair`).
 """
 
 from __future__ import annotations

@@ -20,6 +20,10 @@ Fit (:func:`fit_rigidity_scale`): the stationary point of the profile χ²(s), `
 by a fixed-point update of s with η re-fitted by Gauss–Newton (about a dozen solver runs);
 the sd of ``c`` from the profile's curvature in closed form, inflated by ``sqrt(χ²/dof)``
 when above 1 (as the imperfection's).
+
+Pairs (:func:`settle_pairs`, when the settled single is inadequate): every pair of the fitted
+effects, built-in and plug-in, by alternating the members' 1-D fits (:func:`fit_pair`); a pair
+whose plug-in raises is one note and left out.
 """
 
 from __future__ import annotations
