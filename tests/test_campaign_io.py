@@ -46,7 +46,10 @@ def test_same_campaign_in_any_length_unit_gives_same_dataset(tmp_path, unit, fac
     converted = reduce_campaign(read_campaign(write_campaign(tmp_path / unit, toml=toml,
                                                              measurements=text)))
     for name in ("gamma", "gamma_sd", "H_over_L", "W_over_L", "H_over_W", "H_over_W_sd"):
-        np.testing.assert_allclose(converted[name], reference[name], rtol=1e-12, err_msg=name)
+        # 1e-10: the readings pass through a unit factor and decimal text both ways, a few
+        # ulps each, which the propagated sds amplify (seen 1.2e-12 with NumPy 2.4 / Pint
+        # 0.25); a wrong conversion is off by the factor itself
+        np.testing.assert_allclose(converted[name], reference[name], rtol=1e-10, err_msg=name)
 
 
 def test_extra_columns_are_kept_with_a_warning(tmp_path):
