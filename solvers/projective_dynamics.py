@@ -388,9 +388,10 @@ class ProjectiveDynamicsSolver(Solver):
     in_report = False
     not_in_report_reason = (
         "its default sweep of the bundled cantilever campaign takes about 80 s on the 2-core"
-        " machine (over the 60 s limit): 300 local/global iterations per step are needed for"
-        " the stationary state to lie within 1e-4 L of equilibrium (its lateral-buckling"
-        " sweep of the bundled campaign takes about 10 s)")
+        " machine (300 local/global iterations per step are needed for the stationary state"
+        " to lie within 1e-4 L of equilibrium), and the report would run five one-at-a-time"
+        " variants besides: minutes of CPU against the cold report's 5-minute target (its"
+        " lateral-buckling sweep of the bundled campaign takes about 10 s)")
     variants = {
         "n_vertices": Variant(50, values=(20, 100), description="number of vertices"),
         "iterations": Variant(300, values=(30, 100),
