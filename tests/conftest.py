@@ -46,3 +46,32 @@ def example_campaign(tmp_path: Path) -> Path:
 def store_path(tmp_path: Path) -> Path:
     """A fresh store directory."""
     return tmp_path / "store"
+
+
+def bundled_plate_rows(lengths_tilts: dict[float, tuple[float, ...]]):
+    """Sweep rows of the bundled tilted-clamp campaign's first plate at these lengths [m]
+    and tilts [deg] (Γ* scaled as L³, w/L with L)."""
+    import math
+
+    import numpy as np
+    import pandas as pd
+
+    from physval_data.io.campaign import read_campaign
+    from physval_data.protocols import reduce_campaign
+    from physval_data.protocols.lateral_buckling import reduce as lateral_buckling
+
+    root = Path(__file__).resolve().parents[1]
+    measured = reduce_campaign(read_campaign(
+        root / "experiments" / "lateral_buckling" / "synthetic-tilted-clamp-seed-plates"))
+    first = lateral_buckling.sweep_inputs(measured).iloc[0]
+    rows = []
+    for length, tilts in lengths_tilts.items():
+        for tilt in tilts:
+            row = first.copy()
+            row["length"], row["tilt"] = length, math.radians(tilt)
+            row["gamma_star"] = first["gamma_star"] * (length / first["length"]) ** 3
+            row["w_over_L"] = first["width"] / length
+            rows.append(row)
+    out = pd.DataFrame(rows).reset_index(drop=True)
+    out["point"] = np.arange(len(out))
+    return out

@@ -6,11 +6,10 @@ from __future__ import annotations
 
 import functools
 import math
-from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
+from conftest import bundled_plate_rows
 
 from physval_data.errors import ConvergenceError, PhysvalError
 from physval_data.protocols.cantilever.convergence import cantilever_cases
@@ -388,31 +387,6 @@ def test_lateral_threshold_of_average_normals_is_too_high():
     assert lateral_threshold(0.4, 0.35, mesh_x=20, normals="average") > 1.35 * reference
 
 
-def _lateral_inputs(lengths_tilts: dict[float, tuple[float, ...]]):
-    """Sweep rows of the bundled tilted-clamp campaign's plate at these lengths [m] and
-    tilts [deg]."""
-    from physval_data.io.campaign import read_campaign
-    from physval_data.protocols import reduce_campaign
-    from physval_data.protocols.lateral_buckling import reduce as lateral_buckling
-
-    root = Path(__file__).resolve().parents[1]
-    measured = reduce_campaign(read_campaign(
-        root / "experiments" / "lateral_buckling" / "synthetic-tilted-clamp-seed-plates"))
-    inputs = lateral_buckling.sweep_inputs(measured)
-    first = inputs.iloc[0]
-    rows = []
-    for length, tilts in lengths_tilts.items():
-        for tilt in tilts:
-            row = first.copy()
-            row["length"], row["tilt"] = length, math.radians(tilt)
-            row["gamma_star"] = first["gamma_star"] * (length / first["length"]) ** 3
-            row["w_over_L"] = first["width"] / length
-            rows.append(row)
-    out = pd.DataFrame(rows).reset_index(drop=True)
-    out["point"] = np.arange(len(out))
-    return out
-
-
 @pytest.mark.slow
 def test_lateral_buckling_protocol_runs_and_leans_the_right_way():
     """The bundled plate (w = 10 cm) at mesh_x 12 (at mesh_x 8 the edge-director cantilever at
@@ -424,7 +398,7 @@ def test_lateral_buckling_protocol_runs_and_leans_the_right_way():
     Γ*_c(w/L_c) within the fixed-point tolerance."""
     from physval_data.registry import registry
 
-    inputs = _lateral_inputs({0.15: (0.0,), 0.27: (90.0, 30.0, 0.0)})
+    inputs = bundled_plate_rows({0.15: (0.0,), 0.27: (90.0, 30.0, 0.0)})
     ds = registry().get("koiter-shell").run("lateral_buckling", inputs, mesh_x=12)
     assert ds["converged"].to_numpy().all()
     lateral = ds["lateral_displacement"].to_numpy()
@@ -452,7 +426,7 @@ def test_lateral_unconverged_points_are_flagged_not_returned(monkeypatch):
     from solvers.koiter_shell import lateral as kl
 
     monkeypatch.setattr(kl, "_TILT_ITERATIONS", 1)
-    inputs = _lateral_inputs({0.15: (0.0,), 0.2: (90.0, 30.0)})
+    inputs = bundled_plate_rows({0.15: (0.0,), 0.2: (90.0, 30.0)})
     ds = registry().get("koiter-shell").run("lateral_buckling", inputs, mesh_x=8)
     converged = ds["converged"].to_numpy()
     assert converged.tolist() == [True, False, False]

@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import bundled_plate_rows
 
 from physval_data.errors import ConvergenceError
 from solvers._plate_lateral import follow_tilts, gravity_direction, lateral_reading
@@ -114,7 +115,7 @@ def test_hinge_lateral_unconverged_points_are_flagged_not_returned(monkeypatch):
     from solvers.discrete_shell import lateral_tilt
 
     monkeypatch.setattr(lateral_tilt, "TILT_ITERATIONS", 1)
-    inputs = _bundled_plate({0.15: (0.0,), 0.2: (90.0, 30.0)})
+    inputs = bundled_plate_rows({0.15: (0.0,), 0.2: (90.0, 30.0)})
     ds = registry().get("discrete-shell").run("lateral_buckling", inputs, mesh_x=6,
                                               tilt_path="on")
     assert ds["converged"].to_numpy().tolist() == [True, False, False]
@@ -130,7 +131,7 @@ def test_hinge_lateral_without_tilt_path_answers_only_the_tilt_0_readings(monkey
     from solvers.discrete_shell import lateral_tilt
 
     monkeypatch.setattr(lateral_tilt, "TILT_ITERATIONS", 1)
-    inputs = _bundled_plate({0.15: (0.0,), 0.2: (90.0, 30.0)})
+    inputs = bundled_plate_rows({0.15: (0.0,), 0.2: (90.0, 30.0)})
     solver = registry().get("discrete-shell")
     ds = solver.run("lateral_buckling", inputs, mesh_x=6)
     assert ds["applicable"].to_numpy().astype(bool).tolist() == [True, False, False]
@@ -140,29 +141,3 @@ def test_hinge_lateral_without_tilt_path_answers_only_the_tilt_0_readings(monkey
     assert {"tilt_path": "on"}.items() <= solver.sweep_variants("lateral_buckling")[-1].items()
     with pytest.raises(UnknownSolverError, match="tilt_path"):
         solver.resolve_variant({"tilt_path": "sometimes"})
-
-
-def _bundled_plate(lengths_tilts: dict[float, tuple[float, ...]]) -> pd.DataFrame:
-    """Sweep rows of the bundled tilted-clamp campaign's plate at these lengths [m] and
-    tilts [deg]."""
-    from pathlib import Path
-
-    from physval_data.io.campaign import read_campaign
-    from physval_data.protocols import reduce_campaign
-    from physval_data.protocols.lateral_buckling import reduce as lateral_buckling
-
-    root = Path(__file__).resolve().parents[1]
-    measured = reduce_campaign(read_campaign(
-        root / "experiments" / "lateral_buckling" / "synthetic-tilted-clamp-seed-plates"))
-    first = lateral_buckling.sweep_inputs(measured).iloc[0]
-    rows = []
-    for length, tilts in lengths_tilts.items():
-        for tilt in tilts:
-            row = first.copy()
-            row["length"], row["tilt"] = length, math.radians(tilt)
-            row["gamma_star"] = first["gamma_star"] * (length / first["length"]) ** 3
-            row["w_over_L"] = first["width"] / length
-            rows.append(row)
-    out = pd.DataFrame(rows).reset_index(drop=True)
-    out["point"] = np.arange(len(out))
-    return out
