@@ -38,7 +38,7 @@ from physval_data.errors import CampaignError, PhysvalError
 from physval_data.ingest import ingest_campaign
 from physval_data.protocols.registry import get_protocol
 from physval_data.registry import registry
-from physval_data.scoring import score_entry, score_protocol
+from physval_data.scoring import score_entry
 from physval_data.simulate import (
     SimulationTask,
     compute_simulation,
@@ -267,6 +267,7 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
     study_tasks = [item for item in study_plan if isinstance(item, ConvergenceTask)]
     diagnosed: dict[int, Any] = {}
     studied: dict[int, Any] = {}
+    graded: dict[int, dict[str, Any]] = {}  # score rows by simulated dataset id
     with clock.stage("sweep"):
         # stored in plan order whatever the order the workers finish in, so that dataset ids
         # (and everything sorted by them) are the same serial and parallel
@@ -284,16 +285,17 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
             while result.simulated in finished:
                 stored = store_simulation(store, *finished.pop(result.simulated))
                 result.simulated += 1
-                # graded at once, while the workers go on (the scoring stage below then
-                # finds the grade stored)
+                # graded at once, while the workers go on (the scoring stage below keeps
+                # these rows and grades only the reused sweeps)
                 with clock.stage("scoring", "beside the sweeps"):
-                    score_entry(store, store.entry(stored))
+                    graded[stored] = score_entry(store, store.entry(stored))
     with clock.stage("scoring"):
         for protocol in tqdm(protocols, desc=f"[3/{STAGES}] scoring", unit="protocol",
                              disable=not progress):
-            if store.entries(protocol=protocol, kind="simulated"):
-                with clock.stage("scoring", protocol):
-                    result.scores.extend(score_protocol(store, protocol))
+            with clock.stage("scoring", protocol):
+                result.scores.extend(
+                    graded[e.id] if e.id in graded else score_entry(store, e)
+                    for e in store.entries(protocol=protocol, kind="simulated"))
     with clock.stage("convergence"):
         if progress and study_plan:
             print(f"[4/{STAGES}] convergence: {len(study_tasks)} studies computed beside the"
