@@ -186,6 +186,7 @@ def test_a_marginally_adequate_answer_is_flagged_outside_the_catalogue(tmp_path,
                for n in result.notes)
 
 
+@pytest.mark.slow  # three null diagnoses: ~1 min here
 def test_null_campaigns_give_none_on_the_stand_in(tmp_path):
     alarms, located = 0, 0
     for seed in range(20, 30):

@@ -101,7 +101,8 @@ def test_json_contract(hidden_friction):
     assert "friction_coefficient" in extras["nuisances"]["none"]
 
 
-@pytest.mark.parametrize("seed", [3, pytest.param(4, marks=pytest.mark.slow)])
+@pytest.mark.slow  # a null diagnosis: ~1 min here (the fast tier keeps the sliding null)
+@pytest.mark.parametrize("seed", [3, 4])
 def test_null_campaign_gives_none(tmp_path, seed):
     result = diagnose_stick_slip(_reduced(tmp_path, seed))
     assert not result.mismatch and result.effect == "none"

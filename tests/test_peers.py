@@ -102,6 +102,7 @@ def test_monitor_does_not_stop_at_a_turning_point():
 
 # --- PyElastica ---------------------------------------------------------------------------------
 
+@pytest.mark.slow  # PyElastica's explicit stepping: ~1.5 min here
 def test_pyelastica_clamp_placement(pyelastica):
     solver = pyelastica.PyElasticaSolver()
     cases = rod_cases([10.0, 10.0])

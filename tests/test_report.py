@@ -483,6 +483,7 @@ def test_protocol_figures_are_written_non_blank_and_embedded(
         assert f'id="figure-{stem}"' in html
 
 
+@pytest.mark.slow  # a second report build: ~45 s here
 def test_protocol_figures_are_byte_identical_on_rebuild(
         protocol_report: tuple[Store, Path, list[Path]], tmp_path: Path) -> None:
     store, out, written = protocol_report

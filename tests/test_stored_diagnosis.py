@@ -16,7 +16,9 @@ from physval_data.report.diagnosis_table import campaign_diagnosis_table, stored
 from physval_data.store import SCHEMA, Store
 
 REPO = Path(__file__).parents[1]
-FAST = ("cantilever/synthetic-pet-acetate-vps", "stick_slip/synthetic-pet-85deg")
+# the two campaigns whose diagnoses are cheapest (the stick-slip one, ~30 s, is stored and
+# reused in the slow tier's full pipeline: tests/test_pipeline.py)
+FAST = ("cantilever/synthetic-pet-acetate-vps", "bend_twist/seed-vps-curly-rod")
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +48,7 @@ def test_table_rows_come_from_the_stored_json(store):
     labels = [(e.id, f"C{e.campaign_id}") for e in store.entries(kind="measured")]
     results = stored_diagnoses(store, labels)
     table = campaign_diagnosis_table(results)
-    assert [row[1] for row in table.rows] == ["cantilever", "stick_slip"]
+    assert [row[1] for row in table.rows] == ["cantilever", "bend_twist"]
     for row, (_, _, result, _, _) in zip(table.rows, results, strict=True):
         assert row[2] == result["effect"]
         assert row[4] == f"{result['fit_before']['chi2_per_dof']:.3g}"

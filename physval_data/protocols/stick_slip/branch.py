@@ -57,6 +57,9 @@ class CollocatedRod:
         self.d2 = 4.0 * np.asarray(d2)
         self.w = 0.5 * np.asarray(w)
         self.d2_norm = float(np.max(np.sum(np.abs(self.d2), axis=1)))
+        # constants of :meth:`system` (called ~10⁵ times per diagnosis: numpy-call bound)
+        self._load = self.gamma * (1.0 - self.s)
+        self._diagonal = np.diag_indices(self.degree + 1)
 
     def tip(self, theta: np.ndarray) -> np.ndarray:
         """Tip position relative to the clamp, (X, Z) over L."""
@@ -87,26 +90,31 @@ class CollocatedRod:
         n = self.degree + 1
         m = len(u)
         f = force_map @ u
+        f0, f1 = float(f[0]), float(f[1])
         sin, cos = np.sin(theta), np.cos(theta)
-        res = self.d2 @ theta - f[0] * sin - f[1] * cos + self.gamma * (1.0 - self.s) * cos
-        jac = np.zeros((n + len(constrained), n + m))
-        jac[:n, :n] = self.d2 + np.diag(-f[0] * cos + f[1] * sin
-                                        - self.gamma * (1.0 - self.s) * sin)
-        jac[:n, n:] = -(sin[:, None] * force_map[0][None, :]
-                        + cos[:, None] * force_map[1][None, :])
+        load = self._load
+        k = len(constrained)
+        full = np.empty(n + k)
+        res = full[:n]
+        res[:] = self.d2 @ theta - f0 * sin - f1 * cos + load * cos
+        jac = np.zeros((n + k, n + m))
+        block = jac[:n, :n]
+        block[:] = self.d2
+        block[self._diagonal] += -f0 * cos + f1 * sin - load * sin
+        if m:
+            jac[:n, n:] = -(sin[:, None] * force_map[0][None, :]
+                            + cos[:, None] * force_map[1][None, :])
         res[0] = theta[0] - self.clamp_angle
         jac[0, :] = 0.0
         jac[0, 0] = 1.0
         res[-1] = self.d1[-1] @ theta
         jac[n - 1, :] = 0.0
         jac[n - 1, :n] = self.d1[-1]
-        tip = self.tip(theta)
-        rows = [tip[c] - t for c, t in zip(constrained, target, strict=True)]
-        dtip = (-self.w * sin, -self.w * cos)
-        for k, c in enumerate(constrained):
-            jac[n + k, :n] = dtip[c]
-        full = np.concatenate((res, rows))
-        scale = 1.0 + (float(np.max(np.abs(f))) if m else 0.0) + abs(self.gamma)
+        tip = (self.w @ cos, -(self.w @ sin))  # :meth:`tip`
+        for row, (c, t) in enumerate(zip(constrained, target, strict=True)):
+            full[n + row] = tip[c] - t
+            jac[n + row, :n] = -self.w * sin if c == 0 else -self.w * cos
+        scale = 1.0 + (max(abs(f0), abs(f1)) if m else 0.0) + abs(self.gamma)
         floor = 64.0 * _EPS * self.d2_norm * (1.0 + float(np.max(np.abs(theta))))
         return full, jac, _NEWTON_TOL * scale + floor
 
