@@ -4,6 +4,8 @@ uncertainty split into per-point and per-sample parts."""
 
 from __future__ import annotations
 
+import hashlib
+
 import numpy as np
 import pandas as pd
 import xarray as xr
@@ -157,6 +159,41 @@ def model_sensitivity(measured: xr.Dataset, name: str = SCORED_OBSERVABLE) -> np
     return _interp_tables(measured, _stuck_tables(measured), derivative=True)
 
 
+_CAMPAIGN_PARTS: dict[str, tuple] = {}
+_CAMPAIGN_PARTS_KEPT = 8
+
+
+def _dataset_digest(ds: xr.Dataset) -> str:
+    """sha256 of a dataset's variables (names, dtypes, shapes, values) and attributes."""
+    digest = hashlib.sha256(repr(sorted(ds.attrs.items())).encode())
+    for name in sorted(map(str, ds.variables)):
+        values = np.asarray(ds[name].to_numpy())
+        digest.update(f"{name}|{values.dtype}|{values.shape}".encode())
+        digest.update(values.tobytes() if values.dtype != object else repr(values.tolist())
+                      .encode())
+    return digest.hexdigest()
+
+
+def campaign_parts(measured: xr.Dataset) -> tuple[pd.DataFrame, dict, np.ndarray, np.ndarray]:
+    """What a grade needs of the campaign alone: :func:`reference_for`, :func:`_stuck_tables`
+    and :func:`input_uncertainty_parts` (per-point, shared), computed once per campaign.
+
+    Every solver variant is graded against the same campaign (twelve stick-slip sweeps in the
+    default report), and these are about 90 % of a grade's time; they depend on the measured
+    dataset only, so they are kept by its content digest (the last few campaigns) and
+    returned as copies.
+    """
+    key = _dataset_digest(measured)
+    if key not in _CAMPAIGN_PARTS:
+        if len(_CAMPAIGN_PARTS) >= _CAMPAIGN_PARTS_KEPT:
+            _CAMPAIGN_PARTS.pop(next(iter(_CAMPAIGN_PARTS)))
+        _CAMPAIGN_PARTS[key] = (reference_for(measured), _stuck_tables(measured),
+                                *input_uncertainty_parts(measured))
+    reference, tables, per_point, shared = _CAMPAIGN_PARTS[key]
+    return (reference.copy(), {k: (g.copy(), r.copy()) for k, (g, r) in tables.items()},
+            per_point.copy(), shared.copy())
+
+
 def grade_stick_slip(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int = 0,
                      drift_tolerance: float = DRIFT_TOLERANCE) -> xr.Dataset:
     """Grade a simulated stick-slip dataset: sticking, sliding, and Q/P within u_val.
@@ -201,15 +238,13 @@ def grade_stick_slip(measured: xr.Dataset, simulated: xr.Dataset, *, seed: int =
     if simulated.sizes["point"] != measured.sizes["point"]:
         raise CampaignError([Problem("simulated dataset", None, None,
                                      "not on the measured points")])
-    reference = reference_for(measured)
-    tables = _stuck_tables(measured)
+    reference, tables, u_point_input, u_shared = campaign_parts(measured)
     mu = float(measured.attrs["setting_friction_coefficient"])
     mu_sd = float(measured.attrs.get("setting_friction_coefficient_sd", 0.0))
     ids = measured["sample_id"].to_numpy().astype(str)
     dy = measured["clamp_displacement_over_L"].to_numpy().astype(float)
     D = measured[SCORED_OBSERVABLE].to_numpy().astype(float)
     u_D = measured[f"{SCORED_OBSERVABLE}_sd"].to_numpy().astype(float)
-    u_point_input, u_shared = input_uncertainty_parts(measured)
     u_input = np.hypot(u_point_input, u_shared)
     S = simulated[SCORED_OBSERVABLE].to_numpy().astype(float)
     u_num_stated = numerical_uncertainty_of(simulated, SCORED_OBSERVABLE)
