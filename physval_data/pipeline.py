@@ -268,6 +268,12 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
     diagnosed: dict[int, Any] = {}
     studied: dict[int, Any] = {}
     graded: dict[int, dict[str, Any]] = {}  # score rows by simulated dataset id
+    # solver-output diagnoses by simulated dataset id, computed beside the sweeps
+    output_diagnoses: dict[int, int | None] = {}
+    if diagnose:
+        from physval_data.diagnosis.stored import diagnose_simulated_entry, latest_measured
+
+        latest = {e.id: e for e in latest_measured(store)}
     with clock.stage("sweep"):
         # stored in plan order whatever the order the workers finish in, so that dataset ids
         # (and everything sorted by them) are the same serial and parallel
@@ -289,6 +295,10 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
                 # these rows and grades only the reused sweeps)
                 with clock.stage("scoring", "beside the sweeps"):
                     graded[stored] = score_entry(store, store.entry(stored))
+                if diagnose:  # likewise its diagnosis against the reference
+                    with clock.stage("diagnosis", "solver outputs beside the sweeps"):
+                        output_diagnoses[stored] = diagnose_simulated_entry(
+                            store, store.entry(stored), latest)
     with clock.stage("scoring"):
         for protocol in tqdm(protocols, desc=f"[3/{STAGES}] scoring", unit="protocol",
                              disable=not progress):
@@ -317,7 +327,7 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
                                 else store_diagnosis(store, item, diagnosed[id(item)])
                                 for item in diagnosis_plan]
         with clock.stage("diagnosis", "solver outputs"):
-            result.simulated_diagnoses = diagnose_simulated_store(store)
+            result.simulated_diagnoses = diagnose_simulated_store(store, output_diagnoses)
     return result
 
 

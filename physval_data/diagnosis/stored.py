@@ -25,7 +25,8 @@ import xarray as xr
 from physval_data.store import Entry, Store
 
 __all__ = ["DIAGNOSIS_VERSION", "DiagnosisTask", "compute_diagnosis", "diagnose_store",
-           "diagnosis_dataset", "diagnosis_digest", "diagnose_simulated_store", "is_current",
+           "diagnosis_dataset", "diagnosis_digest", "diagnose_simulated_entry",
+           "diagnose_simulated_store", "is_current",
            "latest_measured", "plan_diagnoses", "read_diagnosis", "simulated_digest",
            "store_diagnosis"]
 
@@ -241,10 +242,19 @@ def diagnose_store(store: Store, progress: bool = False) -> list[int]:
     return ids
 
 
-def diagnose_simulated_store(store: Store) -> list[int]:
+def diagnose_simulated_store(store: Store, known: dict[int, int | None] | None = None
+                              ) -> list[int]:
     """Diagnose every solver output of the latest campaign versions against the reference,
     for the protocols that diagnose simulated data; stored (no figure), reused while the
     measured and simulated datasets and the diagnosis version are unchanged.
+
+    Parameters
+    ----------
+    store : Store
+        The store.
+    known : dict, optional
+        Simulated dataset id → what :func:`diagnose_simulated_entry` already returned for
+        it (the main job diagnoses each sweep beside the others): not tried again.
 
     Returns
     -------
@@ -252,42 +262,66 @@ def diagnose_simulated_store(store: Store) -> list[int]:
         The diagnosis dataset ids (reused or new). A diagnosis that fails is not stored (the
         report's table computes it again and says why).
     """
-    from physval_data.protocols.registry import get_protocol
-
     latest = {e.id: e for e in latest_measured(store)}
+    known = {} if known is None else known
     ids = []
     for entry in store.entries(kind="simulated"):
-        measured = latest.get(entry.parents[0]) if entry.parents else None
-        protocol = get_protocol(entry.protocol)
-        if measured is None or not protocol.offers("diagnose_simulated"):
-            continue
-        digest = simulated_digest(measured, entry)
-        parents = [measured.id, entry.id]
-        found = store.find("diagnosis", entry.protocol, entry.solver, entry.variant, digest,
-                           parents)
+        found = known[entry.id] if entry.id in known else diagnose_simulated_entry(
+            store, entry, latest)
         if found is not None:
-            ids.append(found.id)
-            continue
-        same = next((e for e in reversed(store.entries(kind="diagnosis", protocol=entry.protocol,
-                                                       solver=entry.solver))
-                     if e.input_digest == digest and e.variant == entry.variant), None)
-        if same is not None:  # the same solver output under an earlier campaign version
-            ids.append(store.put_result(store.get(same.id), "diagnosis",
-                                        campaign_id=entry.campaign_id, solver=entry.solver,
-                                        variant=entry.variant, input_digest=digest,
-                                        parents=parents).id)
-            continue
-        try:
-            result = protocol.diagnose_simulated(store.get(entry.id), store.get(measured.id))
-        except Exception as exc:  # noqa: BLE001 - one solver output never stops the main job
-            print(f"warning: simulated dataset {entry.id} not diagnosed: "
-                  f"{type(exc).__name__}: {exc}", file=sys.stderr)
-            continue
-        ds = diagnosis_dataset(entry.protocol, result, figure=False)
-        ids.append(store.put_result(ds, "diagnosis", campaign_id=entry.campaign_id,
-                                    solver=entry.solver, variant=entry.variant,
-                                    input_digest=digest, parents=parents).id)
+            ids.append(found)
     return ids
+
+
+def diagnose_simulated_entry(store: Store, entry: Entry, latest: dict[int, Entry]
+                             ) -> int | None:
+    """Diagnose one stored solver output against the reference (reused when stored).
+
+    Parameters
+    ----------
+    store : Store
+        The store.
+    entry : Entry
+        The simulated dataset's entry.
+    latest : dict
+        Measured dataset id → entry, for the latest campaign versions
+        (:func:`latest_measured`); a solver output of an older version is left out.
+
+    Returns
+    -------
+    int or None
+        The diagnosis dataset id; None when the protocol does not diagnose solver outputs,
+        the campaign is not the latest version, or the diagnosis failed (a one-line warning).
+    """
+    from physval_data.protocols.registry import get_protocol
+
+    measured = latest.get(entry.parents[0]) if entry.parents else None
+    protocol = get_protocol(entry.protocol)
+    if measured is None or not protocol.offers("diagnose_simulated"):
+        return None
+    digest = simulated_digest(measured, entry)
+    parents = [measured.id, entry.id]
+    found = store.find("diagnosis", entry.protocol, entry.solver, entry.variant, digest,
+                       parents)
+    if found is not None:
+        return found.id
+    same = next((e for e in reversed(store.entries(kind="diagnosis", protocol=entry.protocol,
+                                                   solver=entry.solver))
+                 if e.input_digest == digest and e.variant == entry.variant), None)
+    if same is not None:  # the same solver output under an earlier campaign version
+        return store.put_result(store.get(same.id), "diagnosis", campaign_id=entry.campaign_id,
+                                solver=entry.solver, variant=entry.variant,
+                                input_digest=digest, parents=parents).id
+    try:
+        result = protocol.diagnose_simulated(store.get(entry.id), store.get(measured.id))
+    except Exception as exc:  # noqa: BLE001 - one solver output never stops the main job
+        print(f"warning: simulated dataset {entry.id} not diagnosed: "
+              f"{type(exc).__name__}: {exc}", file=sys.stderr)
+        return None
+    ds = diagnosis_dataset(entry.protocol, result, figure=False)
+    return store.put_result(ds, "diagnosis", campaign_id=entry.campaign_id,
+                            solver=entry.solver, variant=entry.variant, input_digest=digest,
+                            parents=parents).id
 
 
 def latest_measured(store: Store) -> list[Entry]:
