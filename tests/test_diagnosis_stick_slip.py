@@ -59,6 +59,7 @@ def test_wrong_protocol_is_refused(tmp_path):
         stick_slip_data(measured)
 
 
+@pytest.mark.slow  # needs the hidden-friction diagnosis (module fixture): ~75 s here
 def test_hidden_friction_coefficient_is_named_and_recovered(hidden_friction):
     measured, result = hidden_friction
     assert measured.attrs["slid"] != "none"  # the campaign does exercise the onset
@@ -80,6 +81,7 @@ def test_hidden_friction_coefficient_is_named_and_recovered(hidden_friction):
         assert 0.2 < loc.start < loc.stop <= 0.33 + 1e-9
 
 
+@pytest.mark.slow  # needs the hidden-friction diagnosis (module fixture): ~75 s here
 def test_json_contract(hidden_friction):
     _, result = hidden_friction
     payload = json.loads(result.to_json())
@@ -146,6 +148,7 @@ def test_clamp_angle_offset_is_named_and_recovered(tmp_path):
     assert result.fit_after.chi2_per_dof < 1.5 < result.fit_before.chi2_per_dof
 
 
+@pytest.mark.slow  # needs the hidden-friction diagnosis (module fixture): ~75 s here
 def test_objective_is_continuous_across_the_onset(hidden_friction):
     """χ²(μ) has no jump where a reading flips between stuck and slid in the model: on a fine
     μ grid through the last stuck |Q/P| and the termination step, successive differences stay
@@ -168,6 +171,7 @@ def test_fit_none_keeps_mu_within_its_prior_when_data_agree(tmp_path):
     assert abs(none.mu - 0.2) < 0.02 and none.n_params == 0
 
 
+@pytest.mark.slow  # needs the hidden-friction diagnosis (module fixture): ~75 s here
 def test_figure(tmp_path, hidden_friction):
     _, result = hidden_friction
     path = result.plot(tmp_path / "stick_slip.png")

@@ -44,6 +44,7 @@ def test_a_fixed_topology_threshold_is_the_scaled_mesh():
     assert other != pytest.approx(plain, rel=1e-6)
 
 
+@pytest.mark.slow  # hinge-shell transitions of the bundled campaign: ~30 s here
 def test_hinge_transition_on_the_bundled_campaign_is_far_too_long(bundled):
     """Grinspun's k_B = D/2 at mesh_x 10: Γ*_c ≈ 4x fe-plate's, so the predicted transition
     length is about 4^(1/3) = 1.6x the plate's; Γ*(L_c) = Γ*_c(w/L_c) at the fixed point;

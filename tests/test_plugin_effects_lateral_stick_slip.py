@@ -161,6 +161,7 @@ def test_a_plugged_in_lateral_pair_is_found_in_the_strip_reference(plugged, tmp_
 
 # --- stick-slip ----------------------------------------------------------------------------------
 
+@pytest.mark.slow  # a stick-slip diagnosis with plug-ins: ~25 s here
 def test_broken_stick_slip_plug_ins_are_left_out_and_the_others_still_run(plugged, tmp_path):
     from physval_data.protocols.stick_slip.synth import write_stick_slip_campaign
 
@@ -178,6 +179,7 @@ def test_broken_stick_slip_plug_ins_are_left_out_and_the_others_still_run(plugge
     assert result.effect == "none", result.format()
 
 
+@pytest.mark.slow  # a stick-slip diagnosis with plug-ins: ~25 s here
 def test_a_plugged_in_stick_slip_effect_is_fitted_and_chosen(plugged, tmp_path):
     """Plumbing, not power: the synthetic campaign's readings come from the stuck elastica the
     diagnosis fits; its clamp displacements are then read as 1/1.05 of the true ones, so the
