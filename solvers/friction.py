@@ -59,6 +59,7 @@ from physval_data.protocols.stick_slip import reduce as _protocol
 from physval_data.protocols.stick_slip.branch import BUCKLING_ROOT
 from physval_data.reference.newton import capped_newton_step
 from physval_data.registry import Solver, SolverInfo, Variant
+from solvers import _friction_kernels as _kernels
 from solvers.kirchhoff_rod import mesh_nodes, solve_planar_cantilever
 from solvers.planar_rod_energy import PlanarRodEnergy
 
@@ -115,6 +116,11 @@ class RodOnFloor:
         Returns ``R, A, second`` with ``second`` of shape (n, 2, 3): ∂²φᵢ/∂a², ∂²φᵢ/∂b²,
         ∂²φᵢ/∂a∂b of the chord φᵢ of element i between its end angles a, b.
         """
+        if _kernels.enabled():
+            R, phi_a, phi_b, second = _kernels.chain(
+                float(self.energy.theta0), np.ascontiguousarray(theta, dtype=float),
+                self.energy.h)
+            return R, _kernels.dense_jacobian(phi_a, phi_b), second
         full = np.concatenate(([self.energy.theta0], theta))
         h = self.energy.h
         d = 0.5 * np.diff(full)
@@ -142,6 +148,9 @@ class RodOnFloor:
 
     def weighted_hessian(self, weights: np.ndarray, second: np.ndarray) -> np.ndarray:
         """Σᵢ weightsᵢ · ∂²φᵢ as a dense (n, n) matrix; ``weights`` of shape (n, 2)."""
+        if _kernels.enabled():
+            return _kernels.weighted_hessian(np.ascontiguousarray(weights, dtype=float),
+                                             np.ascontiguousarray(second, dtype=float))
         w = np.einsum("ic,ick->ik", weights, second)
         n = self.n
         out = np.zeros((n, n))
@@ -174,6 +183,12 @@ def incremental_system(rod: RodOnFloor, step: _Step, theta: np.ndarray, hessian:
     :meth:`RodOnFloor.kinematics` (for the Hessian of a force acting on the tip); ``hess`` is
     None when ``hessian`` is False.
     """
+    if _kernels.enabled():
+        theta0, h, mass, t, load, kbar = _kernels.rod_arrays(rod)
+        grad, hess, tip, jt, second = _kernels.system(
+            np.ascontiguousarray(theta, dtype=float), theta0, h, mass, t, load, kbar,
+            *_kernels.step_arrays(step)[:5], bool(hessian))
+        return grad, hess if hessian else None, tip, jt, second
     e = rod.energy
     inv_h = 1.0 / e.h
     a = 1.0 / step.dt**2
@@ -213,6 +228,9 @@ def _solve_case(rod: RodOnFloor, step: _Step, theta: np.ndarray, case: str, sign
 
     Returns ``(theta, f, tip)``; raises ConvergenceError.
     """
+    if _kernels.enabled():
+        return _kernels.run_case(rod, step, theta, case, sign, mu, eta, f_start, _MAX_NEWTON,
+                                 _MAX_STEP, _NEWTON_TOL)
     e = rod.energy
     n = rod.n
     theta = theta.copy()
