@@ -1,0 +1,124 @@
+"""The compiled (numba) kernels of the friction solvers equal their numpy path.
+
+:mod:`solvers._friction_kernels` replaces the per-step numpy code of :mod:`solvers.friction`
+(kinematics, incremental system, weighted Hessian, the Newton iteration of each built-in
+contact case); both paths run here on the same random states and must agree to round-off.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from physval_data.errors import ConvergenceError
+from solvers import _friction_kernels as kernels
+from solvers import friction
+from solvers.kirchhoff_rod import mesh_nodes, solve_planar_cantilever
+from solvers.planar_rod_energy import PlanarRodEnergy
+
+pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not importable")
+
+TIGHT = 1e-11  # relative, normwise: the sums are reordered, the formulas are the same
+
+
+def _both(call):
+    """``call()`` on the numpy path, then with the kernels."""
+    previous = kernels.set_enabled(False)
+    try:
+        old = call()
+        kernels.set_enabled(True)
+        new = call()
+    finally:
+        kernels.set_enabled(previous)
+    return old, new
+
+
+def _close(old, new, tol: float = TIGHT) -> None:
+    old, new = np.asarray(old, dtype=float), np.asarray(new, dtype=float)
+    assert old.shape == new.shape
+    scale = max(float(np.max(np.abs(old), initial=0.0)), 1e-300)
+    assert float(np.max(np.abs(old - new), initial=0.0)) <= tol * scale
+
+
+def _rod(n: int, gamma: float = 3.0, angle: float = 1.3) -> friction.RodOnFloor:
+    return friction.RodOnFloor(PlanarRodEnergy(np.diff(mesh_nodes(n, 1.0)), gamma, angle,
+                                               np.zeros(n)))
+
+
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("damping", [0.0, 0.05])
+def test_kinematics_and_incremental_system_match_the_numpy_path(seed, damping):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(10, 41))
+    rod = _rod(n, gamma=float(rng.uniform(0.5, 20.0)), angle=float(rng.uniform(0.3, 1.5)))
+    theta = rod.energy.theta0 + np.cumsum(rng.normal(0.0, 0.15, n))
+    theta[n // 2] = theta[n // 2 - 1] + 1e-4  # an element on the small-angle series of sinc
+    R = rod.kinematics(theta)[0]
+    clamp = np.array([0.0, 0.4])
+    step = friction._Step(float(rng.uniform(1e-3, 5e-2)), clamp,
+                          R[1:] + clamp + rng.normal(0.0, 0.01, (n, 2)),
+                          rng.normal(0.0, 1.0, n), damping, R[-1] + clamp)
+    for old, new in zip(*_both(lambda: rod.kinematics(theta)), strict=True):
+        _close(old, new)
+    for hessian in (True, False):
+        old, new = _both(lambda h=hessian: friction.incremental_system(rod, step, theta, h))
+        for a, b in zip(old, new, strict=True):
+            if a is None:
+                assert b is None
+            else:
+                _close(a, b)
+    second = friction.incremental_system(rod, step, theta)[4]
+    weights = rng.normal(0.0, 1.0, (n, 2))
+    _close(*_both(lambda: rod.weighted_hessian(weights, second)))
+
+
+@pytest.mark.parametrize("case, sign", [("stick", 0.0), ("slide", 1.0), ("slide", -1.0),
+                                        ("viscous", 0.0), ("free", 0.0)])
+def test_each_contact_case_newton_matches_the_numpy_path(case, sign):
+    """One step of each case from a rod at first contact, its clamp lowered and shaken."""
+    n, gamma, angle, mu, eta = 16, 4.0, 1.4, 0.1, 2.0
+    rng = np.random.default_rng(7)
+    hanging = solve_planar_cantilever(1.0, 1.0, gamma / 9.80665, n, clamp_angle=-angle,
+                                      mesh_grading=1.0, tol=1e-12)
+    rod = _rod(n, gamma, angle)
+    theta = hanging.theta[1:].copy()
+    R = rod.kinematics(theta)[0]
+    height = -float(R[-1, 1])
+    start = np.array([0.0, height])
+    dt = 0.02
+    velocity = rng.normal(0.0, 0.05, (n, 2))
+    step = friction._Step(dt, np.array([0.0, height - 0.003]), R[1:] + start + dt * velocity,
+                          np.diff(np.concatenate(([angle], theta))) / rod.energy.h, 0.05,
+                          R[-1] + start)
+    f_start = np.array([-0.5, 2.0])
+
+    def solve():
+        try:
+            return friction._solve_case(rod, step, theta, case, sign, mu, eta, f_start)
+        except ConvergenceError as exc:
+            return str(exc)
+
+    old, new = _both(solve)
+    assert not isinstance(old, str), old  # the state is chosen so that every case converges
+    assert not isinstance(new, str), new
+    for a, b in zip(old, new, strict=True):
+        _close(a, b, 1e-9)
+    if case != "free":
+        assert abs(new[2][1]) < 1e-8  # the tip is on the floor
+
+
+def test_a_newton_that_cannot_converge_raises_on_both_paths(monkeypatch):
+    """Two Newton iterations are not enough from a far start: both paths raise."""
+    monkeypatch.setattr(friction, "_MAX_NEWTON", 2)
+    rod = _rod(12)
+    theta = np.full(12, 0.2)
+    R = rod.kinematics(theta)[0]
+    step = friction._Step(0.01, np.array([0.0, 0.5]), R[1:], np.zeros(12), 0.0,
+                          R[-1] + [0.0, 0.5])
+    for flag in (False, True):
+        previous = kernels.set_enabled(flag)
+        try:
+            with pytest.raises(ConvergenceError, match="stick step did not converge in 2"):
+                friction._solve_case(rod, step, theta, "stick", 0.0, 0.3, 0.0, np.zeros(2))
+        finally:
+            kernels.set_enabled(previous)
