@@ -42,8 +42,9 @@ except ImportError:  # pragma: no cover - exercised only without numba
             return args[0]
         return lambda func: func
 
-__all__ = ["AVAILABLE", "CASES", "chain", "dense_jacobian", "enabled", "set_enabled",
-           "solve_case", "system", "weighted_hessian"]
+__all__ = ["AVAILABLE", "CASES", "chain", "dense_jacobian", "enabled", "rod_kinematics",
+           "rod_system", "rod_weighted_hessian", "run_case", "set_enabled", "solve_case",
+           "system", "weighted_hessian"]
 
 #: Codes of the built-in contact cases of :func:`solve_case`.
 CASES = {"stick": 0, "slide": 1, "viscous": 2, "free": 3}
@@ -426,6 +427,31 @@ def step_arrays(step) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, float,
             np.ascontiguousarray(step.predicted, dtype=float),
             np.ascontiguousarray(step.curvature_prev, dtype=float), float(step.damping),
             np.ascontiguousarray(step.tip_prev, dtype=float))
+
+
+def rod_kinematics(rod, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`solvers.friction.RodOnFloor.kinematics` by the kernels: R [L], A [L/rad] and the
+    element second derivatives [L/rad²]."""
+    R, phi_a, phi_b, second = chain(float(rod.energy.theta0),
+                                    np.ascontiguousarray(theta, dtype=float),
+                                    np.ascontiguousarray(rod.energy.h, dtype=float))
+    return R, dense_jacobian(phi_a, phi_b), second
+
+
+def rod_weighted_hessian(weights: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """:meth:`solvers.friction.RodOnFloor.weighted_hessian` by the kernels. [L/rad²]"""
+    return weighted_hessian(np.ascontiguousarray(weights, dtype=float),
+                            np.ascontiguousarray(second, dtype=float))
+
+
+def rod_system(rod, step, theta: np.ndarray, hessian: bool = True) -> tuple:
+    """:func:`solvers.friction.incremental_system` by the kernels (``hess`` None when
+    ``hessian`` is False)."""
+    theta0, h, mass, t, load, kbar = rod_arrays(rod)
+    grad, hess, tip, jt, second = system(np.ascontiguousarray(theta, dtype=float), theta0, h,
+                                         mass, t, load, kbar, *step_arrays(step)[:5],
+                                         bool(hessian))
+    return grad, hess if hessian else None, tip, jt, second
 
 
 def run_case(rod, step, theta: np.ndarray, case: str, sign: float, mu: float, eta: float,

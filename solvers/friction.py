@@ -38,6 +38,11 @@ Other laws plug in as a :class:`ContactLaw` (one time step from the current stat
 (:mod:`solvers.friction_bridson_harmon`) and ``projective-friction``
 (:mod:`solvers.friction_projective`).
 
+When numba is importable the per-step math (kinematics, incremental system, weighted Hessian
+and the built-in cases' Newton iteration) runs in the compiled kernels of
+:mod:`solvers._friction_kernels`, equal to the numpy code here to round-off (about 20 times
+faster on n = 10..40 elements); otherwise, or with ``PHYSVAL_NUMBA=0``, in numpy.
+
 Loading: the clamp goes through the sample's measured Δy in order, each step of duration
 ``duration / (2 · 0.33 / δ + 1)`` (δ the sample's median step; 60 s for a full 2 mm cycle of
 a 0.2 m strip gives 0.90 s a step): a smoothstep ramp over the first half, then a hold. The
@@ -117,10 +122,7 @@ class RodOnFloor:
         ∂²φᵢ/∂a∂b of the chord φᵢ of element i between its end angles a, b.
         """
         if _kernels.enabled():
-            R, phi_a, phi_b, second = _kernels.chain(
-                float(self.energy.theta0), np.ascontiguousarray(theta, dtype=float),
-                self.energy.h)
-            return R, _kernels.dense_jacobian(phi_a, phi_b), second
+            return _kernels.rod_kinematics(self, theta)
         full = np.concatenate(([self.energy.theta0], theta))
         h = self.energy.h
         d = 0.5 * np.diff(full)
@@ -149,8 +151,7 @@ class RodOnFloor:
     def weighted_hessian(self, weights: np.ndarray, second: np.ndarray) -> np.ndarray:
         """Σᵢ weightsᵢ · ∂²φᵢ as a dense (n, n) matrix; ``weights`` of shape (n, 2)."""
         if _kernels.enabled():
-            return _kernels.weighted_hessian(np.ascontiguousarray(weights, dtype=float),
-                                             np.ascontiguousarray(second, dtype=float))
+            return _kernels.rod_weighted_hessian(weights, second)
         w = np.einsum("ic,ick->ik", weights, second)
         n = self.n
         out = np.zeros((n, n))
@@ -184,11 +185,7 @@ def incremental_system(rod: RodOnFloor, step: _Step, theta: np.ndarray, hessian:
     None when ``hessian`` is False.
     """
     if _kernels.enabled():
-        theta0, h, mass, t, load, kbar = _kernels.rod_arrays(rod)
-        grad, hess, tip, jt, second = _kernels.system(
-            np.ascontiguousarray(theta, dtype=float), theta0, h, mass, t, load, kbar,
-            *_kernels.step_arrays(step)[:5], bool(hessian))
-        return grad, hess if hessian else None, tip, jt, second
+        return _kernels.rod_system(rod, step, theta, hessian)
     e = rod.energy
     inv_h = 1.0 / e.h
     a = 1.0 / step.dt**2
