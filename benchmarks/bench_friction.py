@@ -7,11 +7,13 @@ set_enabled` False) and once with the kernels, and prints per sample the CPU sec
 path, their ratio new/old and the largest difference of the results: per field of
 :class:`solvers.friction.StickSlipRun` (Q/P, drift and slip per loading point; the Q, P and
 tip series per time step), max |new − old| / max |old| over the field (lengths: over at least
-:data:`LENGTH_FLOOR`), and whether the contact cases of every step agree. The kernels are
-compiled (or loaded from their cache) before the timed runs; that first-call time is printed
-separately. Run on demand:
-``python benchmarks/bench_friction.py [--cold] [coulomb|viscous ...]`` (``--cold``: delete the
-kernels' numba cache in ``solvers/__pycache__`` first, to time a cold compile).
+:data:`LENGTH_FLOOR`; their largest absolute difference is printed too), and whether the
+contact cases of every step agree. The kernels are compiled (or loaded from their cache)
+before the timed runs; that first-call time is printed separately. Run on demand:
+``python benchmarks/bench_friction.py [--cold] [NAME ...]`` (NAMEs: friction solvers, default
+``coulomb viscous``; the plug-in laws ``bridson-harmon`` and ``projective-friction`` use the
+kernels through :func:`solvers.friction.incremental_system`; ``--cold``: delete the kernels'
+numba cache in ``solvers/__pycache__`` first, to time a cold compile).
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import solvers.friction as friction
 from physval_data.io.campaign import read_campaign
 from physval_data.protocols import reduce_campaign
 from physval_data.protocols.stick_slip import reduce as protocol
+from physval_data.protocols.stick_slip.grade import DRIFT_TOLERANCE
 from physval_data.registry import registry
 from solvers import _friction_kernels as kernels
 
@@ -33,9 +36,9 @@ CAMPAIGN = Path(__file__).resolve().parents[1] / "experiments" / "stick_slip" / 
     "synthetic-pet-85deg"
 FIELDS = ("Q_over_P", "drift", "slip", "Q", "P", "tip_x", "tip_z", "time")
 LENGTHS = ("drift", "slip", "tip_x", "tip_z")
-LENGTH_FLOOR = 1e-6
-"""Smallest scale of a length field [L]: a stuck tip's drift or a touching tip's height is
-round-off around zero, where a relative difference means nothing."""
+LENGTH_FLOOR = DRIFT_TOLERANCE
+"""Smallest scale of a length field, the grade's drift tolerance [L]: a stuck tip's drift or a
+touching tip's height is round-off around zero, where a relative difference means nothing."""
 
 
 def _runs(name: str, inputs, compiled: bool) -> list[tuple[float, friction.StickSlipRun]]:
@@ -59,25 +62,30 @@ def _runs(name: str, inputs, compiled: bool) -> list[tuple[float, friction.Stick
     return out
 
 
-def _difference(old: friction.StickSlipRun, new: friction.StickSlipRun) -> tuple[float, str]:
-    """Largest normwise relative difference over :data:`FIELDS`, and the field it is in."""
-    worst, where = 0.0, ""
+def _difference(old: friction.StickSlipRun, new: friction.StickSlipRun
+                ) -> tuple[float, str, float]:
+    """Largest normwise relative difference over :data:`FIELDS`, the field it is in, and the
+    largest absolute difference of the length fields [L]."""
+    worst, where, length = 0.0, "", 0.0
     for key in FIELDS:
         a, b = getattr(old, key), getattr(new, key)
         if a.shape != b.shape:
-            return np.inf, f"{key} (shape {a.shape} vs {b.shape})"
+            return np.inf, f"{key} (shape {a.shape} vs {b.shape})", np.inf
         finite = np.isfinite(a) & np.isfinite(b)
         if not np.array_equal(np.isfinite(a), np.isfinite(b)):
-            return np.inf, f"{key} (NaN pattern)"
+            return np.inf, f"{key} (NaN pattern)", np.inf
         if not finite.any():
             continue
         scale = float(np.max(np.abs(a[finite])))
         if key in LENGTHS:
             scale = max(scale, LENGTH_FLOOR)
-        gap = float(np.max(np.abs(a[finite] - b[finite]))) / (scale if scale > 0 else 1.0)
+        absolute = float(np.max(np.abs(a[finite] - b[finite])))
+        if key in LENGTHS:
+            length = max(length, absolute)
+        gap = absolute / (scale if scale > 0 else 1.0)
         if gap > worst:
             worst, where = gap, key
-    return worst, where
+    return worst, where, length
 
 
 def _warm_up() -> float:
@@ -108,19 +116,20 @@ def main(names: tuple[str, ...] = ("coulomb", "viscous"), cold: bool = False) ->
     measured = reduce_campaign(read_campaign(CAMPAIGN))
     inputs = protocol.sweep_inputs(measured)
     samples = list(dict.fromkeys(inputs["sample_id"]))
-    print(f"{'solver':8s} {'sample':10s} {'numpy [s]':>9s} {'numba [s]':>9s} {'new/old':>7s} "
-          f"{'max rel diff':>12s} field     cases")
+    print(f"{'solver':19s} {'sample':10s} {'numpy [s]':>9s} {'numba [s]':>9s} {'new/old':>7s} "
+          f"{'max rel diff':>12s} field     {'lengths [L]':>11s} cases")
     for name in names:
         old = _runs(name, inputs, False)
         new = _runs(name, inputs, True)
         for sample, (t_old, r_old), (t_new, r_new) in zip(samples, old, new, strict=True):
-            gap, where = _difference(r_old, r_new)
+            gap, where, length = _difference(r_old, r_new)
             same = r_old.case.shape == r_new.case.shape and bool(np.all(r_old.case == r_new.case))
-            print(f"{name:8s} {sample:10s} {t_old:9.2f} {t_new:9.2f} {t_new / t_old:7.3f} "
-                  f"{gap:12.2e} {where:9s} {'same' if same else 'DIFFER'}", flush=True)
+            print(f"{name:19s} {sample:10s} {t_old:9.2f} {t_new:9.2f} {t_new / t_old:7.3f} "
+                  f"{gap:12.2e} {where:9s} {length:11.1e} {'same' if same else 'DIFFER'}",
+                  flush=True)
         t_old = sum(t for t, _ in old)
         t_new = sum(t for t, _ in new)
-        print(f"{name:8s} {'(sweep)':10s} {t_old:9.2f} {t_new:9.2f} {t_new / t_old:7.3f}")
+        print(f"{name:19s} {'(sweep)':10s} {t_old:9.2f} {t_new:9.2f} {t_new / t_old:7.3f}")
 
 
 if __name__ == "__main__":

@@ -7,6 +7,11 @@ contact case); both paths run here on the same random states and must agree to r
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -16,7 +21,7 @@ from solvers import friction
 from solvers.kirchhoff_rod import mesh_nodes, solve_planar_cantilever
 from solvers.planar_rod_energy import PlanarRodEnergy
 
-pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not importable")
+needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not importable")
 
 TIGHT = 1e-11  # relative, normwise: the sums are reordered, the formulas are the same
 
@@ -45,6 +50,7 @@ def _rod(n: int, gamma: float = 3.0, angle: float = 1.3) -> friction.RodOnFloor:
                                                np.zeros(n)))
 
 
+@needs_numba
 @pytest.mark.parametrize("seed", range(3))
 @pytest.mark.parametrize("damping", [0.0, 0.05])
 def test_kinematics_and_incremental_system_match_the_numpy_path(seed, damping):
@@ -72,6 +78,7 @@ def test_kinematics_and_incremental_system_match_the_numpy_path(seed, damping):
     _close(*_both(lambda: rod.weighted_hessian(weights, second)))
 
 
+@needs_numba
 @pytest.mark.parametrize("case, sign", [("stick", 0.0), ("slide", 1.0), ("slide", -1.0),
                                         ("viscous", 0.0), ("free", 0.0)])
 def test_each_contact_case_newton_matches_the_numpy_path(case, sign):
@@ -107,6 +114,7 @@ def test_each_contact_case_newton_matches_the_numpy_path(case, sign):
         assert abs(new[2][1]) < 1e-8  # the tip is on the floor
 
 
+@needs_numba
 def test_a_newton_that_cannot_converge_raises_on_both_paths(monkeypatch):
     """Two Newton iterations are not enough from a far start: both paths raise."""
     monkeypatch.setattr(friction, "_MAX_NEWTON", 2)
@@ -122,3 +130,17 @@ def test_a_newton_that_cannot_converge_raises_on_both_paths(monkeypatch):
                 friction._solve_case(rod, step, theta, "stick", 0.0, 0.3, 0.0, np.zeros(2))
         finally:
             kernels.set_enabled(previous)
+
+
+def test_without_numba_the_numpy_path_runs():
+    """numba is optional: with it unimportable the solvers run on their numpy path."""
+    code = ("import sys; sys.modules['numba'] = None\n"
+            "from solvers import _friction_kernels as k, friction as f\n"
+            "assert not k.AVAILABLE and not k.enabled() and not k.set_enabled(True)\n"
+            "run = f.simulate_stick_slip(2.0, 1.4, 0.5, [0.01], law='coulomb', n_elements=6,"
+            " step_time=0.2, dt=0.05)\n"
+            "assert run.converged.all(), run.message\n")
+    root = Path(__file__).resolve().parents[1]
+    done = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True,
+                          text=True, env={**os.environ, "PYTHONPATH": str(root)})
+    assert done.returncode == 0, done.stderr
