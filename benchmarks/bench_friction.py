@@ -88,9 +88,9 @@ def _difference(old: friction.StickSlipRun, new: friction.StickSlipRun
     return worst, where, length
 
 
-def _warm_up() -> float:
-    """Compile (or load from the cache) the kernels on a short run; wall seconds."""
-    start = time.perf_counter()
+def _warm_up() -> tuple[float, float]:
+    """Compile (or load from the cache) the kernels on a short run; wall and CPU seconds."""
+    start, cpu = time.perf_counter(), time.process_time()
     previous = kernels.set_enabled(True)
     try:
         for law, eta in (("coulomb", 0.0), ("viscous", 1.0)):
@@ -98,7 +98,7 @@ def _warm_up() -> float:
                                          step_time=0.2, dt=0.05, eta=eta)
     finally:
         kernels.set_enabled(previous)
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - cpu
 
 
 def main(names: tuple[str, ...] = ("coulomb", "viscous"), cold: bool = False) -> None:
@@ -111,8 +111,9 @@ def main(names: tuple[str, ...] = ("coulomb", "viscous"), cold: bool = False) ->
         for path in list(cache.glob("_friction_kernels.*.nbi")) + \
                 list(cache.glob("_friction_kernels.*.nbc")):
             path.unlink()
+    wall, cpu = _warm_up()
     print(f"kernels first call ({'cold compile' if cold else 'compile or cache load'}): "
-          f"{_warm_up():.2f} s wall")
+          f"{wall:.2f} s wall, {cpu:.2f} s CPU")
     measured = reduce_campaign(read_campaign(CAMPAIGN))
     inputs = protocol.sweep_inputs(measured)
     samples = list(dict.fromkeys(inputs["sample_id"]))

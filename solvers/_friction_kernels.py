@@ -50,7 +50,7 @@ __all__ = ["AVAILABLE", "CASES", "chain", "dense_jacobian", "enabled", "rod_kine
 CASES = {"stick": 0, "slide": 1, "viscous": 2, "free": 3}
 
 #: Status codes of :func:`solve_case`.
-CONVERGED, NOT_CONVERGED, NON_FINITE = 0, 1, 2
+CONVERGED, NOT_CONVERGED, NON_FINITE, SINGULAR = 0, 1, 2, 3
 
 _enabled = AVAILABLE and os.environ.get("PHYSVAL_NUMBA", "1") != "0"
 
@@ -322,6 +322,42 @@ def system(theta: np.ndarray, theta0: float, h: np.ndarray, mass: np.ndarray,
 
 
 @njit(cache=True)
+def _solve_dense(matrix: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, bool]:
+    """Solve ``matrix x = rhs`` by Gaussian elimination with partial pivoting (LAPACK's
+    ``gesv`` algorithm, unblocked: the systems have at most ~42 unknowns, and it compiles
+    in a fraction of the time of ``np.linalg.solve``); False when a pivot is exactly zero."""
+    m = matrix.shape[0]
+    a = matrix.copy()
+    x = rhs.copy()
+    for k in range(m):
+        p = k
+        big = abs(a[k, k])
+        for i in range(k + 1, m):
+            if abs(a[i, k]) > big:
+                big = abs(a[i, k])
+                p = i
+        if big == 0.0:
+            return x, False
+        if p != k:
+            for j in range(k, m):
+                a[k, j], a[p, j] = a[p, j], a[k, j]
+            x[k], x[p] = x[p], x[k]
+        pivot = a[k, k]
+        for i in range(k + 1, m):
+            factor = a[i, k] / pivot
+            if factor != 0.0:
+                for j in range(k + 1, m):
+                    a[i, j] -= factor * a[k, j]
+                x[i] -= factor * x[k]
+    for k in range(m - 1, -1, -1):
+        total = x[k]
+        for j in range(k + 1, m):
+            total -= a[k, j] * x[j]
+        x[k] = total / a[k, k]
+    return x, True
+
+
+@njit(cache=True)
 def solve_case(theta_start: np.ndarray, theta0: float, h: np.ndarray, mass: np.ndarray,
                gauss_t: np.ndarray, load: np.ndarray, kbar: np.ndarray, gamma: float,
                dt: float, clamp: np.ndarray, predicted: np.ndarray,
@@ -334,14 +370,14 @@ def solve_case(theta_start: np.ndarray, theta0: float, h: np.ndarray, mass: np.n
     Same iteration as the numpy path of :func:`solvers.friction._solve_case` (unknowns: the
     angles, then the case's force multipliers; the angle part of each step capped at
     ``max_step`` [rad]; stop when the largest residual is below
-    :func:`solvers.friction.newton_tolerance`). A singular Newton matrix raises numpy's
-    LinAlgError.
+    :func:`solvers.friction.newton_tolerance`).
 
     Returns
     -------
     theta, f, tip, status
         Angles [rad], floor force on the tip (2,) [B / L²], tip position (2,) [L] and
-        :data:`CONVERGED`, :data:`NOT_CONVERGED` or :data:`NON_FINITE`.
+        :data:`CONVERGED`, :data:`NOT_CONVERGED`, :data:`NON_FINITE` or :data:`SINGULAR`
+        (the Newton matrix has a zero pivot).
     """
     n = theta_start.shape[0]
     theta = theta_start.copy()
@@ -396,7 +432,9 @@ def solve_case(theta_start: np.ndarray, theta0: float, h: np.ndarray, mass: np.n
         scale = 1.0 + max(abs(f[0]), abs(f[1])) + gamma
         if np.all(np.abs(res) < newton_tol * scale * dt_scale):  # False on a NaN
             return theta, f.copy(), tip, CONVERGED
-        delta = np.linalg.solve(jac, -res)
+        delta, regular = _solve_dense(jac, -res)
+        if not regular:
+            return theta, f.copy(), tip, SINGULAR
         if not np.all(np.isfinite(delta[:n])):
             return theta, f.copy(), tip, NON_FINITE
         biggest = np.max(np.abs(delta[:n]))
@@ -469,15 +507,13 @@ def run_case(rod, step, theta: np.ndarray, case: str, sign: float, mu: float, et
 
     theta0, h, mass, t, load, kbar = rod_arrays(rod)
     dt, clamp, predicted, kprev, damping, tip_prev = step_arrays(step)
-    try:
-        th, f, tip, status = solve_case(
-            np.ascontiguousarray(theta, dtype=float), theta0, h, mass, t, load, kbar,
-            float(rod.energy.gamma), dt, clamp, predicted, kprev, damping, tip_prev,
-            CASES[case], float(sign), float(mu), float(eta),
-            np.ascontiguousarray(f_start, dtype=float), int(max_newton), float(max_step),
-            float(newton_tol))
-    except np.linalg.LinAlgError as exc:
-        raise ConvergenceError(f"friction rod: singular Newton system ({exc})") from exc
+    th, f, tip, status = solve_case(
+        np.ascontiguousarray(theta, dtype=float), theta0, h, mass, t, load, kbar,
+        float(rod.energy.gamma), dt, clamp, predicted, kprev, damping, tip_prev, CASES[case],
+        float(sign), float(mu), float(eta), np.ascontiguousarray(f_start, dtype=float),
+        int(max_newton), float(max_step), float(newton_tol))
+    if status == SINGULAR:
+        raise ConvergenceError("friction rod: singular Newton system (a zero pivot)")
     if status == NON_FINITE:
         raise ConvergenceError("friction rod: non-finite Newton step")
     if status == NOT_CONVERGED:
