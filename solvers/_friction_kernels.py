@@ -420,29 +420,38 @@ def solve_case(theta_start: np.ndarray, theta0: float, h: np.ndarray, mass: np.n
         _add_uniform(hess, f[0], f[1], second, -1.0)
         size = n + nu
         res = np.empty(size)
-        res[:n] = grad
         jac = np.zeros((size, size))
-        jac[:n, :n] = hess
+        for k in range(n):
+            res[k] = grad[k]
+            for j in range(n):
+                jac[k, j] = hess[k, j]
         for j in range(nu):
             c = rows[j]
             res[n + j] = tip[c] - (tip_prev[0] if c == 0 else 0.0)
             for k in range(n):
                 jac[k, n + j] = -(jt[0, k] * fmap[0, j] + jt[1, k] * fmap[1, j])
                 jac[n + j, k] = jt[c, k]
-        scale = 1.0 + max(abs(f[0]), abs(f[1])) + gamma
-        if np.all(np.abs(res) < newton_tol * scale * dt_scale):  # False on a NaN
+        tol = newton_tol * (1.0 + max(abs(f[0]), abs(f[1])) + gamma) * dt_scale
+        converged = True
+        for k in range(size):
+            if not abs(res[k]) < tol:  # also on a NaN
+                converged = False
+            res[k] = -res[k]
+        if converged:
             return theta, f.copy(), tip, CONVERGED
-        delta, regular = _solve_dense(jac, -res)
+        delta, regular = _solve_dense(jac, res)
         if not regular:
             return theta, f.copy(), tip, SINGULAR
-        if not np.all(np.isfinite(delta[:n])):
-            return theta, f.copy(), tip, NON_FINITE
-        biggest = np.max(np.abs(delta[:n]))
-        if biggest > max_step:
-            delta *= max_step / biggest
-        theta += delta[:n]
+        biggest = 0.0
+        for k in range(n):
+            if not np.isfinite(delta[k]):
+                return theta, f.copy(), tip, NON_FINITE
+            biggest = max(biggest, abs(delta[k]))
+        cap = max_step / biggest if biggest > max_step else 1.0
+        for k in range(n):
+            theta[k] += delta[k] * cap
         for j in range(nu):
-            u[j] += delta[n + j]
+            u[j] += delta[n + j] * cap
     return theta, f.copy(), tip, NOT_CONVERGED
 
 
