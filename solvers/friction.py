@@ -38,6 +38,11 @@ Other laws plug in as a :class:`ContactLaw` (one time step from the current stat
 (:mod:`solvers.friction_bridson_harmon`) and ``projective-friction``
 (:mod:`solvers.friction_projective`).
 
+When numba is importable the per-step math (kinematics, incremental system, weighted Hessian
+and the built-in cases' Newton iteration) runs in the compiled kernels of
+:mod:`solvers._friction_kernels`, equal to the numpy code here to round-off (about 20 times
+faster on n = 10..40 elements); otherwise, or with ``PHYSVAL_NUMBA=0``, in numpy.
+
 Loading: the clamp goes through the sample's measured Δy in order, each step of duration
 ``duration / (2 · 0.33 / δ + 1)`` (δ the sample's median step; 60 s for a full 2 mm cycle of
 a 0.2 m strip gives 0.90 s a step): a smoothstep ramp over the first half, then a hold. The
@@ -59,6 +64,7 @@ from physval_data.protocols.stick_slip import reduce as _protocol
 from physval_data.protocols.stick_slip.branch import BUCKLING_ROOT
 from physval_data.reference.newton import capped_newton_step
 from physval_data.registry import Solver, SolverInfo, Variant
+from solvers import _friction_kernels as _kernels
 from solvers.kirchhoff_rod import mesh_nodes, solve_planar_cantilever
 from solvers.planar_rod_energy import PlanarRodEnergy
 
@@ -115,6 +121,8 @@ class RodOnFloor:
         Returns ``R, A, second`` with ``second`` of shape (n, 2, 3): ∂²φᵢ/∂a², ∂²φᵢ/∂b²,
         ∂²φᵢ/∂a∂b of the chord φᵢ of element i between its end angles a, b.
         """
+        if _kernels.enabled():
+            return _kernels.rod_kinematics(self, theta)
         full = np.concatenate(([self.energy.theta0], theta))
         h = self.energy.h
         d = 0.5 * np.diff(full)
@@ -142,6 +150,8 @@ class RodOnFloor:
 
     def weighted_hessian(self, weights: np.ndarray, second: np.ndarray) -> np.ndarray:
         """Σᵢ weightsᵢ · ∂²φᵢ as a dense (n, n) matrix; ``weights`` of shape (n, 2)."""
+        if _kernels.enabled():
+            return _kernels.rod_weighted_hessian(weights, second)
         w = np.einsum("ic,ick->ik", weights, second)
         n = self.n
         out = np.zeros((n, n))
@@ -174,6 +184,8 @@ def incremental_system(rod: RodOnFloor, step: _Step, theta: np.ndarray, hessian:
     :meth:`RodOnFloor.kinematics` (for the Hessian of a force acting on the tip); ``hess`` is
     None when ``hessian`` is False.
     """
+    if _kernels.enabled():
+        return _kernels.rod_system(rod, step, theta, hessian)
     e = rod.energy
     inv_h = 1.0 / e.h
     a = 1.0 / step.dt**2
@@ -213,6 +225,9 @@ def _solve_case(rod: RodOnFloor, step: _Step, theta: np.ndarray, case: str, sign
 
     Returns ``(theta, f, tip)``; raises ConvergenceError.
     """
+    if _kernels.enabled():
+        return _kernels.run_case(rod, step, theta, case, sign, mu, eta, f_start, _MAX_NEWTON,
+                                 _MAX_STEP, _NEWTON_TOL)
     e = rod.energy
     n = rod.n
     theta = theta.copy()
