@@ -218,8 +218,9 @@ class BridsonHarmonSolver(_FrictionSolver):
         description="stiffness k of the penalty repulsion spring of the tip [N/m]"))
     positive = _FrictionSolver.positive + ("penalty_stiffness",)
     in_report = False
-    not_in_report_reason = ("its default variant (dt = 5 ms) took 1364 s on the bundled campaign,"
-                            " 26x coulomb's default in the same run (bench_stick_slip.py)")
+    not_in_report_reason = ("its default variant (dt = 5 ms) takes 102 s of CPU on the bundled"
+                            " campaign with the friction kernels (393 s without;"
+                            " bench_friction.py), 100x coulomb's default")
     info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
                       reference="reduced-coordinate rod + penalty repulsion and Coulomb friction"
                                 " impulses clamped at mu times the normal impulse"

@@ -169,9 +169,10 @@ class ProjectiveFrictionSolver(_FrictionSolver):
         10, values=(3, 30), description="local/global iterations per time step"))
     positive = _FrictionSolver.positive + ("iterations",)
     in_report = False
-    not_in_report_reason = ("its default variant takes 53 s on the bundled campaign, 2.6x"
-                            " coulomb's default in the same run (bench_stick_slip.py; 89-232 s"
-                            " under heavier load), so its seven-variant sweep is well over 60 s")
+    not_in_report_reason = ("its default variant takes 16 s of CPU on the bundled campaign with"
+                            " the friction kernels (58 s without; bench_friction.py), 17x"
+                            " coulomb's default, so its seven-variant sweep adds about 2 min"
+                            " to a cold report already over its 5-minute target")
     info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
                       reference="reduced-coordinate rod + local/global iteration with a Coulomb"
                                 "-cone local contact step (Ly et al. 2020)",
