@@ -118,6 +118,7 @@ def test_pyelastica_clamp_placement(pyelastica):
     assert -1.0 / 20 < errors["inside"] < -0.5 / 20
 
 
+@pytest.mark.slow  # the first PyElastica run compiles its numba kernels: ~40 s in a fresh venv
 def test_pyelastica_natural_curvature_sign(pyelastica):
     case = rod_cases([1.0], natural_curvature_L=0.5).iloc[0]
     sol = pyelastica.simulate_cantilever(float(case["length"]), section_of(case), 20,
@@ -129,6 +130,7 @@ def test_pyelastica_natural_curvature_sign(pyelastica):
     assert sol.H / case["length"] == pytest.approx(exact.H / case["length"], abs=2e-3)
 
 
+@pytest.mark.slow  # the first PyElastica run compiles its numba kernels: ~40 s in a fresh venv
 def test_pyelastica_budget_exceeded_is_a_flagged_point(pyelastica):
     case = rod_cases([10.0]).iloc[0]
     with pytest.raises(ConvergenceError, match="no static equilibrium"):
