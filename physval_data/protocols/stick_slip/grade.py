@@ -122,7 +122,8 @@ def _interp_tables(measured: xr.Dataset, tables, derivative: bool) -> np.ndarray
     return out
 
 
-def input_uncertainty_parts(measured: xr.Dataset, name: str = "Q_over_P"
+def input_uncertainty_parts(measured: xr.Dataset, name: str = "Q_over_P", *,
+                            tables: dict[str, tuple[np.ndarray, np.ndarray]] | None = None
                             ) -> tuple[np.ndarray, np.ndarray]:
     """u_input of Q/P split into its per-point and its per-sample (shared) part.
 
@@ -131,6 +132,16 @@ def input_uncertainty_parts(measured: xr.Dataset, name: str = "Q_over_P"
     propagated with the slopes of the stuck reference (the clamp angle and μ have no sd here:
     μ enters the grade through the onset, see :func:`grade_stick_slip`).
 
+    Parameters
+    ----------
+    measured : xarray.Dataset
+        Reduced campaign.
+    name : str
+        The scored observable (Q/P only).
+    tables : dict, optional
+        :func:`_stuck_tables` of ``measured`` at its own Γ, when already computed (else
+        computed here).
+
     Returns
     -------
     per_point : array
@@ -138,7 +149,8 @@ def input_uncertainty_parts(measured: xr.Dataset, name: str = "Q_over_P"
     shared : array
         ∂(Q/P)/∂Γ × sd of Γ from the sample's material, signed. [-]
     """
-    slope_dy = model_sensitivity(measured)
+    slope_dy = (model_sensitivity(measured) if tables is None
+                else _interp_tables(measured, tables, derivative=True))
     rel = gamma_sd(measured)
     plus = _interp_tables(measured, _stuck_tables(measured, 1.02), derivative=False)
     minus = _interp_tables(measured, _stuck_tables(measured, 0.98), derivative=False)
@@ -187,8 +199,9 @@ def campaign_parts(measured: xr.Dataset) -> tuple[pd.DataFrame, dict, np.ndarray
     if key not in _CAMPAIGN_PARTS:
         if len(_CAMPAIGN_PARTS) >= _CAMPAIGN_PARTS_KEPT:
             _CAMPAIGN_PARTS.pop(next(iter(_CAMPAIGN_PARTS)))
-        _CAMPAIGN_PARTS[key] = (reference_for(measured), _stuck_tables(measured),
-                                *input_uncertainty_parts(measured))
+        tables = _stuck_tables(measured)
+        _CAMPAIGN_PARTS[key] = (reference_for(measured), tables,
+                                *input_uncertainty_parts(measured, tables=tables))
     reference, tables, per_point, shared = _CAMPAIGN_PARTS[key]
     return (reference.copy(), {k: (g.copy(), r.copy()) for k, (g, r) in tables.items()},
             per_point.copy(), shared.copy())
