@@ -25,22 +25,9 @@ off at import. Kernels are compiled on first use and cached (``cache=True``) in
 
 from __future__ import annotations
 
-import os
-from collections.abc import Callable
-
 import numpy as np
 
-try:  # numba is optional
-    from numba import njit
-    AVAILABLE = True
-except ImportError:  # pragma: no cover - exercised only without numba
-    AVAILABLE = False
-
-    def njit(*args, **kwargs) -> Callable:
-        """Stand-in decorator: the kernels stay plain (slow) Python functions."""
-        if args and callable(args[0]):
-            return args[0]
-        return lambda func: func
+from physval_data._numba import AVAILABLE, allowed, njit
 
 __all__ = ["AVAILABLE", "CASES", "chain", "dense_jacobian", "enabled", "rod_kinematics",
            "rod_system", "rod_weighted_hessian", "run_case", "set_enabled", "solve_case",
@@ -52,7 +39,7 @@ CASES = {"stick": 0, "slide": 1, "viscous": 2, "free": 3}
 #: Status codes of :func:`solve_case`.
 CONVERGED, NOT_CONVERGED, NON_FINITE, SINGULAR = 0, 1, 2, 3
 
-_enabled = AVAILABLE and os.environ.get("PHYSVAL_NUMBA", "1") != "0"
+_enabled = allowed()
 
 
 def enabled() -> bool:

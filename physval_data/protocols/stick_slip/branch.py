@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from physval_data.errors import ConvergenceError
+from physval_data.protocols.stick_slip import _collocation_kernels as kernels
 from physval_data.reference.elastica_collocation import chebyshev
 from physval_data.reference.newton import capped_newton_step
 
@@ -60,6 +61,10 @@ class CollocatedRod:
         # constants of :meth:`system` (called ~10⁵ times per diagnosis: numpy-call bound)
         self._load = self.gamma * (1.0 - self.s)
         self._diagonal = np.diag_indices(self.degree + 1)
+        self._d1_last = np.ascontiguousarray(self.d1[-1])
+        self._kernel_constants = (np.ascontiguousarray(self.d2), self._d1_last, self.w,
+                                  self._load, float(self.clamp_angle), float(self.gamma),
+                                  self.d2_norm, _NEWTON_TOL)
 
     def tip(self, theta: np.ndarray) -> np.ndarray:
         """Tip position relative to the clamp, (X, Z) over L."""
@@ -67,6 +72,8 @@ class CollocatedRod:
 
     def clearance(self, theta: np.ndarray, clamp_height: float) -> float:
         """Lowest height above the floor of the strip's nodes but the tip, over L."""
+        if kernels.enabled():
+            return float(kernels.clearance(theta, self.s, float(clamp_height)))
         z = clamp_height - np.cumsum(np.concatenate(([0.0], np.diff(self.s)
                                                      * 0.5 * (np.sin(theta[1:])
                                                               + np.sin(theta[:-1])))))
@@ -122,6 +129,8 @@ class CollocatedRod:
               constrained: tuple[int, ...], target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Newton on the collocation system of one contact state (see :meth:`system`)."""
         n = self.degree + 1
+        if kernels.enabled():
+            return self._solve_compiled(theta, u, force_map, constrained, target)
         theta = theta.copy()
         u = np.array(u, dtype=float)
         for _ in range(_MAX_ITER):
@@ -135,6 +144,25 @@ class CollocatedRod:
             f"stuck elastica: Newton did not converge in {_MAX_ITER} iterations "
             f"(Gamma = {self.gamma:.4g}, degree {self.degree})")
 
+    def _solve_compiled(self, theta: np.ndarray, u: np.ndarray, force_map: np.ndarray,
+                        constrained: tuple[int, ...], target: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`solve` through the compiled Newton iteration (same errors)."""
+        try:
+            theta, u, status = kernels.newton(
+                np.asarray(theta, dtype=float), np.asarray(u, dtype=float),
+                np.ascontiguousarray(force_map, dtype=float), np.asarray(constrained, np.int64),
+                np.asarray(target, dtype=float), *self._kernel_constants, _MAX_ITER, _MAX_STEP)
+        except np.linalg.LinAlgError as exc:
+            raise ConvergenceError(f"stuck elastica: singular Newton system ({exc})") from exc
+        if status == kernels.NON_FINITE:
+            raise ConvergenceError("stuck elastica: non-finite Newton step")
+        if status == kernels.NOT_CONVERGED:
+            raise ConvergenceError(
+                f"stuck elastica: Newton did not converge in {_MAX_ITER} iterations "
+                f"(Gamma = {self.gamma:.4g}, degree {self.degree})")
+        return theta, u
+
     def tangent(self, theta: np.ndarray, u: np.ndarray, force_map: np.ndarray,
                 constrained: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray] | None:
         """Rate of change (dθ/dΔy, du/dΔy) of an equilibrium along its branch, over L.
@@ -144,6 +172,16 @@ class CollocatedRod:
         weightless rod at first contact, or a fold of the branch in Δy).
         """
         n = self.degree + 1
+        if kernels.enabled():
+            try:
+                rate, defined = kernels.tangent(
+                    np.asarray(theta, dtype=float), np.asarray(u, dtype=float),
+                    np.ascontiguousarray(force_map, dtype=float),
+                    np.asarray(constrained, np.int64), *self._kernel_constants,
+                    _SINGULAR_CONDITION)
+            except np.linalg.LinAlgError:
+                return None
+            return (rate[:n], rate[n:]) if defined else None
         target = self.tip(theta)[list(constrained)]
         _, jac, _ = self.system(theta, u, force_map, constrained, target)
         rhs = np.zeros(jac.shape[0])
