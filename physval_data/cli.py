@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from physval_data import _blas_threads  # noqa: F401  (before numpy: one BLAS thread)
 from physval_data.cli_shared import add_shared_commands
 from physval_data.errors import CampaignError, PhysvalError
 from physval_data.protocols.registry import get_protocol, protocol_names, protocol_registry

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pytest
 
+from physval_data import _blas_threads  # noqa: F401  (before numpy: one BLAS thread)
+
 EXAMPLE_TOML = """protocol = "cantilever"
 title = "PET strips, clamp A"
 [uncertainty]
