@@ -99,39 +99,60 @@ def new_dataset(campaign: Campaign) -> xr.Dataset:
                        {"long_name": "sample identifier"}),
         }
     )
-    ds["sample_id"] = ("point", meas["sample_id"].astype(str).to_numpy(),
-                       {"long_name": "sample of each measurement point"})
-    ds["source_row"] = ("point", meas["row"].to_numpy(dtype=np.int64),
-                        {"long_name": "row of measurements.csv as a spreadsheet shows it"})
+    variables: dict[str, tuple] = {}
+    variables["sample_id"] = ("point", meas["sample_id"].astype(str).to_numpy(),
+                              {"long_name": "sample of each measurement point"})
+    variables["source_row"] = ("point", meas["row"].to_numpy(dtype=np.int64),
+                               {"long_name": "row of measurements.csv as a spreadsheet shows it"})
     specs = get_protocol(campaign.protocol).column_specs()
     for name, spec in specs.items():
         if name == "sample_id" or name not in meas.columns:
             continue
         if spec.is_text:
-            ds[name] = ("point", meas[name].astype(str).to_numpy(), {"long_name": spec.long_name})
+            variables[name] = ("point", meas[name].astype(str).to_numpy(),
+                               {"long_name": spec.long_name})
             continue
         units = SI_UNITS[spec.dimension]
-        add_with_sd(ds, name, "point", meas[name].to_numpy(dtype=float),
-                    meas[name + "_sd"].to_numpy(dtype=float) if spec.has_sd else None,
-                    units, spec.long_name)
+        variables.update(with_sd(
+            name, "point", meas[name].to_numpy(dtype=float),
+            meas[name + "_sd"].to_numpy(dtype=float) if spec.has_sd else None,
+            units, spec.long_name))
     for name, spec in sample_columns().items():
         if name == "sample_id" or name not in samples.columns:
             continue
         if spec.is_text:
-            ds[name] = ("sample", samples[name].astype(str).to_numpy(),
-                        {"long_name": spec.long_name})
+            variables[name] = ("sample", samples[name].astype(str).to_numpy(),
+                               {"long_name": spec.long_name})
             continue
-        add_with_sd(ds, name, "sample", samples[name].to_numpy(dtype=float),
-                    samples[name + "_sd"].to_numpy(dtype=float), SI_UNITS[spec.dimension],
-                    spec.long_name)
+        variables.update(with_sd(
+            name, "sample", samples[name].to_numpy(dtype=float),
+            samples[name + "_sd"].to_numpy(dtype=float), SI_UNITS[spec.dimension],
+            spec.long_name))
     for file, columns in campaign.extra_columns.items():
         table = meas if file == "measurements.csv" else samples
         dim = "point" if file == "measurements.csv" else "sample"
         for column in columns:
-            ds[f"extra_{column}"] = (dim, table[column].to_numpy(),
-                                     {"long_name": f"extra column '{column}' of {file}"})
+            variables[f"extra_{column}"] = (dim, table[column].to_numpy(),
+                                            {"long_name": f"extra column '{column}' of {file}"})
+    ds.update(variables)  # one merge: a merge per variable cost O(variables) each
     ds.attrs.update(provenance_attrs(campaign))
     return ds
+
+
+def with_sd(name: str, dim: str, value: np.ndarray, sd: np.ndarray | None, units: str,
+            long_name: str) -> dict[str, tuple]:
+    """``name`` (and ``name_sd``, linked by ``ancillary_variables``) as dataset variables
+    ``{name: (dim, values, attrs)}``, the sd first."""
+    attrs = {"units": units, "long_name": long_name}
+    variables: dict[str, tuple] = {}
+    if sd is not None:
+        attrs["ancillary_variables"] = f"{name}_sd"
+        variables[f"{name}_sd"] = (dim, np.asarray(sd, dtype=float), {
+            "units": units, "long_name": f"standard deviation of {long_name}",
+            "standard_name_modifier": "standard_error",
+        })
+    variables[name] = (dim, np.asarray(value, dtype=float), attrs)
+    return variables
 
 
 def add_with_sd(
@@ -139,14 +160,7 @@ def add_with_sd(
     units: str, long_name: str,
 ) -> None:
     """Add ``name`` (and ``name_sd`` linked by ``ancillary_variables``) to a dataset."""
-    attrs = {"units": units, "long_name": long_name}
-    if sd is not None:
-        attrs["ancillary_variables"] = f"{name}_sd"
-        ds[f"{name}_sd"] = (dim, np.asarray(sd, dtype=float), {
-            "units": units, "long_name": f"standard deviation of {long_name}",
-            "standard_name_modifier": "standard_error",
-        })
-    ds[name] = (dim, np.asarray(value, dtype=float), attrs)
+    ds.update(with_sd(name, dim, value, sd, units, long_name))
 
 
 def add_reduced(ds: xr.Dataset, name: str, value: np.ndarray, sd: np.ndarray) -> None:
