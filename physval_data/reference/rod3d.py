@@ -25,6 +25,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from physval_data.errors import ConvergenceError
+from physval_data.reference import _rod3d_kernels
 from physval_data.reference.newton import NewtonFailure as _NewtonFailure
 from physval_data.reference.newton import armijo_energy as _armijo_energy
 from physval_data.reference.newton import cholesky_or_none as _cholesky_or_none
@@ -47,6 +48,9 @@ __all__ = [
 
 def _rotate(frames: NDArray[np.float64], free: NDArray[np.bool_],
             x: NDArray[np.float64]) -> NDArray[np.float64]:
+    if _rod3d_kernels.enabled():
+        return _rod3d_kernels.rotate(np.ascontiguousarray(frames, dtype=float), free,
+                                     np.ascontiguousarray(x, dtype=float))
     theta = np.zeros(free.size)
     theta[free] = x
     rot = expm_so3(theta.reshape(-1, 3))
@@ -57,6 +61,8 @@ def _rotate(frames: NDArray[np.float64], free: NDArray[np.bool_],
 
 def _banded(hess: NDArray[np.float64]) -> NDArray[np.float64]:
     """Dense symmetric matrix -> LAPACK upper banded form with its actual bandwidth."""
+    if _rod3d_kernels.enabled():
+        return _rod3d_kernels.upper_banded(np.ascontiguousarray(hess, dtype=float))
     rows, cols = np.nonzero(np.triu(hess))
     bw = int(np.max(cols - rows)) if rows.size else 0
     ab = np.zeros((bw + 1, hess.shape[0]))

@@ -51,6 +51,8 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from physval_data.reference import _rod3d_kernels as kernels
+
 __all__ = [
     "EPS",
     "E_Z",
@@ -213,6 +215,10 @@ class Rod3DEnergy:
         c.flags.writeable = False
         return c
 
+    @cached_property
+    def _stiffness_array(self) -> NDArray[np.float64]:
+        return np.ascontiguousarray(self.stiffness, dtype=float)
+
     def rest_strains(self) -> NDArray[np.float64]:
         """Skew measure of the natural relative rotations, shape (n, 3) (computed once per
         rod, read-only). [-]"""
@@ -232,6 +238,10 @@ class Rod3DEnergy:
 
     def energy(self, frames: NDArray[np.float64]) -> float:
         """Energy over B_ref / L. [-]"""
+        if kernels.enabled():
+            return float(kernels.energy(np.ascontiguousarray(frames, dtype=float), self.h,
+                                        self._stiffness_array, self.rest_strains(),
+                                        self.load_weights(), float(self.warping)))
         omega = self.strains(frames)
         m = omega - self.rest_strains()
         e = 0.5 * float(np.sum(self.h[:, None] * self.stiffness * m * m))
@@ -254,8 +264,14 @@ class Rod3DEnergy:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Exact gradient (3n,) and dense Hessian (3n, 3n) in the rotation vectors of nodes 1..n.
 
-        Entry ``3 (j-1) + c`` is the world component c of the rotation of node j.
+        Entry ``3 (j-1) + c`` is the world component c of the rotation of node j. With numba,
+        computed by :func:`physval_data.reference._rod3d_kernels.gradient_hessian` (the same to
+        round-off).
         """
+        if kernels.enabled():
+            return kernels.gradient_hessian(np.ascontiguousarray(frames, dtype=float), self.h,
+                                            self._stiffness_array, self.rest_strains(),
+                                            self.load_weights(), float(self.warping))
         n = self.n
         ra, rb = frames[:-1], frames[1:]
         q = np.einsum("nji,njk->nik", ra, rb)  # Ra^T Rb
