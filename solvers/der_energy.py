@@ -33,6 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from solvers import _der_kernels
+
 HALF_BANDWIDTH = 10
 """Half bandwidth of the Hessian in the interleaved ordering (DOFs ``k``, ``l`` couple only if
 ``|k − l| ≤ 10``)."""
@@ -193,12 +195,17 @@ def kinematics(q: np.ndarray, frames: FrameState) -> Kinematics:
 
 def frames_of(q: np.ndarray, frames: FrameState) -> FrameState:
     """The frames of ``q`` (to be stored once ``q`` is accepted)."""
+    if _der_kernels.enabled() and q.ndim == 1:
+        t, u, ref_twist = _der_kernels.frames(q, *_frame_arrays(_checked(frames, q)))
+        return FrameState(t, u, ref_twist)
     k = kinematics(q, frames)
     return FrameState(k.tangents, k.u, k.ref_twist)
 
 
 def elastic_energy(q: np.ndarray, rod: RodModel, frames: FrameState) -> float:
     """Total elastic energy ``E_s + E_b + E_t``. [J]"""
+    if _der_kernels.enabled() and q.ndim == 1:
+        return float(_der_kernels.energy(q, *_frame_arrays(_checked(frames, q)), *_rod_arrays(rod)))
     k = kinematics(q, _checked(frames, q))
     rest = rod.rest_lengths
     vor = rod.voronoi_lengths
@@ -208,6 +215,19 @@ def elastic_energy(q: np.ndarray, rod: RodModel, frames: FrameState) -> float:
     e_b = 0.5 * rod.bending_rigidity * np.sum((d1**2 + k.kappa2**2) / vor)
     e_t = 0.5 * rod.twisting_rigidity * np.sum(k.twist**2 / vor)
     return float(e_s + e_b + e_t)
+
+
+def _frame_arrays(frames: FrameState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return (np.ascontiguousarray(frames.tangents, dtype=float),
+            np.ascontiguousarray(frames.u, dtype=float),
+            np.ascontiguousarray(frames.ref_twist, dtype=float))
+
+
+def _rod_arrays(rod: RodModel) -> tuple:
+    return (np.ascontiguousarray(rod.rest_lengths, dtype=float),
+            np.ascontiguousarray(rod.voronoi_lengths, dtype=float),
+            np.ascontiguousarray(rod.natural_kappa1, dtype=float), float(rod.bending_rigidity),
+            float(rod.twisting_rigidity), float(rod.stretching_rigidity))
 
 
 def _checked(frames: FrameState, q: np.ndarray) -> FrameState:
@@ -233,6 +253,10 @@ def elastic_gradient(q: np.ndarray, rod: RodModel, frames: FrameState) -> np.nda
         ``∂E/∂q``, same shape as ``q``: [N] on coordinates, [N m] on angles (minus the elastic
         forces and moments).
     """
+    if _der_kernels.enabled():
+        batch = np.ascontiguousarray(q.reshape(-1, q.shape[-1]), dtype=float)
+        g = _der_kernels.gradient(batch, *_frame_arrays(_checked(frames, q)), *_rod_arrays(rod))
+        return g.reshape(q.shape)
     n = (q.shape[-1] + 1) // 4
     k = kinematics(q, _checked(frames, q))
     rest = rod.rest_lengths
@@ -329,3 +353,35 @@ def banded_hessian(
         upper = cols[d:, w - d]  # H[j, j+d] read from column j+d
         ab[d, : nf - d] = 0.5 * (lower + upper)
     return ab
+
+
+def elastic_hessian(
+    q: np.ndarray, rod: RodModel, frames: FrameState, free_start: int, steps: np.ndarray
+) -> np.ndarray:
+    """:func:`banded_hessian` of :func:`elastic_gradient`: the elastic Hessian of the free block.
+
+    With the compiled kernels enabled, :func:`solvers._der_kernels.banded_hessian` does the
+    perturbations, the 42 gradients and the assembly in one call (same differences, same
+    symmetrisation).
+
+    Parameters
+    ----------
+    q : numpy.ndarray
+        Point of evaluation, shape (N,). [m, rad]
+    rod : RodModel
+    frames : FrameState
+    free_start : int
+        First free DOF.
+    steps : numpy.ndarray
+        Difference step of each DOF, shape (N,). [m or rad]
+
+    Returns
+    -------
+    numpy.ndarray
+        Lower banded storage, shape (HALF_BANDWIDTH + 1, N - free_start).
+    """
+    if _der_kernels.enabled():
+        return _der_kernels.banded_hessian(
+            np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(steps, dtype=float),
+            free_start, HALF_BANDWIDTH, *_frame_arrays(_checked(frames, q)), *_rod_arrays(rod))
+    return banded_hessian(lambda z: elastic_gradient(z, rod, frames), q, free_start, steps)

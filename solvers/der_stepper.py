@@ -12,9 +12,9 @@ from physval_data.errors import ConvergenceError
 from solvers.der_energy import (
     FrameState,
     angle_index,
-    banded_hessian,
     elastic_energy,
     elastic_gradient,
+    elastic_hessian,
     frames_of,
     parallel_transport,
     position_index,
@@ -98,9 +98,7 @@ class _Stepper:
 
     def stiffness(self, q, frames):
         self.hessians += 1
-        return banded_hessian(
-            lambda z: elastic_gradient(z, self.rod, frames), q, FREE_START, self.fd_steps
-        )
+        return elastic_hessian(q, self.rod, frames, FREE_START, self.fd_steps)
 
     def advance(self, q0, v0, frames, dt, depth=0):
         """One step of ``dt``; a step whose Newton iteration fails is split in two halves."""
