@@ -288,3 +288,33 @@ def banded_hessian(q, steps, free_start, w, f_t, f_u, f_ref, rest, vor, kbar, be
         for j in range(nf - d):
             ab[d, j] = 0.5 * (cols[j, w + d] + cols[j + d, w - d])
     return ab
+
+
+@njit(cache=True)
+def retract(q, step, alpha):
+    """:func:`solvers.der_stepper._retract`: ``q + α step`` with the edges' second-order stretch
+    removed, positions rebuilt from the clamped vertex ``x₁``."""
+    size = q.size
+    n = (size + 1) // 4
+    out = q + alpha * step
+    a0, a1, a2 = 0.0, 0.0, 0.0
+    for j in range(1, n - 1):
+        e = np.empty(3)
+        de = np.empty(3)
+        for d in range(3):
+            e[d] = q[4 * j + 4 + d] - q[4 * j + d]
+            de[d] = alpha * step[4 * j + 4 + d] - alpha * step[4 * j + d]
+        length = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+        m0, m1, m2 = e[0] + de[0], e[1] + de[1], e[2] + de[2]
+        new_len = length + (e[0] * de[0] + e[1] * de[1] + e[2] * de[2]) / length
+        scale = new_len / math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+        a0 += m0 * scale
+        a1 += m1 * scale
+        a2 += m2 * scale
+        out[4 * j + 4] = q[4] + a0
+        out[4 * j + 5] = q[5] + a1
+        out[4 * j + 6] = q[6] + a2
+    for d in range(3):
+        out[d] = q[d]
+        out[4 + d] = q[4 + d]
+    return out

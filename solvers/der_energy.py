@@ -224,10 +224,16 @@ def _frame_arrays(frames: FrameState) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 
 def _rod_arrays(rod: RodModel) -> tuple:
-    return (np.ascontiguousarray(rod.rest_lengths, dtype=float),
-            np.ascontiguousarray(rod.voronoi_lengths, dtype=float),
-            np.ascontiguousarray(rod.natural_kappa1, dtype=float), float(rod.bending_rigidity),
-            float(rod.twisting_rigidity), float(rod.stretching_rigidity))
+    """The rod's arrays and rigidities as the kernels take them (computed once per rod)."""
+    cached = rod.__dict__.get("_kernel_arguments")
+    if cached is None:
+        cached = (np.ascontiguousarray(rod.rest_lengths, dtype=float),
+                  np.ascontiguousarray(rod.voronoi_lengths, dtype=float),
+                  np.ascontiguousarray(rod.natural_kappa1, dtype=float),
+                  float(rod.bending_rigidity), float(rod.twisting_rigidity),
+                  float(rod.stretching_rigidity))
+        rod.__dict__["_kernel_arguments"] = cached  # a frozen dataclass: not via setattr
+    return cached
 
 
 def _checked(frames: FrameState, q: np.ndarray) -> FrameState:

@@ -6,9 +6,10 @@ polish that ends a relaxation (used by :func:`solvers.discrete_elastic_rod.simul
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import LinAlgError, solveh_banded
+from scipy.linalg.lapack import dpbsv
 
 from physval_data.errors import ConvergenceError
+from solvers import _der_kernels
 from solvers.der_energy import (
     FrameState,
     angle_index,
@@ -41,10 +42,14 @@ def _space_parallel_frames(x: np.ndarray) -> FrameState:
 
 
 def _solve_spd(ab: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
-    try:
-        return solveh_banded(ab, rhs, lower=True, check_finite=False)
-    except LinAlgError:
+    """Banded Cholesky solve (LAPACK ``dpbsv``, as :func:`scipy.linalg.solveh_banded` with
+    ``lower=True`` but without its checks); ``None`` if ``ab`` is not positive definite."""
+    _, x, info = dpbsv(ab, rhs, lower=1)
+    if info > 0:
         return None
+    if info < 0:  # pragma: no cover - a malformed call, not a property of the matrix
+        raise ValueError(f"dpbsv: illegal argument {-info}")
+    return x
 
 
 def _retract(q: np.ndarray, step: np.ndarray, alpha: float) -> np.ndarray:
@@ -55,6 +60,8 @@ def _retract(q: np.ndarray, step: np.ndarray, alpha: float) -> np.ndarray:
     EA this lets Newton take large rotation steps; near the solution the change is of second order,
     so the quadratic convergence is kept. Positions are rebuilt from the clamped vertex ``x₁``.
     """
+    if _der_kernels.enabled():
+        return _der_kernels.retract(q, step, float(alpha))
     n = (q.size + 1) // 4
     ix = position_index(n)
     x, dx = q[ix], alpha * step[ix]
