@@ -60,10 +60,14 @@ def set_enabled(flag: bool) -> bool:
 
 
 @njit(cache=True)
-def _kinematics(q, f_t, f_u, f_ref, length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist, twist):
-    """Fill the per-edge and per-vertex arrays of :func:`solvers.der_energy.kinematics`."""
+def _kinematics(q, f_t, f_u, f_ref, length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist, twist,
+                edges):
+    """Fill the per-edge and per-vertex arrays of :func:`solvers.der_energy.kinematics`, on the
+    edges flagged in ``edges`` and the interior vertices next to them (all: ``edges`` True)."""
     ne = f_t.shape[0]
     for j in range(ne):
+        if not edges[j]:
+            continue
         e0 = q[4 * j + 4] - q[4 * j]
         e1 = q[4 * j + 5] - q[4 * j + 1]
         e2 = q[4 * j + 6] - q[4 * j + 2]
@@ -101,6 +105,8 @@ def _kinematics(q, f_t, f_u, f_ref, length, t, u, m1, m2, kb, kappa1, kappa2, re
         m2[j, 1] = -sn * p1 + cs * v1
         m2[j, 2] = -sn * p2 + cs * v2
     for i in range(ne - 1):
+        if not (edges[i] or edges[i + 1]):
+            continue
         a0, a1, a2 = t[i, 0], t[i, 1], t[i, 2]
         f0, f1, f2 = t[i + 1, 0], t[i + 1, 1], t[i + 1, 2]
         cr0 = a1 * f2 - a2 * f1
@@ -146,7 +152,8 @@ def frames(q, f_t, f_u, f_ref):
     kappa2 = np.empty(ne - 1)
     ref_twist = np.empty(ne - 1)
     twist = np.empty(ne - 1)
-    _kinematics(q, f_t, f_u, f_ref, length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist, twist)
+    _kinematics(q, f_t, f_u, f_ref, length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist, twist,
+                np.ones(ne, dtype=np.bool_))
     return t, u, ref_twist
 
 
@@ -164,7 +171,8 @@ def energy(q, f_t, f_u, f_ref, rest, vor, kbar, bend, twist_rig, stretch):
     kappa2 = np.empty(ne - 1)
     ref_twist = np.empty(ne - 1)
     twist = np.empty(ne - 1)
-    _kinematics(q, f_t, f_u, f_ref, length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist, twist)
+    _kinematics(q, f_t, f_u, f_ref, length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist, twist,
+                np.ones(ne, dtype=np.bool_))
     e_s = 0.0
     for j in range(ne):
         strain = length[j] / rest[j] - 1.0
@@ -176,6 +184,80 @@ def energy(q, f_t, f_u, f_ref, rest, vor, kbar, bend, twist_rig, stretch):
         e_b += (d1**2 + kappa2[i] ** 2) / vor[i]
         e_t += twist[i] ** 2 / vor[i]
     return 0.5 * stretch * e_s + 0.5 * bend * e_b + 0.5 * twist_rig * e_t
+
+
+@njit(cache=True)
+def _gradient_row(q, edges, f_t, f_u, f_ref, rest, vor, kbar, bend, twist_rig, stretch, length, t,
+                  u, m1, m2, kb, kappa1, kappa2, ref_twist, twist, g_edge, g):
+    """Write into ``g`` the part of ``∂E/∂q`` from the stencils touching the flagged ``edges``
+    (the stretching of those edges, the bending and twisting of the vertices next to them):
+    the whole gradient when all are flagged. The kinematics arrays are updated on those
+    stencils only, so on the others they must hold a state that differs from ``q`` only on
+    DOFs of flagged edges."""
+    ne = edges.size
+    _kinematics(q, f_t, f_u, f_ref, length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist,
+                twist, edges)
+    g[:] = 0.0
+    for j in range(ne):
+        if not edges[j]:
+            g_edge[j, 0] = g_edge[j, 1] = g_edge[j, 2] = 0.0
+            continue
+        a = stretch * (length[j] / rest[j] - 1.0)
+        for d in range(3):
+            g_edge[j, d] = a * t[j, d]
+    for i in range(ne - 1):
+        if not (edges[i] or edges[i + 1]):
+            continue
+        chi = 1.0 + (t[i, 0] * t[i + 1, 0] + t[i, 1] * t[i + 1, 1] + t[i, 2] * t[i + 1, 2])
+        a1 = bend * (kappa1[i] - kbar[i]) / vor[i]
+        a2 = bend * kappa2[i] / vor[i]
+        b = twist_rig * twist[i] / vor[i]
+        k1, k2 = kappa1[i], kappa2[i]
+        le, lf = length[i], length[i + 1]
+        te0, te1, te2 = t[i, 0], t[i, 1], t[i, 2]
+        tf0, tf1, tf2 = t[i + 1, 0], t[i + 1, 1], t[i + 1, 2]
+        tt0, tt1, tt2 = (te0 + tf0) / chi, (te1 + tf1) / chi, (te2 + tf2) / chi
+        d10 = (m1[i, 0] + m1[i + 1, 0]) / chi
+        d11 = (m1[i, 1] + m1[i + 1, 1]) / chi
+        d12 = (m1[i, 2] + m1[i + 1, 2]) / chi
+        d20 = (m2[i, 0] + m2[i + 1, 0]) / chi
+        d21 = (m2[i, 1] + m2[i + 1, 1]) / chi
+        d22 = (m2[i, 2] + m2[i + 1, 2]) / chi
+        # tf × td2, tf × td1, te × td2, te × td1
+        x20 = tf1 * d22 - tf2 * d21
+        x21 = tf2 * d20 - tf0 * d22
+        x22 = tf0 * d21 - tf1 * d20
+        x10 = tf1 * d12 - tf2 * d11
+        x11 = tf2 * d10 - tf0 * d12
+        x12 = tf0 * d11 - tf1 * d10
+        y20 = te1 * d22 - te2 * d21
+        y21 = te2 * d20 - te0 * d22
+        y22 = te0 * d21 - te1 * d20
+        y10 = te1 * d12 - te2 * d11
+        y11 = te2 * d10 - te0 * d12
+        y12 = te0 * d11 - te1 * d10
+        hb = 0.5 * b
+        g_edge[i, 0] += (a1 * (-k1 * tt0 + x20) + a2 * (-k2 * tt0 - x10) + hb * kb[i, 0]) / le
+        g_edge[i, 1] += (a1 * (-k1 * tt1 + x21) + a2 * (-k2 * tt1 - x11) + hb * kb[i, 1]) / le
+        g_edge[i, 2] += (a1 * (-k1 * tt2 + x22) + a2 * (-k2 * tt2 - x12) + hb * kb[i, 2]) / le
+        g_edge[i + 1, 0] += (a1 * (-k1 * tt0 - y20) + a2 * (-k2 * tt0 + y10)
+                             + hb * kb[i, 0]) / lf
+        g_edge[i + 1, 1] += (a1 * (-k1 * tt1 - y21) + a2 * (-k2 * tt1 + y11)
+                             + hb * kb[i, 1]) / lf
+        g_edge[i + 1, 2] += (a1 * (-k1 * tt2 - y22) + a2 * (-k2 * tt2 + y12)
+                             + hb * kb[i, 2]) / lf
+        h0, h1, h2 = 0.5 * kb[i, 0], 0.5 * kb[i, 1], 0.5 * kb[i, 2]
+        g[4 * i + 3] -= (a1 * (h0 * m1[i, 0] + h1 * m1[i, 1] + h2 * m1[i, 2])
+                         + a2 * (h0 * m2[i, 0] + h1 * m2[i, 1] + h2 * m2[i, 2]) + b)
+        g[4 * i + 7] -= (a1 * (h0 * m1[i + 1, 0] + h1 * m1[i + 1, 1] + h2 * m1[i + 1, 2])
+                         + a2 * (h0 * m2[i + 1, 0] + h1 * m2[i + 1, 1] + h2 * m2[i + 1, 2])
+                         - b)
+    for j in range(ne):
+        if not (edges[j] or (j > 0 and edges[j - 1]) or (j + 1 < ne and edges[j + 1])):
+            continue
+        for d in range(3):
+            g[4 * j + d] -= g_edge[j, d]
+            g[4 * j + 4 + d] += g_edge[j, d]
 
 
 @njit(cache=True)
@@ -195,64 +277,11 @@ def gradient(batch, f_t, f_u, f_ref, rest, vor, kbar, bend, twist_rig, stretch):
     ref_twist = np.empty(ne - 1)
     twist = np.empty(ne - 1)
     g_edge = np.empty((ne, 3))
+    edges = np.ones(ne, dtype=np.bool_)
     for r in range(m):
-        q = batch[r]
-        g = out[r]
-        _kinematics(q, f_t, f_u, f_ref, length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist,
-                    twist)
-        for j in range(ne):
-            a = stretch * (length[j] / rest[j] - 1.0)
-            for d in range(3):
-                g_edge[j, d] = a * t[j, d]
-        for i in range(ne - 1):
-            chi = 1.0 + (t[i, 0] * t[i + 1, 0] + t[i, 1] * t[i + 1, 1] + t[i, 2] * t[i + 1, 2])
-            a1 = bend * (kappa1[i] - kbar[i]) / vor[i]
-            a2 = bend * kappa2[i] / vor[i]
-            b = twist_rig * twist[i] / vor[i]
-            k1, k2 = kappa1[i], kappa2[i]
-            le, lf = length[i], length[i + 1]
-            te0, te1, te2 = t[i, 0], t[i, 1], t[i, 2]
-            tf0, tf1, tf2 = t[i + 1, 0], t[i + 1, 1], t[i + 1, 2]
-            tt0, tt1, tt2 = (te0 + tf0) / chi, (te1 + tf1) / chi, (te2 + tf2) / chi
-            d10 = (m1[i, 0] + m1[i + 1, 0]) / chi
-            d11 = (m1[i, 1] + m1[i + 1, 1]) / chi
-            d12 = (m1[i, 2] + m1[i + 1, 2]) / chi
-            d20 = (m2[i, 0] + m2[i + 1, 0]) / chi
-            d21 = (m2[i, 1] + m2[i + 1, 1]) / chi
-            d22 = (m2[i, 2] + m2[i + 1, 2]) / chi
-            # tf × td2, tf × td1, te × td2, te × td1
-            x20 = tf1 * d22 - tf2 * d21
-            x21 = tf2 * d20 - tf0 * d22
-            x22 = tf0 * d21 - tf1 * d20
-            x10 = tf1 * d12 - tf2 * d11
-            x11 = tf2 * d10 - tf0 * d12
-            x12 = tf0 * d11 - tf1 * d10
-            y20 = te1 * d22 - te2 * d21
-            y21 = te2 * d20 - te0 * d22
-            y22 = te0 * d21 - te1 * d20
-            y10 = te1 * d12 - te2 * d11
-            y11 = te2 * d10 - te0 * d12
-            y12 = te0 * d11 - te1 * d10
-            hb = 0.5 * b
-            g_edge[i, 0] += (a1 * (-k1 * tt0 + x20) + a2 * (-k2 * tt0 - x10) + hb * kb[i, 0]) / le
-            g_edge[i, 1] += (a1 * (-k1 * tt1 + x21) + a2 * (-k2 * tt1 - x11) + hb * kb[i, 1]) / le
-            g_edge[i, 2] += (a1 * (-k1 * tt2 + x22) + a2 * (-k2 * tt2 - x12) + hb * kb[i, 2]) / le
-            g_edge[i + 1, 0] += (a1 * (-k1 * tt0 - y20) + a2 * (-k2 * tt0 + y10)
-                                 + hb * kb[i, 0]) / lf
-            g_edge[i + 1, 1] += (a1 * (-k1 * tt1 - y21) + a2 * (-k2 * tt1 + y11)
-                                 + hb * kb[i, 1]) / lf
-            g_edge[i + 1, 2] += (a1 * (-k1 * tt2 - y22) + a2 * (-k2 * tt2 + y12)
-                                 + hb * kb[i, 2]) / lf
-            h0, h1, h2 = 0.5 * kb[i, 0], 0.5 * kb[i, 1], 0.5 * kb[i, 2]
-            g[4 * i + 3] -= (a1 * (h0 * m1[i, 0] + h1 * m1[i, 1] + h2 * m1[i, 2])
-                             + a2 * (h0 * m2[i, 0] + h1 * m2[i, 1] + h2 * m2[i, 2]) + b)
-            g[4 * i + 7] -= (a1 * (h0 * m1[i + 1, 0] + h1 * m1[i + 1, 1] + h2 * m1[i + 1, 2])
-                             + a2 * (h0 * m2[i + 1, 0] + h1 * m2[i + 1, 1] + h2 * m2[i + 1, 2])
-                             - b)
-        for j in range(ne):
-            for d in range(3):
-                g[4 * j + d] -= g_edge[j, d]
-                g[4 * j + 4 + d] += g_edge[j, d]
+        _gradient_row(batch[r], edges, f_t, f_u, f_ref, rest, vor, kbar, bend, twist_rig,
+                      stretch, length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist, twist,
+                      g_edge, out[r])
     return out
 
 
@@ -260,29 +289,71 @@ def gradient(batch, f_t, f_u, f_ref, rest, vor, kbar, bend, twist_rig, stretch):
 def banded_hessian(q, steps, free_start, w, f_t, f_u, f_ref, rest, vor, kbar, bend, twist_rig,
                    stretch):
     """:func:`solvers.der_energy.banded_hessian` of the elastic gradient: coloured central
-    differences along ``2 w + 1`` compound directions, symmetrised, in lower banded storage."""
+    differences along ``2 w + 1`` compound directions, symmetrised, in lower banded storage.
+
+    A compound direction moves one DOF in ``2 w + 1``: the stencils that touch none of them
+    (about half) give the same gradient at ``q ± h`` and cancel in the difference, so only the
+    others are evaluated (:func:`_gradient_row` with flagged edges). Mathematically the same
+    differences as with whole gradients; they agree to round-off.
+    """
     size = q.size
     nf = size - free_start
+    ne = f_t.shape[0]
     ncol = 2 * w + 1
-    batch = np.empty((2 * ncol, size))
-    for c in range(ncol):
-        batch[c] = q
-        batch[ncol + c] = q
-    for j in range(nf):
-        c = j % ncol
-        h = steps[free_start + j]
-        batch[c, free_start + j] = q[free_start + j] + h
-        batch[ncol + c, free_start + j] = q[free_start + j] - h
-    g = gradient(batch, f_t, f_u, f_ref, rest, vor, kbar, bend, twist_rig, stretch)
-    # cols[j, w + d] = H[j + d, j] = (g+ - g-)[colour j, row j + d] / (2 h_j)
-    cols = np.zeros((nf, ncol))
-    for j in range(nf):
-        c = j % ncol
-        two_h = 2.0 * steps[free_start + j]
-        for o in range(ncol):
-            row = j + o - w
-            if 0 <= row < nf:
-                cols[j, o] = (g[c, free_start + row] - g[ncol + c, free_start + row]) / two_h
+    length = np.empty(ne)
+    t = np.empty((ne, 3))
+    u = np.empty((ne, 3))
+    m1 = np.empty((ne, 3))
+    m2 = np.empty((ne, 3))
+    kb = np.empty((ne - 1, 3))
+    kappa1 = np.empty(ne - 1)
+    kappa2 = np.empty(ne - 1)
+    ref_twist = np.empty(ne - 1)
+    twist = np.empty(ne - 1)
+    edges = np.ones(ne, dtype=np.bool_)
+    _kinematics(q, f_t, f_u, f_ref, length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist, twist,
+                edges)
+    base_length, base_t, base_u = length.copy(), t.copy(), u.copy()
+    base_m1, base_m2 = m1.copy(), m2.copy()
+    g_edge = np.empty((ne, 3))
+    g_plus = np.empty(size)
+    g_minus = np.empty(size)
+    shifted = q.copy()
+    cols = np.zeros((nf, ncol))  # cols[j, w + d] = H[j + d, j]
+    for c in range(min(ncol, nf)):
+        edges[:] = False
+        for j in range(c, nf, ncol):
+            k = free_start + j
+            e = k // 4  # k is a coordinate of vertex e (edges e - 1, e) or the angle of edge e
+            if e < ne:
+                edges[e] = True
+            if k % 4 != 3 and e > 0:
+                edges[e - 1] = True
+        for j in range(c, nf, ncol):
+            shifted[free_start + j] = q[free_start + j] + steps[free_start + j]
+        _gradient_row(shifted, edges, f_t, f_u, f_ref, rest, vor, kbar, bend, twist_rig, stretch,
+                      length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist, twist, g_edge, g_plus)
+        for j in range(c, nf, ncol):
+            shifted[free_start + j] = q[free_start + j] - steps[free_start + j]
+        _gradient_row(shifted, edges, f_t, f_u, f_ref, rest, vor, kbar, bend, twist_rig, stretch,
+                      length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist, twist, g_edge,
+                      g_minus)
+        for j in range(c, nf, ncol):
+            shifted[free_start + j] = q[free_start + j]
+        for j in range(ne):  # back to the kinematics of q on the edges moved
+            if edges[j]:
+                length[j] = base_length[j]
+                for d in range(3):
+                    t[j, d] = base_t[j, d]
+                    u[j, d] = base_u[j, d]
+                    m1[j, d] = base_m1[j, d]
+                    m2[j, d] = base_m2[j, d]
+        for j in range(c, nf, ncol):
+            two_h = 2.0 * steps[free_start + j]
+            for o in range(ncol):
+                row = j + o - w
+                if 0 <= row < nf:
+                    cols[j, o] = (g_plus[free_start + row] - g_minus[free_start + row]) / two_h
     ab = np.zeros((w + 1, nf))
     for d in range(w + 1):
         for j in range(nf - d):
