@@ -97,6 +97,8 @@ class _Stepper:
         n = (mass.size + 1) // 4
         self.is_angle = np.zeros(mass.size, dtype=bool)
         self.is_angle[angle_index(n)] = True
+        self._coordinates = np.flatnonzero(~self.is_angle)
+        self._angles = np.flatnonzero(self.is_angle)
         self.iterations = 0
         self.hessians = 0
 
@@ -176,8 +178,8 @@ class _Stepper:
 
     def _size(self, step):
         """max(|δx|/L, |δθ|) of a DOF increment."""
-        sx = np.max(np.abs(step[~self.is_angle])) / self.length
-        st = np.max(np.abs(step[self.is_angle]), initial=0.0)
+        sx = np.abs(step[self._coordinates]).max() / self.length
+        st = np.abs(step[self._angles]).max(initial=0.0)
         return max(sx, st)
 
 

@@ -49,8 +49,9 @@ def test_kernels_agree_with_numpy_to_round_off(both_paths, seed):
         assert np.max(np.abs(a - b)) <= 1e-13 * max(1.0, np.max(np.abs(a)))
 
 
-def test_kernel_hessian_agrees_with_the_numpy_coloured_hessian(both_paths):
-    q, rod, frames = random_state(15, 4)
+@pytest.mark.parametrize("n", [5, 15])
+def test_kernel_hessian_agrees_with_the_numpy_coloured_hessian(both_paths, n):
+    q, rod, frames = random_state(n, 4)
     steps = np.full(q.size, 1e-6)
     h0, h1 = both_paths(lambda: elastic_hessian(q, rod, frames, 7, steps))
     assert h1.shape == h0.shape
