@@ -25,6 +25,11 @@ Energies (isotropic section):
 The gradient is analytic (the standard DER formulas, e.g. Panetta's notes and Jawed et al.'s
 implementation); the derivative of the reference twist uses ``∂m_ref/∂e_{i−1} = κb/(2|e_{i−1}|)``,
 ``∂m_ref/∂e_i = κb/(2|e_i|)``, which is exact at a state whose frames have just been transported.
+
+:func:`elastic_energy`, :func:`elastic_gradient`, :func:`frames_of` and :func:`elastic_hessian`
+call the compiled kernels of :mod:`solvers._der_kernels` when numba is importable (and
+``PHYSVAL_NUMBA`` is not ``0``); the numpy code here is the fallback and the reference the
+kernels are tested against (equal to round-off).
 """
 
 from __future__ import annotations

@@ -1,6 +1,13 @@
 """Time stepping of the discrete elastic rod: implicit Euler steps on the elastic energy with
 frames transported in time, the line-searched retraction of a step, and the static Newton
 polish that ends a relaxation (used by :func:`solvers.discrete_elastic_rod.simulate_cantilever`).
+
+Every Newton iteration computes a fresh Hessian. A modified Newton (one factorised step matrix
+kept over the iterations and time steps of a run, refreshed when a step is not at most ρ times
+the previous one or fails the full-step Armijo test; issue 19) was measured at n = 50, Δt = T/4
+on four points of the bundled campaign: ρ = 0.1 … 0.5 took 1.6–2.5 times fewer Hessians but
+1.4–2.8 times as many iterations and no less CPU (with the compiled kernels an iteration's
+residual, line search and solve cost about as much as its Hessian), so it is not used.
 """
 
 from __future__ import annotations

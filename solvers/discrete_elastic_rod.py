@@ -12,14 +12,26 @@ Hessian
 The Hessian is NOT analytic: it is the central finite difference of the analytic gradient,
 computed column-compressed with a graph colouring of the band (21 colours for the half bandwidth
 10 of the interleaved ordering, i.e. 42 gradient evaluations per Hessian), symmetrised, and
-factorised with :func:`scipy.linalg.solveh_banded` (banded Cholesky). The equilibrium is set by the
-analytic gradient only; the Hessian only affects the Newton convergence rate.
+factorised by banded Cholesky (LAPACK ``dpbsv``, as :func:`scipy.linalg.solveh_banded`). The
+equilibrium is set by the analytic gradient only; the Hessian only affects the Newton rate.
+
+Cost (issue 19): with numba (``fast`` extra; ``PHYSVAL_NUMBA=0`` switches it off) the energy,
+gradient, frames, retraction and the whole coloured Hessian run compiled
+(:mod:`solvers._der_kernels`, equal to the numpy code of :mod:`solvers.der_energy` to round-off);
+per perturbed state the Hessian kernel evaluates only the stencils its compound direction moves
+(about half; the others cancel in the central difference). ``benchmarks/bench_der.py`` on the
+bundled campaign, CPU per sweep task (sweep + half-resolution u_num run), former numpy code
+(037b37b) → now: n = 50 27.7 → 3.2 s, n = 10 21.9 → 1.8, n = 20 16.4 → 1.5, n = 100 27.4 → 3.3,
+n = 50 at Δt = T/4 53.3 → 4.9, at 4 T 12.8 → 1.4 (all 159.5 → 16.1 s, 9.9×); H/L, W/L and their
+u_num within 7.1e-11 of the former code, the same points flagged. Compiling costs about 14 s of
+CPU once (cached in ``solvers/__pycache__``).
 
 Dynamics
 --------
 Backward Euler with lumped masses and mass-proportional Rayleigh damping ``−c M v``:
 ``M (q − q₀ − Δt v₀)/Δt² + c M (q − q₀)/Δt + ∇E(q) − F = 0``, solved by Newton with a backtracking
-(Armijo) line search on the incremental potential. Vertex ``i`` carries the mass
+(Armijo) line search on the incremental potential, a fresh Hessian at every iteration (a
+modified Newton did not pay, :mod:`solvers.der_stepper`). Vertex ``i`` carries the mass
 ``μ (ē_{i−1} + ē_i)/2`` (μ the mass per length); the twist angle of edge ``j`` carries the
 rotational inertia ``μ ē_j r_g²`` with ``r_g² = 2 B / EA`` (polar radius of gyration of a solid
 circular section with the same ``B/EA``), so that twist is practically quasi-static.
@@ -183,8 +195,8 @@ class RodDynamicsSolution:
     newton_iterations : int
         Total Newton iterations over all steps. [-]
     hessian_evaluations : int
-        Elastic Hessians computed (each 42 batched gradient evaluations), static iterations
-        included. [-]
+        Elastic Hessians computed (each 42 batched gradient evaluations, partial ones with the
+        compiled kernels), static iterations included. [-]
     static_iterations : int
         Static Newton corrections applied to the last state at rest (0: it already met the
         criterion). [-]
