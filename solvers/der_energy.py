@@ -359,7 +359,7 @@ def banded_hessian(
     cols = np.where(valid, diff[colour[:, None], np.clip(rows, 0, nf - 1)], 0.0)
     cols /= 2.0 * h[:, None]  # cols[j, w + d] = H[j + d, j]
     ab = np.zeros((w + 1, nf))
-    for d in range(w + 1):
+    for d in range(min(w, nf - 1) + 1):  # a band wider than the matrix has empty diagonals
         lower = cols[: nf - d, w + d]  # H[j+d, j]
         upper = cols[d:, w - d]  # H[j, j+d] read from column j+d
         ab[d, : nf - d] = 0.5 * (lower + upper)

@@ -49,7 +49,7 @@ def test_kernels_agree_with_numpy_to_round_off(both_paths, seed):
         assert np.max(np.abs(a - b)) <= 1e-13 * max(1.0, np.max(np.abs(a)))
 
 
-@pytest.mark.parametrize("n", [5, 15])
+@pytest.mark.parametrize("n", [4, 5, 15])
 def test_kernel_hessian_agrees_with_the_numpy_coloured_hessian(both_paths, n):
     q, rod, frames = random_state(n, 4)
     steps = np.full(q.size, 1e-6)
