@@ -10,39 +10,30 @@ so results agree to round-off, not bit for bit):
 * :func:`frames` — the transported reference frames and reference twist of
   :func:`~solvers.der_energy.frames_of`;
 * :func:`energy` — :func:`~solvers.der_energy.elastic_energy`;
-* :func:`gradient` — :func:`~solvers.der_energy.elastic_gradient` for a batch of states (the
-  coloured finite-difference Hessian evaluates 42 at once).
+* :func:`gradient` — :func:`~solvers.der_energy.elastic_gradient` for a batch of states;
+* :func:`banded_hessian` — :func:`~solvers.der_energy.elastic_hessian`, the coloured central
+  differences of the gradient, each perturbed state evaluated only on the stencils it moves;
+* :func:`retract` — :func:`solvers.der_stepper._retract`, the curvilinear update.
 
 numba is optional (the ``fast`` extra): without it :data:`AVAILABLE` is False and
 :mod:`solvers.der_energy` keeps its numpy path. :func:`set_enabled` switches the kernels off (and
 back on) at run time; the environment variable ``PHYSVAL_NUMBA=0`` switches them off at import
-(the same switch as :mod:`solvers._friction_kernels`). Kernels are compiled on first use and
-cached (``cache=True``) in ``__pycache__``.
+(the switch of :mod:`physval_data._numba`, shared with the other kernels). Kernels are compiled
+on first use (about 11–14 s of CPU for all) and cached (``cache=True``) in ``__pycache__``.
 """
 
 from __future__ import annotations
 
 import math
-import os
-from collections.abc import Callable
 
 import numpy as np
 
-try:  # numba is optional
-    from numba import njit
-    AVAILABLE = True
-except ImportError:  # pragma: no cover - exercised only without numba
-    AVAILABLE = False
+from physval_data._numba import AVAILABLE, allowed, njit
 
-    def njit(*args, **kwargs) -> Callable:
-        """Stand-in decorator: the kernels stay plain (slow) Python functions."""
-        if args and callable(args[0]):
-            return args[0]
-        return lambda func: func
+__all__ = ["AVAILABLE", "banded_hessian", "enabled", "energy", "frames", "gradient", "retract",
+           "set_enabled"]
 
-__all__ = ["AVAILABLE", "enabled", "energy", "frames", "gradient", "set_enabled"]
-
-_enabled = AVAILABLE and os.environ.get("PHYSVAL_NUMBA", "1") != "0"
+_enabled = allowed()
 
 
 def enabled() -> bool:
