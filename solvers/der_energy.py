@@ -25,6 +25,11 @@ Energies (isotropic section):
 The gradient is analytic (the standard DER formulas, e.g. Panetta's notes and Jawed et al.'s
 implementation); the derivative of the reference twist uses ``∂m_ref/∂e_{i−1} = κb/(2|e_{i−1}|)``,
 ``∂m_ref/∂e_i = κb/(2|e_i|)``, which is exact at a state whose frames have just been transported.
+
+:func:`elastic_energy`, :func:`elastic_gradient`, :func:`frames_of` and :func:`elastic_hessian`
+call the compiled kernels of :mod:`solvers._der_kernels` when numba is importable (and
+``PHYSVAL_NUMBA`` is not ``0``); the numpy code here is the fallback and the reference the
+kernels are tested against (equal to round-off).
 """
 
 from __future__ import annotations
@@ -32,6 +37,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from solvers import _der_kernels
 
 HALF_BANDWIDTH = 10
 """Half bandwidth of the Hessian in the interleaved ordering (DOFs ``k``, ``l`` couple only if
@@ -193,12 +200,17 @@ def kinematics(q: np.ndarray, frames: FrameState) -> Kinematics:
 
 def frames_of(q: np.ndarray, frames: FrameState) -> FrameState:
     """The frames of ``q`` (to be stored once ``q`` is accepted)."""
+    if _der_kernels.enabled() and q.ndim == 1:
+        t, u, ref_twist = _der_kernels.frames(q, *_frame_arrays(_checked(frames, q)))
+        return FrameState(t, u, ref_twist)
     k = kinematics(q, frames)
     return FrameState(k.tangents, k.u, k.ref_twist)
 
 
 def elastic_energy(q: np.ndarray, rod: RodModel, frames: FrameState) -> float:
     """Total elastic energy ``E_s + E_b + E_t``. [J]"""
+    if _der_kernels.enabled() and q.ndim == 1:
+        return float(_der_kernels.energy(q, *_frame_arrays(_checked(frames, q)), *_rod_arrays(rod)))
     k = kinematics(q, _checked(frames, q))
     rest = rod.rest_lengths
     vor = rod.voronoi_lengths
@@ -208,6 +220,25 @@ def elastic_energy(q: np.ndarray, rod: RodModel, frames: FrameState) -> float:
     e_b = 0.5 * rod.bending_rigidity * np.sum((d1**2 + k.kappa2**2) / vor)
     e_t = 0.5 * rod.twisting_rigidity * np.sum(k.twist**2 / vor)
     return float(e_s + e_b + e_t)
+
+
+def _frame_arrays(frames: FrameState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return (np.ascontiguousarray(frames.tangents, dtype=float),
+            np.ascontiguousarray(frames.u, dtype=float),
+            np.ascontiguousarray(frames.ref_twist, dtype=float))
+
+
+def _rod_arrays(rod: RodModel) -> tuple:
+    """The rod's arrays and rigidities as the kernels take them (computed once per rod)."""
+    cached = rod.__dict__.get("_kernel_arguments")
+    if cached is None:
+        cached = (np.ascontiguousarray(rod.rest_lengths, dtype=float),
+                  np.ascontiguousarray(rod.voronoi_lengths, dtype=float),
+                  np.ascontiguousarray(rod.natural_kappa1, dtype=float),
+                  float(rod.bending_rigidity), float(rod.twisting_rigidity),
+                  float(rod.stretching_rigidity))
+        rod.__dict__["_kernel_arguments"] = cached  # a frozen dataclass: not via setattr
+    return cached
 
 
 def _checked(frames: FrameState, q: np.ndarray) -> FrameState:
@@ -233,6 +264,10 @@ def elastic_gradient(q: np.ndarray, rod: RodModel, frames: FrameState) -> np.nda
         ``∂E/∂q``, same shape as ``q``: [N] on coordinates, [N m] on angles (minus the elastic
         forces and moments).
     """
+    if _der_kernels.enabled():
+        batch = np.ascontiguousarray(q.reshape(-1, q.shape[-1]), dtype=float)
+        g = _der_kernels.gradient(batch, *_frame_arrays(_checked(frames, q)), *_rod_arrays(rod))
+        return g.reshape(q.shape)
     n = (q.shape[-1] + 1) // 4
     k = kinematics(q, _checked(frames, q))
     rest = rod.rest_lengths
@@ -324,8 +359,40 @@ def banded_hessian(
     cols = np.where(valid, diff[colour[:, None], np.clip(rows, 0, nf - 1)], 0.0)
     cols /= 2.0 * h[:, None]  # cols[j, w + d] = H[j + d, j]
     ab = np.zeros((w + 1, nf))
-    for d in range(w + 1):
+    for d in range(min(w, nf - 1) + 1):  # a band wider than the matrix has empty diagonals
         lower = cols[: nf - d, w + d]  # H[j+d, j]
         upper = cols[d:, w - d]  # H[j, j+d] read from column j+d
         ab[d, : nf - d] = 0.5 * (lower + upper)
     return ab
+
+
+def elastic_hessian(
+    q: np.ndarray, rod: RodModel, frames: FrameState, free_start: int, steps: np.ndarray
+) -> np.ndarray:
+    """:func:`banded_hessian` of :func:`elastic_gradient`: the elastic Hessian of the free block.
+
+    With the compiled kernels enabled, :func:`solvers._der_kernels.banded_hessian` does the
+    perturbations, the 42 gradients and the assembly in one call (same differences, same
+    symmetrisation).
+
+    Parameters
+    ----------
+    q : numpy.ndarray
+        Point of evaluation, shape (N,). [m, rad]
+    rod : RodModel
+    frames : FrameState
+    free_start : int
+        First free DOF.
+    steps : numpy.ndarray
+        Difference step of each DOF, shape (N,). [m or rad]
+
+    Returns
+    -------
+    numpy.ndarray
+        Lower banded storage, shape (HALF_BANDWIDTH + 1, N - free_start).
+    """
+    if _der_kernels.enabled():
+        return _der_kernels.banded_hessian(
+            np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(steps, dtype=float),
+            free_start, HALF_BANDWIDTH, *_frame_arrays(_checked(frames, q)), *_rod_arrays(rod))
+    return banded_hessian(lambda z: elastic_gradient(z, rod, frames), q, free_start, steps)

@@ -1,20 +1,28 @@
 """Time stepping of the discrete elastic rod: implicit Euler steps on the elastic energy with
 frames transported in time, the line-searched retraction of a step, and the static Newton
 polish that ends a relaxation (used by :func:`solvers.discrete_elastic_rod.simulate_cantilever`).
+
+Every Newton iteration computes a fresh Hessian. A modified Newton (one factorised step matrix
+kept over the iterations and time steps of a run, refreshed when a step is not at most ρ times
+the previous one or fails the full-step Armijo test; issue 19) was measured at n = 50, Δt = T/4
+on four points of the bundled campaign: ρ = 0.1 … 0.5 took 1.6–2.5 times fewer Hessians but
+1.4–2.8 times as many iterations and no less CPU (with the compiled kernels an iteration's
+residual, line search and solve cost about as much as its Hessian), so it is not used.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import LinAlgError, solveh_banded
+from scipy.linalg.lapack import dpbsv
 
 from physval_data.errors import ConvergenceError
+from solvers import _der_kernels
 from solvers.der_energy import (
     FrameState,
     angle_index,
-    banded_hessian,
     elastic_energy,
     elastic_gradient,
+    elastic_hessian,
     frames_of,
     parallel_transport,
     position_index,
@@ -41,10 +49,14 @@ def _space_parallel_frames(x: np.ndarray) -> FrameState:
 
 
 def _solve_spd(ab: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
-    try:
-        return solveh_banded(ab, rhs, lower=True, check_finite=False)
-    except LinAlgError:
+    """Banded Cholesky solve (LAPACK ``dpbsv``, as :func:`scipy.linalg.solveh_banded` with
+    ``lower=True`` but without its checks); ``None`` if ``ab`` is not positive definite."""
+    _, x, info = dpbsv(ab, rhs, lower=1)
+    if info > 0:
         return None
+    if info < 0:  # pragma: no cover - a malformed call, not a property of the matrix
+        raise ValueError(f"dpbsv: illegal argument {-info}")
+    return x
 
 
 def _retract(q: np.ndarray, step: np.ndarray, alpha: float) -> np.ndarray:
@@ -55,6 +67,8 @@ def _retract(q: np.ndarray, step: np.ndarray, alpha: float) -> np.ndarray:
     EA this lets Newton take large rotation steps; near the solution the change is of second order,
     so the quadratic convergence is kept. Positions are rebuilt from the clamped vertex ``x₁``.
     """
+    if _der_kernels.enabled():
+        return _der_kernels.retract(q, step, float(alpha))
     n = (q.size + 1) // 4
     ix = position_index(n)
     x, dx = q[ix], alpha * step[ix]
@@ -90,6 +104,8 @@ class _Stepper:
         n = (mass.size + 1) // 4
         self.is_angle = np.zeros(mass.size, dtype=bool)
         self.is_angle[angle_index(n)] = True
+        self._coordinates = np.flatnonzero(~self.is_angle)
+        self._angles = np.flatnonzero(self.is_angle)
         self.iterations = 0
         self.hessians = 0
 
@@ -98,9 +114,7 @@ class _Stepper:
 
     def stiffness(self, q, frames):
         self.hessians += 1
-        return banded_hessian(
-            lambda z: elastic_gradient(z, self.rod, frames), q, FREE_START, self.fd_steps
-        )
+        return elastic_hessian(q, self.rod, frames, FREE_START, self.fd_steps)
 
     def advance(self, q0, v0, frames, dt, depth=0):
         """One step of ``dt``; a step whose Newton iteration fails is split in two halves."""
@@ -171,8 +185,8 @@ class _Stepper:
 
     def _size(self, step):
         """max(|δx|/L, |δθ|) of a DOF increment."""
-        sx = np.max(np.abs(step[~self.is_angle])) / self.length
-        st = np.max(np.abs(step[self.is_angle]), initial=0.0)
+        sx = np.abs(step[self._coordinates]).max() / self.length
+        st = np.abs(step[self._angles]).max(initial=0.0)
         return max(sx, st)
 
 
