@@ -48,14 +48,15 @@ def test_system_tangent_and_clearance_match_the_numpy_path(degree, state):
         theta = rod.clamp_angle + 0.4 * rng.standard_normal(degree + 1)
         u = rng.standard_normal(force_map.shape[1]) * 5.0
         target = rng.standard_normal(len(constrained)) * 0.3
-        plain, compiled = _both(lambda: rod.system(theta, u, force_map, constrained, target))
+        plain, compiled = _both(
+            lambda t=theta, v=u, x=target: rod.system(t, v, force_map, constrained, x))
         np.testing.assert_allclose(compiled[0], plain[0], rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(compiled[1], plain[1], rtol=1e-12, atol=1e-12)
         assert compiled[2] == pytest.approx(plain[2], rel=1e-14)
-        plain, compiled = _both(lambda: rod.clearance(theta, 0.1))
+        plain, compiled = _both(lambda t=theta: rod.clearance(t, 0.1))
         assert compiled == pytest.approx(plain, rel=1e-13, abs=1e-15)
         if constrained:
-            plain, compiled = _both(lambda: rod.tangent(theta, u, force_map, constrained))
+            plain, compiled = _both(lambda t=theta, v=u: rod.tangent(t, v, force_map, constrained))
             assert (plain is None) == (compiled is None)
             if plain is not None:
                 for a, b in zip(plain, compiled, strict=True):
