@@ -28,6 +28,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from physval_data import _blas_threads  # noqa: F401  (as the physval command: one BLAS thread)
 from physval_data.pipeline import resolve_jobs, run_pipeline
 from physval_data.report.build import build_report
 from physval_data.store import Store
