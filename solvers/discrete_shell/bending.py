@@ -54,6 +54,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from . import _kernels
 from .mesh import assemble_blocks
 
 BENDING_MODELS = ("grinspun", "grinspun-heights", "arcsim", "arcsim-fixed", "linear")
@@ -235,6 +236,10 @@ def bending_energy(model, x: np.ndarray) -> float:
     if isinstance(model, QuadraticBending):
         v = (x - model.rest).ravel()
         return float(0.5 * v @ (model.q @ v))
+    if _kernels.enabled():
+        return float(_kernels.hinge_energy_terms(np.ascontiguousarray(x, dtype=float),
+                                                 model.hinges, model.coef, model.theta_rest,
+                                                 bool(model.current_length)).sum())
     dth = dihedral_angles(x, model.hinges) - model.theta_rest
     w = model.coef * dth**2
     if model.current_length:
@@ -247,6 +252,9 @@ def bending_gradient(model, x: np.ndarray) -> np.ndarray:
     """Gradient of the bending energy, shape (n, 3). [N]"""
     if isinstance(model, QuadraticBending):
         return (model.q @ (x - model.rest).ravel()).reshape(x.shape)
+    if _kernels.enabled():
+        return _kernels.hinge_gradient(np.ascontiguousarray(x, dtype=float), model.hinges,
+                                       model.coef, model.theta_rest, bool(model.current_length))
     theta, gth, _ = _theta_derivatives(x, model.hinges, second=False)
     g_loc = _local_gradient(model, x[model.hinges], theta - model.theta_rest,
                             gth.reshape(-1, 4, 3))

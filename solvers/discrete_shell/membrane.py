@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _kernels
+
 
 @dataclass(frozen=True)
 class MembraneModel:
@@ -111,6 +113,11 @@ def membrane_energy(model: MembraneModel, x: np.ndarray) -> float:
     x : numpy.ndarray
         Positions, shape (n, 3). [m]
     """
+    if _kernels.enabled():
+        psi = _kernels.membrane_energy_density(np.ascontiguousarray(x, dtype=float),
+                                               model.triangles, model.grad_shape,
+                                               float(model.lam), float(model.mu))
+        return float(np.dot(model.volume, psi))
     _, strain, tr, _ = _kinematics(model, x)
     psi = 0.5 * model.lam * tr**2 + model.mu * np.einsum("mij,mij->m", strain, strain)
     return float(np.dot(model.volume, psi))
@@ -118,6 +125,10 @@ def membrane_energy(model: MembraneModel, x: np.ndarray) -> float:
 
 def membrane_gradient(model: MembraneModel, x: np.ndarray) -> np.ndarray:
     """Gradient of the membrane energy, shape (n, 3). [N]"""
+    if _kernels.enabled():
+        return _kernels.membrane_gradient(np.ascontiguousarray(x, dtype=float), model.triangles,
+                                          model.grad_shape, model.volume, float(model.lam),
+                                          float(model.mu))
     f, _, _, s = _kinematics(model, x)
     p = np.einsum("mci,mij->mcj", f, s)
     g_loc = model.volume[:, None, None] * np.einsum("mcj,maj->mac", p, model.grad_shape)

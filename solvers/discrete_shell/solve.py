@@ -52,6 +52,7 @@ import scipy.sparse.linalg as spla
 
 from physval_data.errors import ConvergenceError
 
+from . import _kernels
 from .bending import (
     BENDING_MODELS,
     HingeModel,
@@ -213,7 +214,19 @@ def _gradient(p: _Problem, x: np.ndarray, lam: float) -> np.ndarray:
 
 
 def _hessian(p: _Problem, x: np.ndarray) -> sp.csc_matrix:
-    """Exact Hessian of the total energy on the free dofs (CSC, the fixed pattern). [N/m]"""
+    """Exact Hessian of the total energy on the free dofs (CSC, the fixed pattern). [N/m]
+
+    With numba (:mod:`._kernels`, unless switched off) the blocks are computed and scattered
+    element by element by :func:`._kernels.hessian_data`, else built as arrays and binned by
+    :meth:`.mesh.BlockPattern.matrix`; the same formulas in the same operation order.
+    """
+    if _kernels.enabled():
+        hinge = p.bending if p.constant is None else None
+        data = _kernels.hessian_data(p.pattern, p.membrane, hinge, x)
+        if p.constant is not None:
+            data += p.constant
+        pat = p.pattern
+        return sp.csc_matrix((data, pat.indices, pat.indptr), shape=(pat.size, pat.size))
     blocks = [membrane_hessian_blocks(p.membrane, x)]
     if p.constant is None:
         blocks.append(hinge_hessian_blocks(p.bending, x))
