@@ -215,17 +215,21 @@ def _hinges_into(data, slots, offset, x, hinges, coef, theta_rest, current_lengt
         else:
             scale = 2.0 * ck
         base = offset + 144 * k
+        # the block is symmetric bit for bit (every term is), so each entry is computed once
+        # and added into both of its slots; a slot gets one entry per hinge, so the order of
+        # the additions into it is the numpy path's (hinge by hinge)
         for i in range(12):
-            for j in range(12):
+            for j in range(i, 12):
                 hth = 0.5 * (hd[i, j] + hd[j, i])  # hd[i, j] = ∂(∇θ)_j/∂x_i; symmetrised
                 v = g[i] * g[j] + dth * hth
                 v *= scale
                 if current_length:
                     v += cross_scale * (gf[i] * g[j] + gf[j] * g[i])
-                    if i < 6 and j < 6:
-                        v += length_scale * (2.0 if (i % 3 == j % 3) and (i // 3 == j // 3)
-                                             else (-2.0 if i % 3 == j % 3 else 0.0))
+                    if j < 6 and i % 3 == j % 3:  # ∇²(l²): 2 I on (0, 0), (1, 1), −2 I across
+                        v += length_scale * (2.0 if i == j else -2.0)
                 data[slots[base + 12 * i + j]] += v
+                if j != i:
+                    data[slots[base + 12 * j + i]] += v
 
 
 @njit(cache=True)

@@ -1,0 +1,79 @@
+"""The compiled kernels of the discrete-shell Newton step against its numpy path.
+
+:mod:`solvers.discrete_shell._kernels` computes the total energy's terms, its gradient and
+the free-dof Hessian with the numpy path's formulas in the same operation order, so the
+results must be equal bit for bit (not just close): the solver's iterates, and so every
+reported H and W, are then those of the numpy path.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from solvers.discrete_shell import _kernels as kernels
+from solvers.discrete_shell.bending import BENDING_MODELS
+from solvers.discrete_shell.solve import (
+    _build,
+    _energy,
+    _gradient,
+    _hessian,
+    simulate_cantilever_plate_sweep,
+)
+
+needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not importable")
+
+PLATE = dict(length=0.1, width=0.04, thickness=1e-4, density=1380.0, young_modulus=4e9,
+             poisson_ratio=0.35)
+
+
+def _both(call):
+    """``call()`` on the numpy path, then with the kernels."""
+    previous = kernels.set_enabled(False)
+    try:
+        old = call()
+        kernels.set_enabled(True)
+        new = call()
+    finally:
+        kernels.set_enabled(previous)
+    return old, new
+
+
+@needs_numba
+@pytest.mark.parametrize("mesh", ["regular", "irregular"])
+@pytest.mark.parametrize("bending", BENDING_MODELS)
+def test_energy_gradient_hessian_bitwise_equal(bending, mesh):
+    p = _build(**PLATE, mesh_x=7, bending=bending, mesh=mesh, gravity=9.80665, seed=2)
+    rng = np.random.default_rng(5)
+    x = p.mesh.rest + 0.003 * rng.standard_normal(p.mesh.rest.shape)
+    x[:, 2] += 0.02 * np.sin(20.0 * p.mesh.rest[:, 0])
+    old, new = _both(lambda: (_energy(p, x, 0.6), _gradient(p, x, 0.6), _hessian(p, x)))
+    assert old[0] == new[0]
+    assert np.array_equal(old[1], new[1])
+    assert np.array_equal(old[2].indptr, new[2].indptr)
+    assert np.array_equal(old[2].indices, new[2].indices)
+    assert np.array_equal(old[2].data, new[2].data)
+
+
+@needs_numba
+def test_sweep_bitwise_equal():
+    """A short sweep (Newton from the predictor, warm starts, saddle check) on both paths."""
+    lengths = np.array([0.08, 0.12, 0.2])
+
+    def sweep():
+        sols = simulate_cantilever_plate_sweep(lengths, None, 1e-4, 1380.0, 4e9, 0.35,
+                                               mesh_x=6, bending="arcsim-fixed")
+        return [(s.H, s.W, s.newton_iterations) for s in sols]
+
+    old, new = _both(sweep)
+    assert old == new
+
+
+def test_set_enabled_returns_the_previous_setting():
+    previous = kernels.set_enabled(False)
+    try:
+        assert kernels.enabled() is False
+        assert kernels.set_enabled(True) is False
+        assert kernels.enabled() is kernels.AVAILABLE
+    finally:
+        kernels.set_enabled(previous)
