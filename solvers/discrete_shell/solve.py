@@ -253,6 +253,17 @@ _SPLU_OPTIONS = {"permc_spec": "MMD_AT_PLUS_A", "diag_pivot_thresh": 0.1,
                  "options": {"SymmetricMode": True}}
 
 
+def _max_column_sum(h: sp.csc_matrix) -> float:
+    """``‖H‖₁ = max_j Σ_i |H_ij|`` of a canonical CSC matrix, summed as
+    ``abs(h).sum(axis=0).max()`` does (``np.add.reduceat`` over the columns' data), without
+    building the intermediate matrices."""
+    sums = np.zeros(h.shape[1])
+    nonempty = np.flatnonzero(np.diff(h.indptr))
+    if len(nonempty):
+        sums[nonempty] = np.add.reduceat(np.abs(h.data), h.indptr[nonempty])
+    return float(sums.max())
+
+
 def _diagonal_solve(h: sp.csc_matrix, g: np.ndarray):
     """``H⁻¹ g`` by the diagonal-pivot factorisation (see :data:`_SPLU_DIAGONAL`): (x,
     solve), or None if that factorisation left the diagonal or is not accurate."""
@@ -263,7 +274,7 @@ def _diagonal_solve(h: sp.csc_matrix, g: np.ndarray):
     if not np.array_equal(lu.perm_r, lu.perm_c):
         return None
     x = lu.solve(g)
-    scale = float(abs(h).sum(axis=0).max())
+    scale = _max_column_sum(h)
     for refined in (False, True):
         r = g - h @ x
         if not np.all(np.isfinite(r)):
@@ -278,10 +289,8 @@ def _diagonal_solve(h: sp.csc_matrix, g: np.ndarray):
 
 def _newton_direction(h: sp.csc_matrix, g: np.ndarray):
     """Solve ``H d = −g``, shifting H if needed. Returns (d, shifted, solve)."""
-    diag = h.diagonal()
     mu = 0.0
-    base = 1e-3 * max(float(np.min(np.abs(diag))), 1e-300)
-    eye = sp.identity(h.shape[0], format="csc")
+    eye = None  # the shift's identity and base, built only when a shift is needed
     for _ in range(40):
         m = h + mu * eye if mu else h
         fast = _diagonal_solve(m, g) if _USE_DIAGONAL else None
@@ -296,6 +305,9 @@ def _newton_direction(h: sp.csc_matrix, g: np.ndarray):
                 return d, mu > 0.0, solve
         except RuntimeError:  # exactly singular factor
             pass
+        if eye is None:
+            base = 1e-3 * max(float(np.min(np.abs(h.diagonal()))), 1e-300)
+            eye = sp.identity(h.shape[0], format="csc")
         mu = base if mu == 0.0 else 10.0 * mu
     raise ConvergenceError("discrete-shell: no descent direction even with a large Hessian shift")
 
