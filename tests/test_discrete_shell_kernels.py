@@ -77,3 +77,14 @@ def test_set_enabled_returns_the_previous_setting():
         assert kernels.enabled() is kernels.AVAILABLE
     finally:
         kernels.set_enabled(previous)
+
+
+def test_max_column_sum_equals_scipy_bitwise():
+    import scipy.sparse as sp
+
+    from solvers.discrete_shell.solve import _max_column_sum
+
+    for seed, density in ((1, 0.2), (2, 0.02)):
+        a = sp.random(60, 60, density=density, random_state=seed, format="csc")
+        a = sp.csc_matrix(a - 0.5 * sp.identity(60))
+        assert _max_column_sum(a) == float(abs(a).sum(axis=0).max())

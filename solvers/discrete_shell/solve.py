@@ -5,9 +5,11 @@ Total energy ``E(x) = E_membrane(x) + E_bending(x) − λ Σ_i m_i g x_i · d`` 
 by a tilted clamp in :mod:`.lateral_tilt`), minimised over the free vertices by Newton's method:
 
 * sparse exact Hessian (closed-form membrane blocks, exact hinge blocks, scattered into the
-  free-dof CSC pattern fixed once per mesh; scipy ``splu``); if the factorisation fails or
-  the step is not a descent direction, a positive shift ``μ I`` (μ grown ×10 from ``1e-3``
-  of the smallest diagonal entry) is added — the Hessian was indefinite there;
+  free-dof CSC pattern fixed once per mesh; scipy ``splu``; with numba the energy, gradient
+  and Hessian run as compiled kernels, :mod:`._kernels`, bit for bit the numpy path's); if
+  the factorisation fails or the step is not a descent direction, a positive shift ``μ I``
+  (μ grown ×10 from ``1e-3`` of the smallest diagonal entry) is added — the Hessian was
+  indefinite there;
 * backtracking (Armijo) line search on the total energy, with a round-off allowance of
   ``1e-12 (|E| + λ Σ m_i g |x_i · d|)`` (energy differences below that are not resolvable; the
   gravity term's size counts because on a tilted clamp's nearly planar states the terms
