@@ -7,9 +7,11 @@ Newton-step path (complex-step hinge Hessian one direction at a time, directiona
 Hessian, COO assembly of the full 3n × 3n matrix then slicing out the free dofs, SuperLU with
 its default COLAMD ordering) and once with the current one (forward-mode hinge Hessian,
 closed-form membrane blocks scattered into the free-dof CSC pattern fixed per mesh,
-symmetric-mode SuperLU). Energy and gradient are the current ones in both (their former
-versions cost about 10 % more), so the ratio slightly understates the change. Prints CPU and
-wall seconds of both, their ratio, the Newton iterations and the largest relative difference
+symmetric-mode SuperLU; with numba, computed and scattered by the compiled kernels of
+:mod:`solvers.discrete_shell._kernels`, bit for bit the numpy path's, which
+``benchmarks/bench_shell_kernels.py`` times against it). Energy and gradient are the current
+ones in both (their former versions cost about 10 % more), so the ratio slightly understates
+the change. Prints CPU and wall seconds of both, their ratio, the Newton iterations and the largest relative difference
 of H and W between the two.
 
 Run on demand: ``python benchmarks/bench_discrete_shell.py [bending=linear,mesh_x=20 ...]``.
