@@ -9,7 +9,15 @@ its slot of the fixed CSC pattern (:class:`.mesh.BlockPattern`), in the order
 of the numpy path, so the Hessian is the same to the last bit where the compiler keeps that
 order (checked in ``tests/test_discrete_shell_hessians.py``); the numpy path builds the
 (m, 9, 9) and (k, 12, 12) block arrays with dozens of temporaries and bins them with
-``np.bincount``, which cost about half of a sweep's CPU.
+``np.bincount``, which cost about half of a sweep's CPU. :func:`membrane_energy_density`,
+:func:`membrane_gradient`, :func:`hinge_energy_terms` and :func:`hinge_gradient` do the same
+for the energy and gradient (:mod:`.membrane` and :mod:`.bending` call them; the final sums
+over elements stay numpy's, for the same bits).
+
+Measured (one Hessian at a mesh_x 20 / 40 equilibrium, load 5–7): numpy path 9–12 ms at
+mesh_x 20; kernels 0.5 / 2.2 ms for the 393 / 1745 hinges, 0.08 / 0.35 ms for the membrane,
+against 1.6 / 9.9 ms for SuperLU's factorisation of the result, which is now most of a Newton
+step. Per report task see ``benchmarks/bench_shell_kernels.py`` and the README.
 
 numba is optional (the ``fast`` extra): without it :data:`AVAILABLE` is False and the solver
 keeps its numpy path. :func:`set_enabled` switches the kernels off (and back on) at run time,
