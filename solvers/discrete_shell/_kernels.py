@@ -258,7 +258,7 @@ def _strain_stress(x, tri, gs, lam, mu, f):
 
 
 @njit(cache=True)
-def membrane_energy_density(x, triangles, grad_shape, lam, mu):
+def _membrane_energy_density(x, triangles, grad_shape, lam, mu):
     """Per-triangle ``Ψ / (h A₀)`` of :func:`.membrane.membrane_energy`, shape (m,). [Pa]"""
     m = triangles.shape[0]
     psi = np.empty(m)
@@ -270,7 +270,7 @@ def membrane_energy_density(x, triangles, grad_shape, lam, mu):
 
 
 @njit(cache=True)
-def membrane_gradient(x, triangles, grad_shape, volume, lam, mu):
+def _membrane_gradient(x, triangles, grad_shape, volume, lam, mu):
     """Gradient of the membrane energy as :func:`.membrane.membrane_gradient`, (n, 3). [N]"""
     g = np.zeros(x.shape)
     f = np.empty((3, 2))
@@ -294,7 +294,7 @@ def membrane_gradient(x, triangles, grad_shape, volume, lam, mu):
 
 
 @njit(cache=True)
-def hinge_energy_terms(x, hinges, coef, theta_rest, current_length):
+def _hinge_energy_terms(x, hinges, coef, theta_rest, current_length):
     """Per-hinge energy ``c w (θ − θ̄)²`` of :func:`.bending.bending_energy`, (k,). [J]"""
     nh = hinges.shape[0]
     out = np.empty(nh)
@@ -320,7 +320,7 @@ def hinge_energy_terms(x, hinges, coef, theta_rest, current_length):
 
 
 @njit(cache=True)
-def hinge_gradient(x, hinges, coef, theta_rest, current_length):
+def _hinge_gradient(x, hinges, coef, theta_rest, current_length):
     """Gradient of the hinge energy as :func:`.bending.bending_gradient`, (n, 3). [N]"""
     g = np.zeros(x.shape)
     p = np.empty((4, 3))
@@ -374,6 +374,40 @@ def hinge_gradient(x, hinges, coef, theta_rest, current_length):
     return g
 
 
+def _i(a) -> np.ndarray:
+    """Index array as the kernels are compiled for (C-contiguous int64; no copy if it is)."""
+    return np.ascontiguousarray(a, dtype=np.int64)
+
+
+def _f(a) -> np.ndarray:
+    """Float array as the kernels are compiled for (C-contiguous float64)."""
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def membrane_energy_density(model, x: np.ndarray) -> np.ndarray:
+    """Per-triangle ``Ψ / (h A₀)`` of :func:`.membrane.membrane_energy`, shape (m,). [Pa]"""
+    return _membrane_energy_density(_f(x), _i(model.triangles), _f(model.grad_shape),
+                                    float(model.lam), float(model.mu))
+
+
+def membrane_gradient(model, x: np.ndarray) -> np.ndarray:
+    """Gradient of the membrane energy as :func:`.membrane.membrane_gradient`, (n, 3). [N]"""
+    return _membrane_gradient(_f(x), _i(model.triangles), _f(model.grad_shape),
+                              _f(model.volume), float(model.lam), float(model.mu))
+
+
+def hinge_energy_terms(model, x: np.ndarray) -> np.ndarray:
+    """Per-hinge energy ``c w (θ − θ̄)²`` of :func:`.bending.bending_energy`, (k,). [J]"""
+    return _hinge_energy_terms(_f(x), _i(model.hinges), _f(model.coef), _f(model.theta_rest),
+                               bool(model.current_length))
+
+
+def hinge_gradient(model, x: np.ndarray) -> np.ndarray:
+    """Gradient of the hinge energy as :func:`.bending.bending_gradient`, (n, 3). [N]"""
+    return _hinge_gradient(_f(x), _i(model.hinges), _f(model.coef), _f(model.theta_rest),
+                           bool(model.current_length))
+
+
 def hessian_data(pattern, membrane, bending, x: np.ndarray) -> np.ndarray:
     """Data array (nnz,) of the free-dof Hessian ``pattern.matrix([membrane blocks, hinge
     blocks])`` (``bending`` None: the membrane blocks only). [N/m]
@@ -388,10 +422,10 @@ def hessian_data(pattern, membrane, bending, x: np.ndarray) -> np.ndarray:
         Positions, shape (n, 3). [m]
     """
     data = np.zeros(pattern.nnz + 1)
-    x = np.ascontiguousarray(x, dtype=float)
-    _membrane_into(data, pattern.slots, x, membrane.triangles, membrane.grad_shape,
-                   membrane.volume, float(membrane.lam), float(membrane.mu))
+    x, slots = _f(x), _i(pattern.slots)
+    _membrane_into(data, slots, x, _i(membrane.triangles), _f(membrane.grad_shape),
+                   _f(membrane.volume), float(membrane.lam), float(membrane.mu))
     if bending is not None:
-        _hinges_into(data, pattern.slots, 81 * len(membrane.triangles), x, bending.hinges,
-                     bending.coef, bending.theta_rest, bool(bending.current_length))
+        _hinges_into(data, slots, 81 * len(membrane.triangles), x, _i(bending.hinges),
+                     _f(bending.coef), _f(bending.theta_rest), bool(bending.current_length))
     return data[:-1]

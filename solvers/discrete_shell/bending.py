@@ -237,9 +237,7 @@ def bending_energy(model, x: np.ndarray) -> float:
         v = (x - model.rest).ravel()
         return float(0.5 * v @ (model.q @ v))
     if _kernels.enabled():
-        return float(_kernels.hinge_energy_terms(np.ascontiguousarray(x, dtype=float),
-                                                 model.hinges, model.coef, model.theta_rest,
-                                                 bool(model.current_length)).sum())
+        return float(_kernels.hinge_energy_terms(model, x).sum())
     dth = dihedral_angles(x, model.hinges) - model.theta_rest
     w = model.coef * dth**2
     if model.current_length:
@@ -253,8 +251,7 @@ def bending_gradient(model, x: np.ndarray) -> np.ndarray:
     if isinstance(model, QuadraticBending):
         return (model.q @ (x - model.rest).ravel()).reshape(x.shape)
     if _kernels.enabled():
-        return _kernels.hinge_gradient(np.ascontiguousarray(x, dtype=float), model.hinges,
-                                       model.coef, model.theta_rest, bool(model.current_length))
+        return _kernels.hinge_gradient(model, x)
     theta, gth, _ = _theta_derivatives(x, model.hinges, second=False)
     g_loc = _local_gradient(model, x[model.hinges], theta - model.theta_rest,
                             gth.reshape(-1, 4, 3))

@@ -114,9 +114,7 @@ def membrane_energy(model: MembraneModel, x: np.ndarray) -> float:
         Positions, shape (n, 3). [m]
     """
     if _kernels.enabled():
-        psi = _kernels.membrane_energy_density(np.ascontiguousarray(x, dtype=float),
-                                               model.triangles, model.grad_shape,
-                                               float(model.lam), float(model.mu))
+        psi = _kernels.membrane_energy_density(model, x)
         return float(np.dot(model.volume, psi))
     _, strain, tr, _ = _kinematics(model, x)
     psi = 0.5 * model.lam * tr**2 + model.mu * np.einsum("mij,mij->m", strain, strain)
@@ -126,9 +124,7 @@ def membrane_energy(model: MembraneModel, x: np.ndarray) -> float:
 def membrane_gradient(model: MembraneModel, x: np.ndarray) -> np.ndarray:
     """Gradient of the membrane energy, shape (n, 3). [N]"""
     if _kernels.enabled():
-        return _kernels.membrane_gradient(np.ascontiguousarray(x, dtype=float), model.triangles,
-                                          model.grad_shape, model.volume, float(model.lam),
-                                          float(model.mu))
+        return _kernels.membrane_gradient(model, x)
     f, _, _, s = _kinematics(model, x)
     p = np.einsum("mci,mij->mcj", f, s)
     g_loc = model.volume[:, None, None] * np.einsum("mcj,maj->mac", p, model.grad_shape)
