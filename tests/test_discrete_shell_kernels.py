@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from solvers.discrete_shell import _kernels as kernels
-from solvers.discrete_shell.bending import BENDING_MODELS
+from solvers.discrete_shell.bending import BENDING_MODELS, HingeModel, hinge_hessian_blocks
+from solvers.discrete_shell.membrane import membrane_hessian_blocks
 from solvers.discrete_shell.solve import (
     _build,
     _energy,
@@ -53,6 +54,10 @@ def test_energy_gradient_hessian_bitwise_equal(bending, mesh):
     assert np.array_equal(old[2].indptr, new[2].indptr)
     assert np.array_equal(old[2].indices, new[2].indices)
     assert np.array_equal(old[2].data, new[2].data)
+    blocks = _both(lambda: [membrane_hessian_blocks(p.membrane, x)]
+                   + ([hinge_hessian_blocks(p.bending, x)] if isinstance(p.bending, HingeModel)
+                      else []))
+    assert all(np.array_equal(a, b) for a, b in zip(*blocks, strict=True))
 
 
 @needs_numba

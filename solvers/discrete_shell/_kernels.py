@@ -47,8 +47,9 @@ except ImportError:  # pragma: no cover - exercised only without numba
             return args[0]
         return lambda func: func
 
-__all__ = ["AVAILABLE", "enabled", "hessian_data", "hinge_energy_terms", "hinge_gradient",
-           "membrane_energy_density", "membrane_gradient", "set_enabled"]
+__all__ = ["AVAILABLE", "enabled", "hessian_data", "hinge_blocks", "hinge_energy_terms",
+           "hinge_gradient", "membrane_blocks", "membrane_energy_density", "membrane_gradient",
+           "set_enabled"]
 
 _enabled = AVAILABLE and os.environ.get("PHYSVAL_NUMBA", "1") != "0"
 
@@ -406,6 +407,26 @@ def hinge_gradient(model, x: np.ndarray) -> np.ndarray:
     """Gradient of the hinge energy as :func:`.bending.bending_gradient`, (n, 3). [N]"""
     return _hinge_gradient(_f(x), _i(model.hinges), _f(model.coef), _f(model.theta_rest),
                            bool(model.current_length))
+
+
+def membrane_blocks(model, x: np.ndarray) -> np.ndarray:
+    """Per-triangle blocks (m, 9, 9) of :func:`.membrane.membrane_hessian_blocks`, the same
+    bits (each entry is ``0 + v``). [N/m]"""
+    m = len(model.triangles)
+    data = np.zeros(81 * m + 1)
+    _membrane_into(data, np.arange(81 * m), _f(x), _i(model.triangles), _f(model.grad_shape),
+                   _f(model.volume), float(model.lam), float(model.mu))
+    return data[:-1].reshape(m, 9, 9)
+
+
+def hinge_blocks(model, x: np.ndarray) -> np.ndarray:
+    """Per-hinge blocks (k, 12, 12) of :func:`.bending.hinge_hessian_blocks`, the same bits.
+    [N/m]"""
+    k = len(model.hinges)
+    data = np.zeros(144 * k + 1)
+    _hinges_into(data, np.arange(144 * k), 0, _f(x), _i(model.hinges), _f(model.coef),
+                 _f(model.theta_rest), bool(model.current_length))
+    return data[:-1].reshape(k, 12, 12)
 
 
 def hessian_data(pattern, membrane, bending, x: np.ndarray) -> np.ndarray:

@@ -374,8 +374,11 @@ def hinge_hessian_blocks(model: HingeModel, x: np.ndarray) -> np.ndarray:
     """Per-hinge Hessian blocks, shape (k, 12, 12), dof order ``3 a + c``. [N/m]
 
     Exact: the chain rule of the module docstring on ``∇θ`` and ``∇²θ``
-    (:func:`theta_hessian_blocks`).
+    (:func:`theta_hessian_blocks`); with numba, the same formulas and bits compiled
+    (:func:`._kernels.hinge_blocks`).
     """
+    if _kernels.enabled():
+        return _kernels.hinge_blocks(model, x)
     theta, gth, hth = _theta_derivatives(x, model.hinges)
     dth = theta - model.theta_rest
     k = len(dth)

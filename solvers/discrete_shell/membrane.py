@@ -144,6 +144,8 @@ def membrane_hessian_blocks(model: MembraneModel, x: np.ndarray) -> np.ndarray:
     x : numpy.ndarray
         Positions, shape (n, 3). [m]
     """
+    if _kernels.enabled():  # the same formulas and bits, compiled
+        return _kernels.membrane_blocks(model, x)
     f, _, _, s = _kinematics(model, x)
     gs = model.grad_shape  # (m, 3, 2): G_a
     m = len(gs)
