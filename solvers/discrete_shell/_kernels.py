@@ -12,7 +12,9 @@ order (checked in ``tests/test_discrete_shell_hessians.py``); the numpy path bui
 ``np.bincount``, which cost about half of a sweep's CPU. :func:`membrane_energy_density`,
 :func:`membrane_gradient`, :func:`hinge_energy_terms` and :func:`hinge_gradient` do the same
 for the energy and gradient (:mod:`.membrane` and :mod:`.bending` call them; the final sums
-over elements stay numpy's, for the same bits).
+over elements stay numpy's, for the same bits); :func:`membrane_blocks` and
+:func:`hinge_blocks` return the blocks as arrays, for the callers that assemble their own
+matrices (the lateral threshold, the tilt path's buckling check, koiter-shell's membrane).
 
 Measured (one Hessian at a mesh_x 20 / 40 equilibrium, load 5–7): numpy path 9–12 ms at
 mesh_x 20; kernels 0.5 / 2.2 ms for the 393 / 1745 hinges, 0.08 / 0.35 ms for the membrane,
