@@ -40,11 +40,13 @@ Hessian of the hinge models: exact. With ``f = 1`` or ``f = l²`` and ``E = c f 
 
     ∇²E = c [2 f (∇θ ∇θᵀ + (θ − θ̄) ∇²θ) + 2 (θ − θ̄)(∇f ∇θᵀ + ∇θ ∇fᵀ) + (θ − θ̄)² ∇²f],
 
-where ``∇²θ`` is the complex-step derivative of the analytic ``∇θ`` above along the 12 local
-coordinates, all hinges and directions in one vectorised evaluation; complex-step
-differentiation has no subtractive cancellation, so the result is exact to round-off (checked
-against finite differences and against :func:`hinge_hessian_blocks_complex_step`, the former
-implementation — 12 complex evaluations of the whole energy gradient — in the tests).
+where ``∇²θ`` is the directional (forward-mode) derivative of the analytic ``∇θ`` above along
+the 12 local coordinates, written out in real arithmetic for all hinges and directions at once
+(:func:`_theta_derivatives`); it has no truncation error, so the result is exact to round-off
+(checked against finite differences and against :func:`hinge_hessian_blocks_complex_step`, the
+former implementation — 12 complex evaluations of the whole energy gradient — in the tests).
+With numba, the energy, gradient and Hessian blocks of the hinge models are computed by the
+compiled kernels of :mod:`._kernels` (the same formulas in the same order: the same bits).
 """
 
 from __future__ import annotations

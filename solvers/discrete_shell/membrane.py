@@ -136,7 +136,9 @@ def membrane_gradient(model: MembraneModel, x: np.ndarray) -> np.ndarray:
 def membrane_hessian_blocks(model: MembraneModel, x: np.ndarray) -> np.ndarray:
     """Exact per-triangle Hessian blocks, shape (m, 9, 9), dof order ``3 a + c``. [N/m]
 
-    The closed form of the module docstring.
+    The closed form of the module docstring (with numba computed by
+    :func:`._kernels.membrane_blocks`: the same formulas and bits; so are
+    :func:`membrane_energy` and :func:`membrane_gradient`).
 
     Parameters
     ----------
