@@ -9,8 +9,11 @@ CPU seconds with the kernels off and on, their ratio, and the largest relative d
 every data variable of the simulated dataset between the two (0 when bitwise equal: the
 kernels keep the numpy path's operation order).
 
-Run on demand: ``nice python benchmarks/bench_shell_kernels.py [key=value,... ...]
-[--adaptive] [--no-lateral]``; ``key=value`` arguments select cantilever variants.
+Run on demand: ``OPENBLAS_NUM_THREADS=1 nice python benchmarks/bench_shell_kernels.py
+[key=value,... ...] [--adaptive] [--no-lateral]``; ``key=value`` arguments select cantilever
+variants. One BLAS thread, as the report's dask workers run: otherwise the idle second BLAS
+thread of the lateral threshold's dense ``eigh`` counts as CPU (measured, ``tilt_path=on``:
+55.5 → 36.9 s with two threads, 37.3 → 16.9 s with one).
 """
 
 from __future__ import annotations
