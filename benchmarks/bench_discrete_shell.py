@@ -11,8 +11,8 @@ symmetric-mode SuperLU; with numba, computed and scattered by the compiled kerne
 :mod:`solvers.discrete_shell._kernels`, bit for bit the numpy path's, which
 ``benchmarks/bench_shell_kernels.py`` times against it). Energy and gradient are the current
 ones in both (their former versions cost about 10 % more), so the ratio slightly understates
-the change. Prints CPU and wall seconds of both, their ratio, the Newton iterations and the largest relative difference
-of H and W between the two.
+the change. Prints CPU and wall seconds of both, their ratio, the Newton iterations and the
+largest relative difference of H and W between the two.
 
 Run on demand: ``python benchmarks/bench_discrete_shell.py [bending=linear,mesh_x=20 ...]``.
 ``--quick`` runs the default variant only.
