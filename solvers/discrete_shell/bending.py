@@ -40,11 +40,13 @@ Hessian of the hinge models: exact. With ``f = 1`` or ``f = l²`` and ``E = c f 
 
     ∇²E = c [2 f (∇θ ∇θᵀ + (θ − θ̄) ∇²θ) + 2 (θ − θ̄)(∇f ∇θᵀ + ∇θ ∇fᵀ) + (θ − θ̄)² ∇²f],
 
-where ``∇²θ`` is the complex-step derivative of the analytic ``∇θ`` above along the 12 local
-coordinates, all hinges and directions in one vectorised evaluation; complex-step
-differentiation has no subtractive cancellation, so the result is exact to round-off (checked
-against finite differences and against :func:`hinge_hessian_blocks_complex_step`, the former
-implementation — 12 complex evaluations of the whole energy gradient — in the tests).
+where ``∇²θ`` is the directional (forward-mode) derivative of the analytic ``∇θ`` above along
+the 12 local coordinates, written out in real arithmetic for all hinges and directions at once
+(:func:`_theta_derivatives`); it has no truncation error, so the result is exact to round-off
+(checked against finite differences and against :func:`hinge_hessian_blocks_complex_step`, the
+former implementation — 12 complex evaluations of the whole energy gradient — in the tests).
+With numba, the energy, gradient and Hessian blocks of the hinge models are computed by the
+compiled kernels of :mod:`._kernels` (the same formulas in the same order: the same bits).
 """
 
 from __future__ import annotations
@@ -54,6 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from . import _kernels
 from .mesh import assemble_blocks
 
 BENDING_MODELS = ("grinspun", "grinspun-heights", "arcsim", "arcsim-fixed", "linear")
@@ -235,6 +238,8 @@ def bending_energy(model, x: np.ndarray) -> float:
     if isinstance(model, QuadraticBending):
         v = (x - model.rest).ravel()
         return float(0.5 * v @ (model.q @ v))
+    if _kernels.enabled():
+        return float(_kernels.hinge_energy_terms(model, x).sum())
     dth = dihedral_angles(x, model.hinges) - model.theta_rest
     w = model.coef * dth**2
     if model.current_length:
@@ -247,6 +252,8 @@ def bending_gradient(model, x: np.ndarray) -> np.ndarray:
     """Gradient of the bending energy, shape (n, 3). [N]"""
     if isinstance(model, QuadraticBending):
         return (model.q @ (x - model.rest).ravel()).reshape(x.shape)
+    if _kernels.enabled():
+        return _kernels.hinge_gradient(model, x)
     theta, gth, _ = _theta_derivatives(x, model.hinges, second=False)
     g_loc = _local_gradient(model, x[model.hinges], theta - model.theta_rest,
                             gth.reshape(-1, 4, 3))
@@ -369,8 +376,11 @@ def hinge_hessian_blocks(model: HingeModel, x: np.ndarray) -> np.ndarray:
     """Per-hinge Hessian blocks, shape (k, 12, 12), dof order ``3 a + c``. [N/m]
 
     Exact: the chain rule of the module docstring on ``∇θ`` and ``∇²θ``
-    (:func:`theta_hessian_blocks`).
+    (:func:`theta_hessian_blocks`); with numba, the same formulas and bits compiled
+    (:func:`._kernels.hinge_blocks`).
     """
+    if _kernels.enabled():
+        return _kernels.hinge_blocks(model, x)
     theta, gth, hth = _theta_derivatives(x, model.hinges)
     dth = theta - model.theta_rest
     k = len(dth)

@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _kernels
+
 
 @dataclass(frozen=True)
 class MembraneModel:
@@ -111,6 +113,9 @@ def membrane_energy(model: MembraneModel, x: np.ndarray) -> float:
     x : numpy.ndarray
         Positions, shape (n, 3). [m]
     """
+    if _kernels.enabled():
+        psi = _kernels.membrane_energy_density(model, x)
+        return float(np.dot(model.volume, psi))
     _, strain, tr, _ = _kinematics(model, x)
     psi = 0.5 * model.lam * tr**2 + model.mu * np.einsum("mij,mij->m", strain, strain)
     return float(np.dot(model.volume, psi))
@@ -118,6 +123,8 @@ def membrane_energy(model: MembraneModel, x: np.ndarray) -> float:
 
 def membrane_gradient(model: MembraneModel, x: np.ndarray) -> np.ndarray:
     """Gradient of the membrane energy, shape (n, 3). [N]"""
+    if _kernels.enabled():
+        return _kernels.membrane_gradient(model, x)
     f, _, _, s = _kinematics(model, x)
     p = np.einsum("mci,mij->mcj", f, s)
     g_loc = model.volume[:, None, None] * np.einsum("mcj,maj->mac", p, model.grad_shape)
@@ -129,7 +136,9 @@ def membrane_gradient(model: MembraneModel, x: np.ndarray) -> np.ndarray:
 def membrane_hessian_blocks(model: MembraneModel, x: np.ndarray) -> np.ndarray:
     """Exact per-triangle Hessian blocks, shape (m, 9, 9), dof order ``3 a + c``. [N/m]
 
-    The closed form of the module docstring.
+    The closed form of the module docstring (with numba computed by
+    :func:`._kernels.membrane_blocks`: the same formulas and bits; so are
+    :func:`membrane_energy` and :func:`membrane_gradient`).
 
     Parameters
     ----------
@@ -137,6 +146,8 @@ def membrane_hessian_blocks(model: MembraneModel, x: np.ndarray) -> np.ndarray:
     x : numpy.ndarray
         Positions, shape (n, 3). [m]
     """
+    if _kernels.enabled():  # the same formulas and bits, compiled
+        return _kernels.membrane_blocks(model, x)
     f, _, _, s = _kinematics(model, x)
     gs = model.grad_shape  # (m, 3, 2): G_a
     m = len(gs)

@@ -5,9 +5,11 @@ Total energy ``E(x) = E_membrane(x) + E_bending(x) − λ Σ_i m_i g x_i · d`` 
 by a tilted clamp in :mod:`.lateral_tilt`), minimised over the free vertices by Newton's method:
 
 * sparse exact Hessian (closed-form membrane blocks, exact hinge blocks, scattered into the
-  free-dof CSC pattern fixed once per mesh; scipy ``splu``); if the factorisation fails or
-  the step is not a descent direction, a positive shift ``μ I`` (μ grown ×10 from ``1e-3``
-  of the smallest diagonal entry) is added — the Hessian was indefinite there;
+  free-dof CSC pattern fixed once per mesh; scipy ``splu``; with numba the energy, gradient
+  and Hessian run as compiled kernels, :mod:`._kernels`, bit for bit the numpy path's); if
+  the factorisation fails or the step is not a descent direction, a positive shift ``μ I``
+  (μ grown ×10 from ``1e-3`` of the smallest diagonal entry) is added — the Hessian was
+  indefinite there;
 * backtracking (Armijo) line search on the total energy, with a round-off allowance of
   ``1e-12 (|E| + λ Σ m_i g |x_i · d|)`` (energy differences below that are not resolvable; the
   gravity term's size counts because on a tilted clamp's nearly planar states the terms
@@ -52,6 +54,7 @@ import scipy.sparse.linalg as spla
 
 from physval_data.errors import ConvergenceError
 
+from . import _kernels
 from .bending import (
     BENDING_MODELS,
     HingeModel,
@@ -213,7 +216,19 @@ def _gradient(p: _Problem, x: np.ndarray, lam: float) -> np.ndarray:
 
 
 def _hessian(p: _Problem, x: np.ndarray) -> sp.csc_matrix:
-    """Exact Hessian of the total energy on the free dofs (CSC, the fixed pattern). [N/m]"""
+    """Exact Hessian of the total energy on the free dofs (CSC, the fixed pattern). [N/m]
+
+    With numba (:mod:`._kernels`, unless switched off) the blocks are computed and scattered
+    element by element by :func:`._kernels.hessian_data`, else built as arrays and binned by
+    :meth:`.mesh.BlockPattern.matrix`; the same formulas in the same operation order.
+    """
+    if _kernels.enabled():
+        hinge = p.bending if p.constant is None else None
+        data = _kernels.hessian_data(p.pattern, p.membrane, hinge, x)
+        if p.constant is not None:
+            data += p.constant
+        pat = p.pattern
+        return sp.csc_matrix((data, pat.indices, pat.indptr), shape=(pat.size, pat.size))
     blocks = [membrane_hessian_blocks(p.membrane, x)]
     if p.constant is None:
         blocks.append(hinge_hessian_blocks(p.bending, x))
@@ -240,6 +255,17 @@ _SPLU_OPTIONS = {"permc_spec": "MMD_AT_PLUS_A", "diag_pivot_thresh": 0.1,
                  "options": {"SymmetricMode": True}}
 
 
+def _max_column_sum(h: sp.csc_matrix) -> float:
+    """``‖H‖₁ = max_j Σ_i |H_ij|`` of a canonical CSC matrix, summed as
+    ``abs(h).sum(axis=0).max()`` does (``np.add.reduceat`` over the columns' data), without
+    building the intermediate matrices."""
+    sums = np.zeros(h.shape[1])
+    nonempty = np.flatnonzero(np.diff(h.indptr))
+    if len(nonempty):
+        sums[nonempty] = np.add.reduceat(np.abs(h.data), h.indptr[nonempty])
+    return float(sums.max())
+
+
 def _diagonal_solve(h: sp.csc_matrix, g: np.ndarray):
     """``H⁻¹ g`` by the diagonal-pivot factorisation (see :data:`_SPLU_DIAGONAL`): (x,
     solve), or None if that factorisation left the diagonal or is not accurate."""
@@ -250,7 +276,7 @@ def _diagonal_solve(h: sp.csc_matrix, g: np.ndarray):
     if not np.array_equal(lu.perm_r, lu.perm_c):
         return None
     x = lu.solve(g)
-    scale = float(abs(h).sum(axis=0).max())
+    scale = _max_column_sum(h)
     for refined in (False, True):
         r = g - h @ x
         if not np.all(np.isfinite(r)):
@@ -265,10 +291,8 @@ def _diagonal_solve(h: sp.csc_matrix, g: np.ndarray):
 
 def _newton_direction(h: sp.csc_matrix, g: np.ndarray):
     """Solve ``H d = −g``, shifting H if needed. Returns (d, shifted, solve)."""
-    diag = h.diagonal()
     mu = 0.0
-    base = 1e-3 * max(float(np.min(np.abs(diag))), 1e-300)
-    eye = sp.identity(h.shape[0], format="csc")
+    eye = None  # the shift's identity and base, built only when a shift is needed
     for _ in range(40):
         m = h + mu * eye if mu else h
         fast = _diagonal_solve(m, g) if _USE_DIAGONAL else None
@@ -283,6 +307,9 @@ def _newton_direction(h: sp.csc_matrix, g: np.ndarray):
                 return d, mu > 0.0, solve
         except RuntimeError:  # exactly singular factor
             pass
+        if eye is None:
+            base = 1e-3 * max(float(np.min(np.abs(h.diagonal()))), 1e-300)
+            eye = sp.identity(h.shape[0], format="csc")
         mu = base if mu == 0.0 else 10.0 * mu
     raise ConvergenceError("discrete-shell: no descent direction even with a large Hessian shift")
 
