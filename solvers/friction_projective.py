@@ -168,11 +168,6 @@ class ProjectiveFrictionSolver(_FrictionSolver):
     variants = dict(_COMMON, iterations=Variant(
         10, values=(3, 30), description="local/global iterations per time step"))
     positive = _FrictionSolver.positive + ("iterations",)
-    in_report = False
-    not_in_report_reason = ("its default variant takes 16 s of CPU on the bundled campaign with"
-                            " the friction kernels (58 s without; bench_friction.py), 17x"
-                            " coulomb's default, so its seven-variant sweep adds about 2 min"
-                            " to a cold report already over its 5-minute target")
     info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
                       reference="reduced-coordinate rod + local/global iteration with a Coulomb"
                                 "-cone local contact step (Ly et al. 2020)",
