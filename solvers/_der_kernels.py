@@ -28,26 +28,14 @@ import math
 
 import numpy as np
 
-from physval_data._numba import AVAILABLE, allowed, njit
+from physval_data._numba import AVAILABLE, KernelSwitch, njit
 
 __all__ = ["AVAILABLE", "banded_hessian", "enabled", "energy", "frames", "gradient", "retract",
            "set_enabled"]
 
-_enabled = allowed()
-
-
-def enabled() -> bool:
-    """Whether :mod:`solvers.der_energy` uses the compiled kernels."""
-    return _enabled
-
-
-def set_enabled(flag: bool) -> bool:
-    """Use the compiled kernels (when numba is importable) or the numpy path; returns the
-    previous setting."""
-    global _enabled
-    previous = _enabled
-    _enabled = bool(flag) and AVAILABLE
-    return previous
+_switch = KernelSwitch()
+enabled = _switch.enabled
+set_enabled = _switch.set_enabled
 
 
 @njit(cache=True)

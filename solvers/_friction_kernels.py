@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from physval_data._numba import AVAILABLE, allowed, njit
+from physval_data._numba import AVAILABLE, KernelSwitch, njit
 
 __all__ = ["AVAILABLE", "CASES", "chain", "dense_jacobian", "enabled", "rod_kinematics",
            "rod_system", "rod_weighted_hessian", "run_case", "set_enabled", "solve_case",
@@ -39,21 +39,9 @@ CASES = {"stick": 0, "slide": 1, "viscous": 2, "free": 3}
 #: Status codes of :func:`solve_case`.
 CONVERGED, NOT_CONVERGED, NON_FINITE, SINGULAR = 0, 1, 2, 3
 
-_enabled = allowed()
-
-
-def enabled() -> bool:
-    """Whether :mod:`solvers.friction` uses the compiled kernels."""
-    return _enabled
-
-
-def set_enabled(flag: bool) -> bool:
-    """Use the compiled kernels (when numba is importable) or the numpy path; returns the
-    previous setting."""
-    global _enabled
-    previous = _enabled
-    _enabled = bool(flag) and AVAILABLE
-    return previous
+_switch = KernelSwitch()
+enabled = _switch.enabled
+set_enabled = _switch.set_enabled
 
 
 @njit(cache=True)

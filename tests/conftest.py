@@ -27,6 +27,19 @@ EXAMPLE_MEASUREMENTS = (
 DATA = Path(__file__).parent / "data"
 
 
+def numpy_then_kernels(kernels, call):
+    """``call()`` on the numpy path, then with the compiled ``kernels`` module switched on
+    (its previous setting restored): ``(numpy result, kernel result)``."""
+    previous = kernels.set_enabled(False)
+    try:
+        plain = call()
+        kernels.set_enabled(True)
+        compiled = call()
+    finally:
+        kernels.set_enabled(previous)
+    return plain, compiled
+
+
 def write_campaign(folder: Path, toml: str = EXAMPLE_TOML, samples: str = EXAMPLE_SAMPLES,
                    measurements: str = EXAMPLE_MEASUREMENTS) -> Path:
     """Write a campaign folder; a None part is left out."""

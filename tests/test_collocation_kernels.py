@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import numpy_then_kernels
 
 from physval_data.errors import ConvergenceError
 from physval_data.protocols.stick_slip import _collocation_kernels as kernels
@@ -26,15 +27,8 @@ STATES = {"free": (np.zeros((2, 0)), ()), "stuck": (STUCK_MAP, (0, 1)),
 
 
 def _both(call):
-    """``call()`` on the numpy path and on the kernels."""
-    previous = kernels.set_enabled(False)
-    try:
-        plain = call()
-        kernels.set_enabled(True)
-        compiled = call()
-    finally:
-        kernels.set_enabled(previous)
-    return plain, compiled
+    """``call()`` on the numpy path, then with the kernels."""
+    return numpy_then_kernels(kernels, call)
 
 
 @needs_numba

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import numpy_then_kernels
 
 from solvers.discrete_shell import _kernels as kernels
 from solvers.discrete_shell.bending import BENDING_MODELS, HingeModel, hinge_hessian_blocks
@@ -30,14 +31,7 @@ PLATE = dict(length=0.1, width=0.04, thickness=1e-4, density=1380.0, young_modul
 
 def _both(call):
     """``call()`` on the numpy path, then with the kernels."""
-    previous = kernels.set_enabled(False)
-    try:
-        old = call()
-        kernels.set_enabled(True)
-        new = call()
-    finally:
-        kernels.set_enabled(previous)
-    return old, new
+    return numpy_then_kernels(kernels, call)
 
 
 @needs_numba

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import numpy_then_kernels
 
 from physval_data.errors import ConvergenceError
 from solvers import _friction_kernels as kernels
@@ -28,14 +29,7 @@ TIGHT = 1e-11  # relative, normwise: the sums are reordered, the formulas are th
 
 def _both(call):
     """``call()`` on the numpy path, then with the kernels."""
-    previous = kernels.set_enabled(False)
-    try:
-        old = call()
-        kernels.set_enabled(True)
-        new = call()
-    finally:
-        kernels.set_enabled(previous)
-    return old, new
+    return numpy_then_kernels(kernels, call)
 
 
 def _close(old, new, tol: float = TIGHT) -> None:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import numpy_then_kernels
 
 from physval_data.reference import _rod3d_kernels as kernels
 from physval_data.reference import rod3d
@@ -17,14 +18,8 @@ needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not imp
 
 
 def _both(call):
-    previous = kernels.set_enabled(False)
-    try:
-        plain = call()
-        kernels.set_enabled(True)
-        compiled = call()
-    finally:
-        kernels.set_enabled(previous)
-    return plain, compiled
+    """``call()`` on the numpy path, then with the kernels."""
+    return numpy_then_kernels(kernels, call)
 
 
 def _rod(n: int, warping: float, rng) -> tuple[Rod3DEnergy, np.ndarray]:

@@ -20,26 +20,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from physval_data._numba import AVAILABLE, allowed, njit
+from physval_data._numba import AVAILABLE, KernelSwitch, njit
 
 __all__ = ["AVAILABLE", "enabled", "energy", "gradient_hessian", "rotate", "set_enabled",
            "upper_banded"]
 
-_enabled = allowed()
-
-
-def enabled() -> bool:
-    """Whether the 3D rod uses the kernels."""
-    return _enabled
-
-
-def set_enabled(flag: bool) -> bool:
-    """Use the kernels (when numba is importable) or the numpy path; returns the previous
-    setting."""
-    global _enabled
-    previous = _enabled
-    _enabled = bool(flag) and AVAILABLE
-    return previous
+_switch = KernelSwitch()
+enabled = _switch.enabled
+set_enabled = _switch.set_enabled
 
 
 @njit(cache=True)

@@ -32,42 +32,18 @@ environment variable ``PHYSVAL_NUMBA=0`` switches them off at import (as for
 from __future__ import annotations
 
 import math
-import os
-from collections.abc import Callable
 
 import numpy as np
 
-try:  # numba is optional
-    from numba import njit
-    AVAILABLE = True
-except ImportError:  # pragma: no cover - exercised only without numba
-    AVAILABLE = False
-
-    def njit(*args, **kwargs) -> Callable:
-        """Stand-in decorator: the kernels stay plain (slow) Python functions."""
-        if args and callable(args[0]):
-            return args[0]
-        return lambda func: func
+from physval_data._numba import AVAILABLE, KernelSwitch, njit
 
 __all__ = ["AVAILABLE", "enabled", "hessian_data", "hinge_blocks", "hinge_energy_terms",
            "hinge_gradient", "membrane_blocks", "membrane_energy_density", "membrane_gradient",
            "set_enabled"]
 
-_enabled = AVAILABLE and os.environ.get("PHYSVAL_NUMBA", "1") != "0"
-
-
-def enabled() -> bool:
-    """Whether the discrete-shell Newton step uses the compiled kernels."""
-    return _enabled
-
-
-def set_enabled(flag: bool) -> bool:
-    """Use the compiled kernels (when numba is importable) or the numpy path; returns the
-    previous setting."""
-    global _enabled
-    previous = _enabled
-    _enabled = bool(flag) and AVAILABLE
-    return previous
+_switch = KernelSwitch()
+enabled = _switch.enabled
+set_enabled = _switch.set_enabled
 
 
 @njit(cache=True)

@@ -15,7 +15,7 @@ every contact state):
 * :func:`clearance` — :meth:`CollocatedRod.clearance` (the same sequential sum as ``cumsum``).
 
 numba is optional (:mod:`physval_data._numba`); without it, or with ``PHYSVAL_NUMBA=0``,
-:data:`ENABLED` is False and the rod keeps its numpy path. :func:`set_enabled` switches the
+:func:`enabled` is False and the rod keeps its numpy path. :func:`set_enabled` switches the
 kernels at run time (tests compare both paths in one process).
 """
 
@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from physval_data._numba import AVAILABLE, allowed, njit
+from physval_data._numba import AVAILABLE, KernelSwitch, njit
 
 __all__ = ["AVAILABLE", "CONVERGED", "NON_FINITE", "NOT_CONVERGED", "clearance", "enabled",
            "newton", "set_enabled", "system", "tangent"]
@@ -32,22 +32,9 @@ __all__ = ["AVAILABLE", "CONVERGED", "NON_FINITE", "NOT_CONVERGED", "clearance",
 CONVERGED, NOT_CONVERGED, NON_FINITE = 0, 1, 2
 
 _EPS = float(np.finfo(float).eps)
-_enabled = allowed()
-
-
-def enabled() -> bool:
-    """Whether :class:`~physval_data.protocols.stick_slip.branch.CollocatedRod` uses the
-    kernels."""
-    return _enabled
-
-
-def set_enabled(flag: bool) -> bool:
-    """Use the kernels (when numba is importable) or the numpy path; returns the previous
-    setting."""
-    global _enabled
-    previous = _enabled
-    _enabled = bool(flag) and AVAILABLE
-    return previous
+_switch = KernelSwitch()
+enabled = _switch.enabled
+set_enabled = _switch.set_enabled
 
 
 @njit(cache=True)
