@@ -11,6 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
+from matplotlib.ticker import NullLocator  # noqa: E402
 
 from physval_data.reference.elastica import master_curve  # noqa: E402
 from physval_data.report.figures import GRADE_COLOURS, grade_label, save_figure  # noqa: E402
@@ -77,6 +78,11 @@ def cantilever_figure(measured: xr.Dataset, panels: list[tuple[xr.Dataset, xr.Da
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.grid(True, which="major", lw=0.3)
+        # no minor ticks: with one panel per solver variant (30 in the default report) the
+        # log axes' minor ticks were 60 % of the figure's time (86 s for the bundled campaign
+        # on this 2-core machine, the bulk of `physval report` after one campaign is edited)
+        ax.xaxis.set_minor_locator(NullLocator())
+        ax.yaxis.set_minor_locator(NullLocator())
     for ax in axes[-1]:
         ax.set_xlabel("Γ = ρgSL³/B  [-]")
     for ax in axes[:, 0]:
