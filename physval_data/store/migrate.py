@@ -96,6 +96,17 @@ def prepare(engine: Engine, location: Location, *, readonly: bool = False) -> No
         empty = not sa.inspect(connection).has_table("datasets")
     if current == HEAD:
         return
+    if location.is_server:
+        # Read both again under the schema lock: the two reads above are two statements, and
+        # a first writer creating the catalog may commit between them (revision None, then a
+        # datasets table: "pre-0001"; seen with eight writers on an empty database).
+        with engine.connect() as connection, connection.begin():
+            connection.execute(sa.text("SELECT pg_advisory_xact_lock(:key)"),
+                               {"key": SCHEMA_LOCK})
+            current = revision(connection)
+            empty = not sa.inspect(connection).has_table("datasets")
+        if current == HEAD:
+            return
     if current is not None and current > HEAD:
         raise StoreError(f"store {location.display}: catalog schema revision {current} is newer"
                          f" than this physval's ({HEAD}); upgrade physval")
