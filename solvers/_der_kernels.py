@@ -118,19 +118,19 @@ def _kinematics(q, f_t, f_u, f_ref, length, t, u, m1, m2, kb, kappa1, kappa2, re
 
 
 @njit(cache=True)
+def _kinematics_buffers(ne):
+    """Empty per-edge and per-vertex arrays of :func:`_kinematics` for ``ne`` edges: length,
+    t, u, m1, m2, kb, kappa1, kappa2, ref_twist, twist."""
+    return (np.empty(ne), np.empty((ne, 3)), np.empty((ne, 3)), np.empty((ne, 3)),
+            np.empty((ne, 3)), np.empty((ne - 1, 3)), np.empty(ne - 1), np.empty(ne - 1),
+            np.empty(ne - 1), np.empty(ne - 1))
+
+
+@njit(cache=True)
 def frames(q, f_t, f_u, f_ref):
     """Tangents, reference directors u and reference twist of ``q`` (``frames_of``)."""
     ne = f_t.shape[0]
-    length = np.empty(ne)
-    t = np.empty((ne, 3))
-    u = np.empty((ne, 3))
-    m1 = np.empty((ne, 3))
-    m2 = np.empty((ne, 3))
-    kb = np.empty((ne - 1, 3))
-    kappa1 = np.empty(ne - 1)
-    kappa2 = np.empty(ne - 1)
-    ref_twist = np.empty(ne - 1)
-    twist = np.empty(ne - 1)
+    length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist, twist = _kinematics_buffers(ne)
     _kinematics(q, f_t, f_u, f_ref, length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist, twist,
                 np.ones(ne, dtype=np.bool_))
     return t, u, ref_twist
@@ -140,16 +140,7 @@ def frames(q, f_t, f_u, f_ref):
 def energy(q, f_t, f_u, f_ref, rest, vor, kbar, bend, twist_rig, stretch):
     """Elastic energy ``E_s + E_b + E_t`` of one state. [J]"""
     ne = f_t.shape[0]
-    length = np.empty(ne)
-    t = np.empty((ne, 3))
-    u = np.empty((ne, 3))
-    m1 = np.empty((ne, 3))
-    m2 = np.empty((ne, 3))
-    kb = np.empty((ne - 1, 3))
-    kappa1 = np.empty(ne - 1)
-    kappa2 = np.empty(ne - 1)
-    ref_twist = np.empty(ne - 1)
-    twist = np.empty(ne - 1)
+    length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist, twist = _kinematics_buffers(ne)
     _kinematics(q, f_t, f_u, f_ref, length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist, twist,
                 np.ones(ne, dtype=np.bool_))
     e_s = 0.0
@@ -245,16 +236,7 @@ def gradient(batch, f_t, f_u, f_ref, rest, vor, kbar, bend, twist_rig, stretch):
     m, size = batch.shape
     ne = f_t.shape[0]
     out = np.zeros((m, size))
-    length = np.empty(ne)
-    t = np.empty((ne, 3))
-    u = np.empty((ne, 3))
-    m1 = np.empty((ne, 3))
-    m2 = np.empty((ne, 3))
-    kb = np.empty((ne - 1, 3))
-    kappa1 = np.empty(ne - 1)
-    kappa2 = np.empty(ne - 1)
-    ref_twist = np.empty(ne - 1)
-    twist = np.empty(ne - 1)
+    length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist, twist = _kinematics_buffers(ne)
     g_edge = np.empty((ne, 3))
     edges = np.ones(ne, dtype=np.bool_)
     for r in range(m):
@@ -279,16 +261,7 @@ def banded_hessian(q, steps, free_start, w, f_t, f_u, f_ref, rest, vor, kbar, be
     nf = size - free_start
     ne = f_t.shape[0]
     ncol = 2 * w + 1
-    length = np.empty(ne)
-    t = np.empty((ne, 3))
-    u = np.empty((ne, 3))
-    m1 = np.empty((ne, 3))
-    m2 = np.empty((ne, 3))
-    kb = np.empty((ne - 1, 3))
-    kappa1 = np.empty(ne - 1)
-    kappa2 = np.empty(ne - 1)
-    ref_twist = np.empty(ne - 1)
-    twist = np.empty(ne - 1)
+    length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist, twist = _kinematics_buffers(ne)
     edges = np.ones(ne, dtype=np.bool_)
     _kinematics(q, f_t, f_u, f_ref, length, t, u, m1, m2, kb, kappa1, kappa2, ref_twist, twist,
                 edges)
