@@ -68,7 +68,7 @@ def test_imposed_cylinder_costs_the_continuum_plate_energy(axis):
     assert np.allclose(ratio, 1.0, atol=1e-5)
 
 
-@pytest.mark.parametrize("normals", ["edge-director", "average"])
+@pytest.mark.parametrize("normals", ["edge-director", "edge-director-tan", "average"])
 def test_rest_rigid_motion_and_flat_cost_nothing(normals):
     pm = plate_mesh(0.1, 0.04, 8, "irregular")
     model = koiter_bending(pm.rest, pm.triangles, H_PET, E_PET, 0.35, normals=normals)
@@ -83,16 +83,20 @@ def test_rest_rigid_motion_and_flat_cost_nothing(normals):
         koiter_energy(model, state(model, bent, angles)), rel=1e-10)
 
 
-@pytest.mark.parametrize("normals", ["edge-director", "average"])
+@pytest.mark.parametrize("normals", ["edge-director", "edge-director-tan", "average"])
 def test_gradient_and_hessian_against_finite_differences(normals):
-    """Positions and director angles (random, not small), a clamp included."""
+    """Positions and director angles (random, not small), a clamp included. The tangent
+    measure is defined only while every director is within 90° of its face's normal, so its
+    state is perturbed less (2e-3 instead of 5e-3 m on a 2 cm mesh)."""
     pm = plate_mesh(0.1, 0.04, 6, "irregular")
     clamped = pm.rest[:, 0] <= 0.0
     model = koiter_bending(pm.rest, pm.triangles, H_PET, E_PET, 0.35, clamped=clamped,
                            normals=normals)
     rng = np.random.default_rng(3)
-    q = state(model, pm.rest + 5e-3 * rng.standard_normal(pm.rest.shape),
+    amplitude = 2e-3 if normals == "edge-director-tan" else 5e-3
+    q = state(model, pm.rest + amplitude * rng.standard_normal(pm.rest.shape),
               0.2 * rng.standard_normal(model.n_edges))
+    assert np.isfinite(koiter_energy(model, q))
     g = koiter_gradient(model, q)
     eps = 1e-7
     picks = rng.choice(len(q), 40, replace=False)
@@ -106,7 +110,7 @@ def test_gradient_and_hessian_against_finite_differences(normals):
     fd = (koiter_gradient(model, q + d) - koiter_gradient(model, q - d)) / 2.0
     hd = koiter_hessian(model, q) @ d
     assert np.abs(hd - fd).max() <= 1e-5 * np.abs(fd).max()
-    if normals == "edge-director":  # clamped and unused angles do not enter
+    if normals != "average":  # clamped and unused angles do not enter
         fixed = 3 * model.n_vertices + np.flatnonzero(~model.free_edges)
         assert np.all(g[fixed] == 0.0)
 
@@ -299,12 +303,13 @@ def test_averaged_mid_edge_normals_overestimate_twist():
     assert 2.9 < _twist_energy_ratio(exact_normals=False) < 3.3
 
 
-def _imposed_ratios(mesh: str, shape: str, mesh_x: int) -> tuple[float, float]:
+def _imposed_ratios(mesh: str, shape: str, mesh_x: int, normals: str = "edge-director-tan"
+                    ) -> tuple[float, float]:
     """Edge directors minimised at an imposed shape of a unit square plate: the bending energy
     over its continuum value, on all faces and on the faces 0.2 away from the boundary."""
     nu = 0.35
     pm = plate_mesh(1.0, 1.0, mesh_x, mesh)
-    model = koiter_bending(pm.rest, pm.triangles, 1e-3, E_PET, nu)
+    model = koiter_bending(pm.rest, pm.triangles, 1e-3, E_PET, nu, normals=normals)
     rigidity = E_PET * 1e-9 / (12.0 * (1.0 - nu**2))
     if shape == "twist":  # z = τ x y
         tau = 1e-3
@@ -323,26 +328,32 @@ def _imposed_ratios(mesh: str, shape: str, mesh_x: int) -> tuple[float, float]:
             float(faces[inner].sum() / (density * area[inner].sum())))
 
 
+DIRECTOR_MEASURES = ("edge-director-tan", "edge-director")
+
+
+@pytest.mark.parametrize("normals", DIRECTOR_MEASURES)
 @pytest.mark.parametrize("mesh", ["regular", "irregular"])
-def test_edge_directors_give_the_continuum_energy_of_an_imposed_twist(mesh):
+def test_edge_directors_give_the_continuum_energy_of_an_imposed_twist(mesh, normals):
     """Closed form D (1 − ν) τ² A: exact (to 1e-6) at every resolution, on both meshes
-    (the average normals cost 3.1x on the regular mesh)."""
+    (the average normals cost 3.1x on the regular mesh), with either angle measure."""
     for mesh_x in (8, 16):
-        total, inner = _imposed_ratios(mesh, "twist", mesh_x)
+        total, inner = _imposed_ratios(mesh, "twist", mesh_x, normals)
         assert total == pytest.approx(1.0, abs=1e-6)
         assert inner == pytest.approx(1.0, abs=1e-6)
 
 
+@pytest.mark.parametrize("normals", DIRECTOR_MEASURES)
 @pytest.mark.parametrize("mesh, shape", [("regular", "cylinder-x"), ("regular", "cylinder-y"),
                                          ("irregular", "cylinder-x")])
-def test_edge_directors_converge_to_the_continuum_energy_of_an_imposed_cylinder(mesh, shape):
+def test_edge_directors_converge_to_the_continuum_energy_of_an_imposed_cylinder(mesh, shape,
+                                                                                 normals):
     """Closed form ½ D κ² A. Away from the boundary the ratio is 1 to 1e-3 already at
     mesh_x 20 (measured 0.99991; 0.992 at 10, 1.000000 at 40). The free boundary edges'
     directors relax the curvature across them in the boundary row of faces, so the total is
     below 1 by O(spacing): measured order 1.0 (deficit 0.150, 0.076, 0.038 at mesh_x 10, 20,
     40 on the regular mesh). The average normals cost 1.13x on interior irregular faces."""
-    coarse, inner = _imposed_ratios(mesh, shape, 11)
-    fine, inner_fine = _imposed_ratios(mesh, shape, 21)
+    coarse, inner = _imposed_ratios(mesh, shape, 11, normals)
+    fine, inner_fine = _imposed_ratios(mesh, shape, 21, normals)
     assert abs(inner - 1.0) < 2e-2 and abs(inner_fine - 1.0) < 1e-3
     assert coarse < fine < 1.0
     order = math.log((1.0 - coarse) / (1.0 - fine)) / math.log(2.0)
@@ -431,3 +442,61 @@ def test_lateral_unconverged_points_are_flagged_not_returned(monkeypatch):
     converged = ds["converged"].to_numpy()
     assert converged.tolist() == [True, False, False]
     assert np.isnan(ds["lateral_displacement"].to_numpy()[1:]).all()
+
+
+def _hinge_face_energies(turn: float, normals: str, director: float = 0.0) -> np.ndarray:
+    """Two unit right triangles sharing the edge x = 0, the second turned by ``turn`` about it
+    (directors at φ = ``director``; at 0 the shared edge's is the averaged normal, at
+    ``turn / 2`` from each face's normal)."""
+    rest = np.array([[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    triangles = np.array([[0, 1, 2], [1, 0, 3]])
+    model = koiter_bending(rest, triangles, 1e-3, E_PET, 0.35, normals=normals)
+    x = rest.copy()
+    x[3] = [math.cos(turn), 0.0, math.sin(turn)]
+    return face_energies(model, state(model, x, np.full(model.n_edges, director)))
+
+
+@pytest.mark.parametrize("turn_degrees", [10.0, 90.0, 130.0, 170.0])
+def test_tangent_measure_charges_a_hinge_one_over_cos_squared_of_the_sine_measure(
+        turn_degrees):
+    """Closed form: a face whose only bent edge is a hinge turned by θ has II ∝ 2 h tan(θ/2)
+    with the tangent measure and 2 h sin(θ/2) with the sine one (LibShell's
+    MidedgeAngleTan/SinFormulation), so the energies' ratio is 1/cos²(θ/2) at any θ: 5.6 at
+    130°, where the sine measure charges 0.64x the quadratic (θ²) energy and the tangent 3.6x."""
+    turn = math.radians(turn_degrees)
+    tan_faces = _hinge_face_energies(turn, "edge-director-tan")
+    sin_faces = _hinge_face_energies(turn, "edge-director")
+    assert np.all(sin_faces > 0.0)
+    np.testing.assert_allclose(tan_faces / sin_faces, 1.0 / math.cos(turn / 2.0) ** 2,
+                               rtol=1e-10)
+
+
+def test_tangent_measure_refuses_a_director_past_its_face_plane():
+    """A hinge turned by 170° with its director rotated 10° toward one face: the other face
+    sees it at 95° from its normal, past the pole of tan(α), and the state is not admissible
+    (infinite energy, so a line search backs off); the sine measure gives it a finite energy."""
+    folded = (math.radians(170.0), "edge-director-tan", math.radians(10.0))
+    assert np.isinf(np.sum(_hinge_face_energies(*folded)))
+    assert np.isfinite(np.sum(_hinge_face_energies(folded[0], "edge-director", folded[2])))
+    assert np.all(np.isfinite(_hinge_face_energies(math.radians(170.0), "edge-director-tan")))
+
+
+def test_tangent_measure_does_not_fold_the_clamp_layer_at_gamma_489():
+    """The bundled campaign's PET-100 point (Γ = 489, ν = 0.4) at the default 20 points: with
+    the sine measure the clamp layer (L/√(2Γ) = 0.032 L, three graded elements) folds and the
+    free end ends behind the clamp (measured W/L −0.0105, H/L 0.9986); with the tangent
+    measure it stays smooth (measured W/L 0.0641, H/L 0.9778; the exact elastica, a different
+    code, 0.0666 / 0.9728; 0.0654 / 0.9748 at 40 points)."""
+    ref = master_curve([489.0])
+    h, w = _solve(489.0, 0.4, 20)
+    assert w > 0.0
+    assert w == pytest.approx(float(ref.W_over_L[0]), rel=0.06)
+    assert h == pytest.approx(float(ref.H_over_L[0]), rel=0.01)
+
+
+@pytest.mark.slow
+def test_sine_measure_folds_the_clamp_layer_at_gamma_489():
+    """The other half of the finding above: the sine measure (LibShell's
+    MidedgeAngleSinFormulation) at the same point and resolution ends behind the clamp."""
+    h, w = _solve(489.0, 0.4, 20, normals="edge-director")
+    assert w < 0.0 < h

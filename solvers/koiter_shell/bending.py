@@ -66,7 +66,7 @@ _PER_FACE = ("stencils", "interior", "own_share", "neighbour_share", "inverse_me
              "rest_curvature", "weight", "edges", "edge_sign", "directed", "dofs")
 _EDGE_PAIRS = ((1, 2), (2, 0), (0, 1))  # the vertices (j, k) of the edge opposite p_i
 
-NORMALS = ("edge-director", "average")
+NORMALS = ("edge-director-tan", "edge-director", "average")
 """Mid-edge normal formulations; the first is the default."""
 
 
@@ -129,6 +129,11 @@ class KoiterBending:
     normals: str
     lam: float
     mu: float
+
+    @property
+    def tangent(self) -> bool:
+        """Whether the mid-edge angles are measured by their tangent (``edge-director-tan``)."""
+        return self.normals == "edge-director-tan"
 
     @property
     def n_edges(self) -> int:
@@ -207,10 +212,12 @@ def _kinematics(model: KoiterBending, xs: np.ndarray, phis: np.ndarray):
     binormal = _cross(tangent, avg)
     cos, sin = np.cos(phis), np.sin(phis)
     mid = cos[..., None] * avg + sin[..., None] * binormal
-    d1, d2 = mid[:, 1] - mid[:, 0], mid[:, 2] - mid[:, 0]
+    lift = _dot(mid, face_n[:, None, :]) if model.tangent else None  # cos α per face edge
+    measured = mid / lift[..., None] if model.tangent else mid
+    d1, d2 = measured[:, 1] - measured[:, 0], measured[:, 2] - measured[:, 0]
     b = np.stack([2.0 * _dot(d1, e1), 2.0 * _dot(d2, e2), _dot(d1, e2) + _dot(d2, e1)], axis=-1)
     return (e1, e2, face_n, face_len, nb_u, nb_v, nb_n, nb_len, avg, s_len, tangent, t_len,
-            binormal, cos, sin, d1, d2, b)
+            binormal, cos, sin, mid, lift, d1, d2, b)
 
 
 def _shape_change(model: KoiterBending, b):
@@ -229,7 +236,7 @@ def _face_gradient(model: KoiterBending, xs: np.ndarray, phis: np.ndarray):
     """Analytic gradient of every face's energy w.r.t. its stencil (m, 6, 3) [N] and its
     three director angles (m, 3) [J]."""
     (e1, e2, face_n, face_len, nb_u, nb_v, nb_n, nb_len, avg, s_len, tangent, t_len, binormal,
-     cos, sin, d1, d2, b) = _kinematics(model, xs, phis)
+     cos, sin, mid, lift, d1, d2, b) = _kinematics(model, xs, phis)
     shape = _shape_change(model, b)
     tr = shape[:, 0, 0] + shape[:, 1, 1]
     g_shape = 2.0 * model.mu * np.swapaxes(shape, 1, 2)
@@ -242,6 +249,12 @@ def _face_gradient(model: KoiterBending, xs: np.ndarray, phis: np.ndarray):
     g_e1 = 2.0 * g11[:, None] * d1 + g12[:, None] * d2
     g_e2 = 2.0 * g22[:, None] * d2 + g12[:, None] * d1
     g_mid = np.stack([-(g_d1 + g_d2), g_d1, g_d2], axis=1)
+    g_lifted_n = 0.0
+    if model.tangent:  # measured = mid / (mid · N_f)
+        g_measured = g_mid / lift[..., None]
+        along = _dot(g_measured, mid)[..., None] / lift[..., None]
+        g_mid = g_measured - face_n[:, None, :] * along
+        g_lifted_n = -np.sum(mid * along, axis=1)
     # mid = cos φ avg + sin φ (t × avg)
     g_phi = (_dot(g_mid, binormal) * cos - _dot(g_mid, avg) * sin) * model.directed
     g_avg = cos[..., None] * g_mid + sin[..., None] * _cross(g_mid, tangent)
@@ -249,7 +262,7 @@ def _face_gradient(model: KoiterBending, xs: np.ndarray, phis: np.ndarray):
     g_edge = (g_tan - tangent * model.edge_sign[..., None]
               * _dot(tangent * model.edge_sign[..., None], g_tan)[..., None]) / t_len[..., None]
     g_s = (g_avg - avg * _dot(avg, g_avg)[..., None]) / s_len[..., None]
-    g_face_n = np.sum(g_s * model.own_share[..., None], axis=1)
+    g_face_n = np.sum(g_s * model.own_share[..., None], axis=1) + g_lifted_n
     g_nb_n = g_s * model.neighbour_share[..., None]
     g_c = (g_face_n - face_n * _dot(face_n, g_face_n)[..., None]) / face_len[..., None]
     g_nb_c = (g_nb_n - nb_n * _dot(nb_n, g_nb_n)[..., None]) / nb_len[..., None]
@@ -281,7 +294,7 @@ def _edges(triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
 def koiter_bending(rest: np.ndarray, triangles: np.ndarray, thickness: float,
                    young_modulus: float, poisson_ratio: float,
                    clamped: np.ndarray | None = None,
-                   normals: str = "edge-director") -> KoiterBending:
+                   normals: str = "edge-director-tan") -> KoiterBending:
     """Build the discrete Koiter bending model of a flat rest mesh.
 
     Parameters
@@ -379,8 +392,13 @@ def face_energies(model: KoiterBending, q: np.ndarray) -> np.ndarray:
         State vector (:func:`state`).
     """
     x, phis = _split(model, q)
-    b = _kinematics(model, x[model.stencils], phis)[-1]
-    return model.weight * _density(model, _shape_change(model, b))
+    kinematics = _kinematics(model, x[model.stencils], phis)
+    energies = model.weight * _density(model, _shape_change(model, kinematics[-1]))
+    if model.tangent:  # tan α diverges at a collapsed hinge: a state past it is not admissible
+        lift = kinematics[-4]
+        energies = np.where(np.all(lift > 0.0, axis=1) | (model.weight == 0.0), energies,
+                            np.inf)
+    return energies
 
 
 def koiter_energy(model: KoiterBending, q: np.ndarray) -> float:

@@ -122,7 +122,7 @@ def _threshold_load(problem, guess: float, rtol: float = 1e-6) -> float:
 
 
 def lateral_threshold(w_over_l: float, poisson_ratio: float, *, mesh_x: int = 30,
-                      mesh: str = "regular", normals: str = "edge-director",
+                      mesh: str = "regular", normals: str = "edge-director-tan",
                       across: int | None = None, guess: float = 16.0) -> float:
     """Γ*_c of the clamped plate buckling sideways under its own in-plane weight. [-]
 

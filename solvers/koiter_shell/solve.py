@@ -143,7 +143,7 @@ def koiter_mesh(length: float, width: float, mesh_x: int, mesh: str, seed: int,
 
 
 def _build(length, width, thickness, density, young_modulus, poisson_ratio, *, mesh_x, mesh,
-           gravity, seed, normals="edge-director", across=None, gamma=None) -> _Problem:
+           gravity, seed, normals="edge-director-tan", across=None, gamma=None) -> _Problem:
     if mesh not in MESH_KINDS:
         raise ValueError(f"koiter-shell: unknown mesh kind {mesh!r}; expected one of {MESH_KINDS}")
     if normals not in NORMALS:
@@ -319,7 +319,7 @@ def simulate_cantilever_koiter(
     mesh: str = "regular",
     gravity: float = 9.80665,
     seed: int = 0,
-    normals: str = "edge-director",
+    normals: str = "edge-director-tan",
     graded: bool = True,
     tol: float = 1e-9,
     max_newton_iterations: int = 50,
