@@ -473,7 +473,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", help="address of an existing dask.distributed scheduler")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--include", action="append", metavar="SOLVER",
-                   help="also run a solver that the default report leaves out (pyelastica)")
+                   help="also run a solver that the default report leaves out (pyelastica),"
+                        " or every variant of one whose default only it runs"
+                        " (projective-dynamics)")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("diagnose", help="locate a mismatch and name the physics a model leaves"

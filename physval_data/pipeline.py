@@ -236,7 +236,10 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
     solvers : list of str, optional
         Restrict to these solver names.
     include : tuple of str
-        Solvers to run although they are not in the default report (``in_report = False``).
+        Solvers to run although they are not in the default report (``in_report = False``),
+        or to run with all their variants although the default report runs only their
+        default (``report_variants = "default"``); a solver of ``solvers`` runs all its
+        variants too.
     diagnose : bool
         Store the diagnosis of every measured campaign (kind ``diagnosis``, reused while the
         campaign and the diagnosis code are unchanged).
@@ -262,7 +265,8 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
     with clock.stage("planning"):
         tasks = _plan(store, result, solvers, include)
         diagnosis_plan = plan_diagnoses(store)[0] if diagnose else []
-        study_plan = plan_convergence(store, names=solvers, protocols=protocols)
+        study_plan = plan_convergence(store, names=solvers, protocols=protocols,
+                                      include=include)
     diagnosis_tasks = [item for item in diagnosis_plan if isinstance(item, DiagnosisTask)]
     study_tasks = [item for item in study_plan if isinstance(item, ConvergenceTask)]
     diagnosed: dict[int, Any] = {}
@@ -333,7 +337,11 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
 
 def _plan(store: Store, result: PipelineResult, solvers: list[str] | None,
           include: tuple[str, ...]) -> list[SimulationTask]:
-    """The sweeps to compute (stored results with unchanged inputs are counted as reused)."""
+    """The sweeps to compute (stored results with unchanged inputs are counted as reused).
+
+    Without ``solvers``: every solver ``in_report`` or in ``include``, with the variants of
+    :meth:`~physval_data.registry.Solver.report_sweep` (all of them for the included ones);
+    with ``solvers``: those, with all their variants."""
     tasks = []
     inputs: dict[int, Any] = {}  # sweep inputs per measured dataset, read once
     protocols = sorted({e.protocol for e in store.entries(kind="measured")})
@@ -347,7 +355,8 @@ def _plan(store: Store, result: PipelineResult, solvers: list[str] | None,
                 if measured.id not in inputs:
                     inputs[measured.id] = get_protocol(protocol).sweep_inputs(
                         store.get(measured.id))
-                for variant in solver.sweep_variants(protocol):
+                full = solvers is not None or solver.name in include
+                for variant in solver.report_sweep(protocol, full=full):
                     planned = plan_simulation(store, measured, solver, variant,
                                               inputs[measured.id].copy())
                     if isinstance(planned, int):

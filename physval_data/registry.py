@@ -20,6 +20,9 @@ from physval_data.errors import UnknownSolverError
 
 ENTRY_POINT_GROUP = "physval.solvers"
 
+REPORT_VARIANTS = ("all", "default")
+"""Allowed values of :attr:`Solver.report_variants`."""
+
 
 @dataclass(frozen=True)
 class Variant:
@@ -89,7 +92,17 @@ class Solver:
     in_report: ClassVar[bool] = True
     """Whether ``physval report`` runs this solver without being asked (a solver too slow for
     the default sweep sets False and says why in ``not_in_report_reason``)."""
+    report_variants: ClassVar[str] = "all"
+    """Which of its variants the default ``physval report`` runs, when ``in_report``: ``"all"``
+    (every one-at-a-time variant of :meth:`sweep_variants`) or ``"default"`` (only the default
+    variant: a solver whose default sweep of the bundled campaigns fits the report's budget,
+    ≤ 2 min of CPU, but whose full sweep does not; it says why in ``not_in_report_reason``).
+    ``physval report --include NAME``, or naming the solver in an explicit solver list, runs
+    all its variants either way (:meth:`report_sweep`)."""
     not_in_report_reason: ClassVar[str] = ""
+    """Why the solver (``in_report = False``) or its non-default variants
+    (``report_variants = "default"``) are left out of the default report, with the measured
+    cost."""
 
     def resolve_variant(self, given: dict[str, Any] | None = None) -> dict[str, Any]:
         """Complete a (possibly partial) variant with defaults, checking names and values."""
@@ -109,9 +122,10 @@ class Solver:
     are not swept there: they would be the default under another label)."""
 
     def sweep_variants(self, protocol: str | None = None) -> list[dict[str, Any]]:
-        """The variants ``physval report`` runs: the default, then each listed value of each
+        """The variants of a full sweep: the default, then each listed value of each
         parameter with the others at their defaults (one-at-a-time, as the seed's figures);
-        on ``protocol``, not those of its :attr:`ignored_variants`."""
+        on ``protocol``, not those of its :attr:`ignored_variants`. ``physval report`` runs
+        them all or the default only (:meth:`report_sweep`)."""
         base = self.resolve_variant()
         out = [base]
         ignored = self.ignored_variants.get(protocol, ()) if protocol else ()
@@ -123,6 +137,23 @@ class Solver:
                 if candidate not in out:
                     out.append(candidate)
         return out
+
+    def report_sweep(self, protocol: str, *, full: bool = False) -> list[dict[str, Any]]:
+        """The variants ``physval report`` runs on ``protocol``: all of :meth:`sweep_variants`
+        when ``full`` (the solver was asked for by name: ``--include`` or a solver list) or
+        when :attr:`report_variants` is ``"all"``; else only the default variant (the first).
+
+        Raises
+        ------
+        UnknownSolverError
+            :attr:`report_variants` is neither ``"all"`` nor ``"default"``.
+        """
+        if self.report_variants not in REPORT_VARIANTS:
+            raise UnknownSolverError(
+                f"solver {self.name}: report_variants={self.report_variants!r}: must be one of"
+                f" {', '.join(REPORT_VARIANTS)}")
+        variants = self.sweep_variants(protocol)
+        return variants if full or self.report_variants == "all" else variants[:1]
 
     def applicable(self, protocol: str, inputs: pd.DataFrame) -> pd.Series:
         """Which cases this solver can simulate at all (default: every case). Points it cannot
@@ -154,6 +185,11 @@ class Registry:
                 continue
             if not (isinstance(solver, type) and issubclass(solver, Solver)):
                 registry.errors[point.name] = "not a physval_data.registry.Solver subclass"
+                continue
+            if solver.report_variants not in REPORT_VARIANTS:
+                registry.errors[point.name] = (
+                    f"report_variants={solver.report_variants!r}: must be one of"
+                    f" {', '.join(REPORT_VARIANTS)}")
                 continue
             registry.solvers[point.name] = solver
         return registry

@@ -48,7 +48,8 @@ def convergence_digest(solver_name: str, resolutions: list[int]) -> str:
 
 
 def plan_convergence(store: Store, names: list[str] | None = None,
-                     protocols: list[str] | None = None) -> list[ConvergenceTask | int]:
+                     protocols: list[str] | None = None,
+                     include: tuple[str, ...] = ()) -> list[ConvergenceTask | int]:
     """Every study to run, in protocol then solver order: a task, or the id of the stored
     study with the same inputs (reused).
 
@@ -57,9 +58,12 @@ def plan_convergence(store: Store, names: list[str] | None = None,
     store : Store
         Where stored studies are looked up.
     names : list of str, optional
-        Only these solvers.
+        Only these solvers (default: those ``physval report`` runs, i.e. ``in_report`` or in
+        ``include``; a solver on its default variant only still has its study).
     protocols : list of str, optional
         Only these protocols (among those that offer a study).
+    include : tuple of str
+        Solvers left out of the default report (``in_report = False``) to study all the same.
 
     Returns
     -------
@@ -75,6 +79,8 @@ def plan_convergence(store: Store, names: list[str] | None = None,
             if not (getattr(solver, "resolution", None) and solver.convergence_resolutions):
                 continue
             if names is not None and solver.name not in names:
+                continue
+            if names is None and not solver.in_report and solver.name not in include:
                 continue
             resolutions = [int(n) for n in solver.convergence_resolutions]
             task = ConvergenceTask(protocol.name, solver.name, resolutions,

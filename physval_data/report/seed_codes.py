@@ -105,7 +105,9 @@ class Analogue:
     setup : str
         Its parameters / time / adaptive, in the seed's words.
     in_report : bool
-        Whether ``physval report`` runs it without being asked.
+        Whether ``physval report`` runs this exact configuration without being asked: the
+        solver is ``in_report`` and, when it runs its default variant only
+        (``report_variants = "default"``), this is that variant.
     invalid : str
         Why the declared variant is not a variant of the solver ("" when it is); such a row
         is shown with the reason and no grades.
@@ -124,6 +126,19 @@ def _setup(parameters: str, time: str, adaptive: bool | str) -> str:
     times = {"static": "stat", "dynamic": "dyn"}.get(time, time)
     adapt = adaptive if isinstance(adaptive, str) else ("yes" if adaptive else "no")
     return f"{dims} / {times} / adaptive {adapt}"
+
+
+def _reported(cls: type, variant: dict[str, Any], invalid: str) -> bool:
+    """Whether the default ``physval report`` runs this solver configuration
+    (:attr:`Analogue.in_report`)."""
+    if not getattr(cls, "in_report", True):
+        return False
+    if getattr(cls, "report_variants", "all") != "default" or invalid:
+        return True
+    try:
+        return variant == cls().resolve_variant()
+    except Exception:  # a plugin whose defaults do not resolve: its rows say so elsewhere
+        return True
 
 
 def declared_analogues(solvers: Mapping[str, type]) -> dict[str, list[Analogue]]:
@@ -154,7 +169,7 @@ def declared_analogues(solvers: Mapping[str, type]) -> dict[str, list[Analogue]]
             out.setdefault(code, []).append(Analogue(
                 solver=name, variant=variant, protocols=tuple(cls.protocols),
                 setup=_setup(info.parameters, info.time, info.adaptive),
-                in_report=bool(getattr(cls, "in_report", True)), invalid=invalid))
+                in_report=_reported(cls, variant, invalid), invalid=invalid))
     for analogues in out.values():
         analogues.sort(key=lambda a: (a.solver, tb.variant_key(a.variant)))
     return out
@@ -233,7 +248,8 @@ def seed_codes_table(scores: Sequence[tb.ScoreRow], solvers: Mapping[str, type],
                " computed: the analogue is the solver configuration that declares the seed code"
                " (its variant completed with defaults), its grades are the stored scores of that"
                " exact variant per campaign (n/a: the solver does not offer the protocol; not"
-               " run: no stored score; not in report: a solver too slow for the default"
+               " run: no stored score; not in report: a solver, or a non-default variant of a"
+               " solver whose default report runs its default only, too slow for the default"
                " report, graded by 'physval report --include <solver>'), and the diagnosis is"
                " the stored diagnosis of its cantilever output against the exact reference.",
                "An analogue is this repository's re-implementation of the method, not the"
