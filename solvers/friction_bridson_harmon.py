@@ -218,9 +218,13 @@ class BridsonHarmonSolver(_FrictionSolver):
         description="stiffness k of the penalty repulsion spring of the tip [N/m]"))
     positive = _FrictionSolver.positive + ("penalty_stiffness",)
     in_report = False
-    not_in_report_reason = ("its default variant (dt = 5 ms) takes 102 s of CPU on the bundled"
-                            " campaign with the friction kernels (393 s without;"
-                            " bench_friction.py), 100x coulomb's default")
+    not_in_report_reason = (
+        "its default variant (dt = 5 ms) takes 102 to 164 s of CPU on the bundled campaign with"
+        " the friction kernels (102 s in bench_friction.py; 130 s and 164 s, the latter with the"
+        " kernels' first compile and a busier machine, in bench_default_sweeps.py on"
+        " 2026-12-23; 393 s without the kernels), 100x coulomb's default and over the"
+        " 2-minute budget for a default report sweep; report_variants = 'default' with"
+        " in_report = True would run just that default")
     info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
                       reference="reduced-coordinate rod + penalty repulsion and Coulomb friction"
                                 " impulses clamped at mu times the normal impulse"

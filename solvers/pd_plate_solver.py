@@ -106,8 +106,11 @@ class ProjectiveDynamicsPlateSolver(PlateStripSolver):
     relaxed quasi-statically: no time step enters."""
     in_report = False
     not_in_report_reason = (
-        "its sweeps take minutes on the 2-core machine: thousands of local/global iterations"
-        " per point (up to 20000 at Gamma = 1000) to bring the residual below 1e-5")
+        "its default variant alone exceeds the 2-minute budget: 190 s of CPU for the bundled"
+        " cantilever sweep (Richardson half-resolution run included) and more than 180 s for"
+        " the bundled tilted-clamp campaign (stopped there; 2026-12-23,"
+        " benchmarks/bench_default_sweeps.py): thousands of local/global iterations per"
+        " point (up to 20000 at Gamma = 1000) to bring the residual below 1e-5")
 
     def resolve_variant(self, given=None):
         """As the base class, then range checks naming the variant (one line)."""

@@ -110,13 +110,21 @@ variant, Γ = 0.1 … 1000, n = 10, 20, 40, 80): max error 3.6e−2, 2.3e−3, 3
 order of H/L is 2.26, 2.05, 1.94. The stated ``order = 2`` (used for the Richardson u_num) is
 that of the discretisation. It is not the order of the error against the inextensible master
 curve, which stops at the stretch floor. The points at Γ = 1000 for n = 10 and 20 are flagged
-unconverged (criterion 2). The study's maximum skips them.
+unconverged (criterion 2). The study's maximum skips them. The report's study
+(``convergence_resolutions``) stops at n = 40: 38 s of CPU against 69 s with n = 80
+(2026-12-23, ``benchmarks/bench_default_sweeps.py --convergence``), and n = 80 adds only
+another point on the stretch floor.
 
 **Bundled campaign** (``synthetic-pet-acetate-vps``, 40 points, Γ ≈ 1 to 2100). The default
 sweep takes 81 s (about 2900 times the master curve). Grades: default **pass** (P = 0.94;
 39/40 converged: PET-100 at L = 0.913 m, Γ = 2076, stops 1.2e−4 L from equilibrium and is
 flagged). ``iterations=100`` **fail** (14/40 converged). ``n_vertices=20`` **fail**
-(35/40 converged; P(pass) = 0.39).
+(35/40 converged; P(pass) = 0.39). Re-measured on 2026-12-23 under the current grade rule
+(``benchmarks/bench_default_sweeps.py``; 82–90 s of CPU with the Richardson half-resolution
+run): the default is **refine** (within its band: OK; max |E|/u_val 3.1), because the
+half-resolution run (n = 25) leaves 4 of the 39 answered points unconverged, so their u_num
+is unknown. Its cantilever output is diagnosed ``unexplained``. Lateral buckling (tilt-0
+readings, 4 s): **pass** (P = 0.84).
 """
 
 from __future__ import annotations
@@ -385,13 +393,15 @@ class ProjectiveDynamicsSolver(Solver):
     ignored_variants = {"lateral_buckling": ("iterations", "time_step")}
     """Lateral buckling is quasi-static (eigen-analysis of the iteration about relaxed planar
     states): no time step, no iterations per step."""
-    in_report = False
+    report_variants = "default"
     not_in_report_reason = (
-        "its default sweep of the bundled cantilever campaign takes about 80 s on the 2-core"
-        " machine (300 local/global iterations per step are needed for the stationary state"
-        " to lie within 1e-4 L of equilibrium), and the report would run five one-at-a-time"
-        " variants besides: minutes of CPU against the cold report's 5-minute target (its"
-        " lateral-buckling sweep of the bundled campaign takes about 10 s)")
+        "the default report runs its default variant only: 86 s of CPU on the bundled"
+        " campaigns (cantilever 82 s with its Richardson half-resolution run, 300"
+        " local/global iterations per step being needed for the stationary state to lie"
+        " within 1e-4 L of equilibrium; lateral buckling 4 s; 2026-12-23,"
+        " benchmarks/bench_default_sweeps.py), within the 2-minute budget; its five other"
+        " one-at-a-time cantilever variants (and two lateral ones) would add minutes of CPU"
+        " against the cold report's target, so they run with --include projective-dynamics")
     variants = {
         "n_vertices": Variant(50, values=(20, 100), description="number of vertices"),
         "iterations": Variant(300, values=(30, 100),
@@ -404,6 +414,9 @@ class ProjectiveDynamicsSolver(Solver):
                       seed_codes=(("Projective Dynamics", {}),))
     resolution = "n_vertices"
     order = 2.0
+    convergence_resolutions = (10, 20, 40)
+    """The report's convergence study (module docstring: max error 3.6e-2, 2.3e-3, 3.7e-3;
+    the stretch floor of the soft strain constraints from n = 20 on)."""
 
     def resolve_variant(self, given=None):
         """As the base class, then range checks naming the variant."""

@@ -12,7 +12,7 @@ from physval_data import pipeline, studies
 from physval_data.errors import UnknownSolverError
 from physval_data.ingest import ingest_campaign
 from physval_data.pipeline import PipelineResult
-from physval_data.registry import Registry, Solver, SolverInfo, Variant
+from physval_data.registry import Registry, Solver, SolverInfo, Variant, registry
 from physval_data.report import tables as tb
 from physval_data.report.seed_codes import seed_codes_table
 from physval_data.store import Store
@@ -121,3 +121,12 @@ def test_the_seed_codes_table_says_which_configurations_the_report_leaves_out() 
               for variant in (DEFAULT, dict(DEFAULT, mode="b"))]
     table = seed_codes_table(scores, SOLVERS, {}, ["cantilever"])
     assert {r[5] for r in table.rows if r[3].startswith(("toy-default", "toy-out"))} == {"OK"}
+
+
+def test_projective_dynamics_runs_its_default_only_in_the_default_report() -> None:
+    cls = registry().solvers["projective-dynamics"]
+    solver = cls()
+    assert cls.in_report and cls.report_variants == "default"
+    for protocol in cls.protocols:
+        assert solver.report_sweep(protocol) == [solver.resolve_variant()]
+        assert len(solver.report_sweep(protocol, full=True)) > 1
