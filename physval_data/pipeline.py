@@ -218,8 +218,9 @@ def run_pipeline(store: Store, experiments: Path = Path("experiments"), *, jobs:
                  solvers: list[str] | None = None,
                  include: tuple[str, ...] = (), diagnose: bool = True,
                  clock: StageClock | None = None) -> PipelineResult:
-    """Ingest, simulate every variant of every built-in solver, score, study convergence,
-    diagnose every campaign against its reference.
+    """Ingest, simulate every solver of the report with its report variants (all, or the
+    default only: :meth:`~physval_data.registry.Solver.report_sweep`), score, study
+    convergence, diagnose every campaign against its reference.
 
     Parameters
     ----------

@@ -92,6 +92,24 @@ def test_report_sweep_is_the_default_alone_or_the_full_sweep() -> None:
         Typo().report_sweep("cantilever")
 
 
+def test_the_registry_refuses_an_unknown_report_variants_value(monkeypatch) -> None:
+    class Typo(_Full):
+        report_variants = "defaults"
+
+    class Point:
+        def __init__(self, name, cls):
+            self.name, self._cls = name, cls
+
+        def load(self):
+            return self._cls
+
+    monkeypatch.setattr("physval_data.registry.entry_points",
+                        lambda group: [Point("typo", Typo), Point("toy-default", _DefaultOnly)])
+    loaded = Registry.load()
+    assert list(loaded.solvers) == ["toy-default"]
+    assert "report_variants='defaults'" in loaded.errors["typo"]
+
+
 def test_a_default_only_solver_keeps_its_convergence_study_one_left_out_has_none(
         toy_store) -> None:
     planned = [t.solver for t in studies.plan_convergence(toy_store, protocols=["cantilever"])]
