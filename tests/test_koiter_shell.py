@@ -136,7 +136,8 @@ def test_membrane_is_the_first_fundamental_form_stvk():
     assert membrane_energy(model, x) == pytest.approx(total, rel=1e-10)
 
 
-@pytest.mark.parametrize("normals, mesh_x", [("average", 12), ("edge-director", 16)])
+@pytest.mark.parametrize("normals, mesh_x", [("average", 12), ("edge-director", 16),
+                                             ("edge-director-tan", 16)])
 def test_small_gamma_limit(normals, mesh_x):
     """ν = 0 removes the plate's anticlastic coupling, so the plate is exactly a rod:
     H/L → Γ/8 within 1 % (discretisation error measured 0.8 % for the average normals at
@@ -182,7 +183,7 @@ def test_edge_directors_free_edges_converge_at_order_one():
     assert 0.0 < gaps[1] < gaps[0] / 2.0
 
 
-@pytest.mark.parametrize("normals", ["average", "edge-director"])
+@pytest.mark.parametrize("normals", ["average", "edge-director", "edge-director-tan"])
 def test_convergence_order_against_the_elastica(normals):
     """ν = 0 (plate ≡ rod), Γ = 10, mesh_x 12 → 24: observed order of the H/L error against
     the exact elastica about 2 (average: measured 2.16, 2.08 from 24 → 32; edge directors:
@@ -500,3 +501,20 @@ def test_sine_measure_folds_the_clamp_layer_at_gamma_489():
     MidedgeAngleSinFormulation) at the same point and resolution ends behind the clamp."""
     h, w = _solve(489.0, 0.4, 20, normals="edge-director")
     assert w < 0.0 < h
+
+
+@pytest.mark.slow
+def test_default_resolution_does_not_fold_the_longest_bundled_plates():
+    """The bundled campaign's longest PET-100 plates (h = 0.1 mm, ν = 0.4, Γ = 237–2076) at
+    the default resolution and normals: the free end stays in front of the clamp and H/W is
+    within 8 % of the exact elastica (a different code). Measured at mesh_x 20: +3.5, +4.5,
+    +5.5, +6.3 %; at 30: +2.2, +3.0, +2.8, +5.4 % (not falling to 0 at Γ = 2076: the plate's
+    clamp layer is not the rod's). With the sine measure the three longest fold (W < 0)."""
+    mesh_x = int(registry().get("koiter-shell").resolve_variant()["mesh_x"])
+    gammas = [237.19, 489.47, 1005.65, 2076.36]
+    ref = master_curve(gammas)
+    for k, gamma in enumerate(gammas):
+        h, w = _solve(gamma, 0.4, mesh_x)
+        assert w > 0.0, gamma
+        ref_hw = float(ref.H_over_L[k] / ref.W_over_L[k])
+        assert h / w == pytest.approx(ref_hw, rel=0.08), gamma

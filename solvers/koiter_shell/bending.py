@@ -17,21 +17,34 @@ change of the shape operator), the face's energy is
 PHYSICS.md, ``½ (h³/12) ‖ā⁻¹(b − b̄)‖²_SV √det ā``. For a cylinder of curvature κ, ``S`` has
 eigenvalues κ and 0 and ``W_f = ½ D κ² Ā_f`` with ``D = E h³ / (12 (1 − ν²))``.
 
-Two formulations of the mid-edge normals (:data:`NORMALS`):
+Three formulations of the mid-edge normals (:data:`NORMALS`):
 
-``edge-director`` (default)
+``edge-director-tan`` (default)
     Chen et al.'s per-edge director degree of freedom (LibShell's mid-edge *angle*
     formulations): the director of edge ``e`` is the average ``m_e`` of its two faces' unit
     normals rotated about the edge by an angle ``φ_e``, ``n_e = cos φ_e m_e + sin φ_e (t_e × m_e)``
     with ``t_e`` the unit edge vector in a fixed direction (lower vertex index first), shared
     by both faces. The ``φ_e`` are unknowns the total energy is minimised over (an equilibrium
-    is stationary in them, as in LibShell's static solver). Since ``n_e ⟂ t_e``,
-    ``n_e · (p_i − q) = ±h_i sin α_i`` for ``q`` on the edge, ``h_i`` the face's altitude and
-    ``α_i`` the director's angle from the face normal: this is exactly LibShell's
-    ``MidedgeAngleSinFormulation`` (``II_i = 2 h_i sin α_i``, ``α_i = θ_e/2 ± φ_e``), written
-    with vectors. Measured (tests): an imposed cylinder and an imposed uniform twist, with the
-    directors minimised, cost the continuum energy to O(mesh spacing²) on regular and
-    irregular meshes.
+    is stationary in them, as in LibShell's static solver). Each face measures the director by
+    its tangent: ``n_e / (n_e · N_f)`` enters ``b`` instead of ``n_e``, so that
+    ``II_i = 2 h_i tan α_i`` with ``α_i`` the director's angle from the face normal ``N_f``
+    (LibShell's ``MidedgeAngleTanFormulation``; the normal component of the lifted director
+    drops out of ``b``, whose edges lie in the face). A state with a director 90° or more from
+    a face's normal (a collapsed hinge, where tan α has its pole) is not admissible: its
+    energy is +inf (:func:`face_energies`), so a line search backs off from it.
+``edge-director``
+    The same directors measured by their sine, ``II_i = 2 h_i sin α_i`` (LibShell's
+    ``MidedgeAngleSinFormulation``): since ``n_e ⟂ t_e``, ``n_e · (p_i − q) = ±h_i sin α_i``
+    for ``q`` on the edge, ``h_i`` the face's altitude. A hinge turned by θ (``α = θ/2``)
+    costs ``(tan(θ/2) / sin(θ/2))² = 1 / cos²(θ/2)`` times less than with the tangent
+    (tested): 0.64x the quadratic (θ²) energy at θ = 130° against the tangent's 3.6x. That
+    bound lets a coarse clamp layer of a heavy hanging plate fold (measured: the bundled
+    campaign's PET-100 at Γ = 489, mesh_x 20, ends behind the clamp, W/L −0.0105, where the
+    tangent gives 0.0641 and the exact elastica 0.0666), which is why the tangent is the
+    default. Measured (tests) for both measures: an imposed cylinder and an imposed uniform
+    twist, with the directors minimised, cost the continuum energy to O(mesh spacing²) on
+    regular and irregular meshes (the two agree to first order in the angles, so the
+    linear stability of a flat plate — the lateral threshold — is the same with both).
 ``average``
     ``n_i`` is the normalised sum of the unit normals of the two faces sharing the edge
     (``φ_e ≡ 0``; LibShell's ``MidedgeAverageFormulation``). On the alternating-diagonal
@@ -39,7 +52,7 @@ Two formulations of the mid-edge normals (:data:`NORMALS`):
     3.1x, and on the jittered mesh a cylinder about 1.13x (measured, tested): not consistent.
 
 On a boundary edge the average is the face's own unit normal (the director still rotates
-freely in ``edge-director``). A clamp prescribes its edges' directors: the rigid clamped
+freely with the edge directors). A clamp prescribes its edges' directors: the rigid clamped
 neighbour's unit normal, no degree of freedom.
 
 Derivatives: the gradient with respect to the positions and the director angles is derived by
@@ -315,7 +328,8 @@ def koiter_bending(rest: np.ndarray, triangles: np.ndarray, thickness: float,
         is rigid: it has no bending energy, and across an edge it shares with a free face it
         prescribes that edge's director (its own unit normal).
     normals : str
-        ``"edge-director"`` (default) or ``"average"``, see :data:`NORMALS`.
+        ``"edge-director-tan"`` (default), ``"edge-director"`` or ``"average"``, see
+        :data:`NORMALS`.
 
     Returns
     -------

@@ -137,7 +137,7 @@ def lateral_threshold(w_over_l: float, poisson_ratio: float, *, mesh_x: int = 30
     mesh : str
         ``"regular"`` or ``"irregular"``.
     normals : str
-        ``"edge-director"`` or ``"average"``.
+        One of :data:`solvers.koiter_shell.bending.NORMALS` (default ``"edge-director-tan"``).
     across : int, optional
         Mesh points across w (a mesh of fixed topology, for a threshold smooth in w/L).
     guess : float

@@ -352,8 +352,8 @@ def simulate_cantilever_koiter(
     seed : int
         Seed of the irregular mesh.
     normals : str
-        Mid-edge normals: ``"edge-director"`` (default) or ``"average"``
-        (:data:`solvers.koiter_shell.bending.NORMALS`).
+        Mid-edge normals: ``"edge-director-tan"`` (default), ``"edge-director"`` or
+        ``"average"`` (:data:`solvers.koiter_shell.bending.NORMALS`).
     graded : bool
         Grade the mesh toward the clamp by Γ (:func:`clamp_grading`; default), else uniform.
     tol : float
