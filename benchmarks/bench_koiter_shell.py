@@ -8,7 +8,8 @@ resolution (the run u_num needs) and, as the baseline measured in the same run, 
 ``experiments/lateral_buckling/synthetic-tilted-clamp-seed-plates`` (its half-resolution run
 too); then Γ*_c (ν = 0.35) at the default ``mesh_x`` against fe-plate. Times on a loaded
 machine are upper bounds: compare the CPU column. Run on demand:
-``python benchmarks/bench_koiter_shell.py [--skip-lateral-sweep]``.
+``python benchmarks/bench_koiter_shell.py [--skip-lateral-sweep] [--mesh-x N]`` (``N`` in place
+of the default ``mesh_x``, e.g. to time a raised default resolution).
 """
 
 from __future__ import annotations
@@ -43,20 +44,22 @@ def _timed(name: str, protocol: str, inputs, **variant) -> tuple[float, float, i
             int(ds["converged"].sum()))
 
 
-def main(skip_lateral_sweep: bool = False) -> None:
+def main(skip_lateral_sweep: bool = False, mesh_x: int | None = None) -> None:
     solver = registry().get("koiter-shell")
-    mesh_x = int(solver.resolve_variant()["mesh_x"])
+    default = int(solver.resolve_variant()["mesh_x"])
+    mesh_x = default if mesh_x is None else int(mesh_x)
     inputs = cantilever.sweep_inputs(_measured(CANTILEVER))
     wall, cpu, n_base = _timed("discrete-shell", "cantilever", inputs)
     print(f"cantilever, {len(inputs)} points; baseline discrete-shell default: {wall:.1f} s"
           f" wall, {cpu:.1f} s CPU ({n_base} converged)")
-    for variant in ({}, {"mesh_x": mesh_x // 2}):
+    full = {} if mesh_x == default else {"mesh_x": mesh_x}
+    for variant in (full, {"mesh_x": mesh_x // 2}):
         w, c, n_ok = _timed("koiter-shell", "cantilever", inputs, **variant)
         print(f"koiter-shell {variant or 'default'}: {w:.1f} s wall, {c:.1f} s CPU"
               f" (CPU x{c / cpu:.2f} baseline), converged {n_ok}")
     if not skip_lateral_sweep:
         inputs = lateral_buckling.sweep_inputs(_measured(LATERAL))
-        for variant in ({}, {"mesh_x": mesh_x // 2}):
+        for variant in (full, {"mesh_x": mesh_x // 2}):
             w, c, n_ok = _timed("koiter-shell", "lateral_buckling", inputs, **variant)
             print(f"lateral, {len(inputs)} points, koiter-shell {variant or 'default'}:"
                   f" {w:.1f} s wall, {c:.1f} s CPU, converged {n_ok}")
@@ -71,4 +74,6 @@ def main(skip_lateral_sweep: bool = False) -> None:
 
 
 if __name__ == "__main__":
-    main("--skip-lateral-sweep" in sys.argv[1:])
+    args = sys.argv[1:]
+    main("--skip-lateral-sweep" in args,
+         int(args[args.index("--mesh-x") + 1]) if "--mesh-x" in args else None)

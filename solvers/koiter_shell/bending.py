@@ -47,7 +47,9 @@ hand (reverse-mode chain rule through ``S → b → (n_i, e_j) → (m_i, t_i, φ
 normals → positions``, :func:`_face_gradient`) and checked against finite differences in the
 tests. The Hessian is the complex-step derivative of that analytic gradient (21 complex
 gradient evaluations per face, vectorised): no subtractive cancellation, so the sparse Hessian
-is exact to round-off.
+is exact to round-off. With numba, the per-face energy, the gradient and the Hessian blocks are
+computed by the compiled kernels of :mod:`._kernels` (the same formulas, equal to round-off);
+this module's numpy code is the reference path.
 
 State vector: ``q = (x.ravel(), φ)``, length ``3 n + n_edges`` (``n_edges = 0`` for
 ``average``).
@@ -60,6 +62,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+
+from . import _kernels
 
 _CSTEP = 1e-30  # complex step [m or rad]; any tiny value works (no cancellation)
 _PER_FACE = ("stencils", "interior", "own_share", "neighbour_share", "inverse_metric",
@@ -392,6 +396,8 @@ def face_energies(model: KoiterBending, q: np.ndarray) -> np.ndarray:
         State vector (:func:`state`).
     """
     x, phis = _split(model, q)
+    if _kernels.enabled():
+        return _kernels.face_energies(model, x[model.stencils], phis)
     kinematics = _kinematics(model, x[model.stencils], phis)
     energies = model.weight * _density(model, _shape_change(model, kinematics[-1]))
     if model.tangent:  # tan α diverges at a collapsed hinge: a state past it is not admissible
@@ -409,12 +415,32 @@ def koiter_energy(model: KoiterBending, q: np.ndarray) -> float:
 def koiter_gradient(model: KoiterBending, q: np.ndarray) -> np.ndarray:
     """Gradient of the bending energy w.r.t. the state vector, shape (n_dofs,). [N or J]"""
     x, phis = _split(model, q)
+    if _kernels.enabled():
+        return _kernels.gradient(model, x[model.stencils], phis)
     g_x, g_phi = _face_gradient(model, x[model.stencils], phis)
     g = np.zeros(model.n_dofs)
     np.add.at(g, model.dofs[:, :18], g_x.reshape(-1, 18))
     if model.n_edges:
         np.add.at(g, model.dofs[:, 18:], g_phi)
     return g
+
+
+def _hessian_blocks(model: KoiterBending, xs: np.ndarray, phis: np.ndarray, k: int
+                    ) -> np.ndarray:
+    """Symmetrised per-face Hessian blocks (m, k, k): all k complex-step directions of the
+    analytic gradient in one vectorised evaluation (k m faces)."""
+    m = len(xs)
+    step = (1j * _CSTEP) * np.eye(k, 21)
+    tiled_x = (xs[None] + step[:, None, :18].reshape(k, 1, 6, 3)).reshape(k * m, 6, 3)
+    tiled_phi = (phis[None] + step[:, None, 18:] * model.directed[None]).reshape(k * m, 3)
+    batch = replace(model, **{name: np.tile(getattr(model, name), (k,) + (1,) * (
+        getattr(model, name).ndim - 1)) for name in _PER_FACE})
+    g_x, g_phi = _face_gradient(batch, tiled_x, tiled_phi)
+    columns = np.concatenate([g_x.reshape(k, m, 18), g_phi.reshape(k, m, 3)], axis=2)
+    columns = columns[:, :, :k].imag / _CSTEP
+    blocks = np.transpose(columns, (1, 2, 0))  # [face, gradient dof, perturbed dof]
+    blocks = 0.5 * (blocks + np.swapaxes(blocks, 1, 2))
+    return blocks
 
 
 def koiter_hessian(model: KoiterBending, q: np.ndarray) -> sp.csr_matrix:
@@ -429,19 +455,11 @@ def koiter_hessian(model: KoiterBending, q: np.ndarray) -> sp.csr_matrix:
     """
     x, phis = _split(model, q)
     xs = x[model.stencils]
-    m = len(xs)
     k = 21 if model.n_edges else 18
-    # all k complex-step directions in one vectorised evaluation (k m faces)
-    step = (1j * _CSTEP) * np.eye(k, 21)
-    tiled_x = (xs[None] + step[:, None, :18].reshape(k, 1, 6, 3)).reshape(k * m, 6, 3)
-    tiled_phi = (phis[None] + step[:, None, 18:] * model.directed[None]).reshape(k * m, 3)
-    batch = replace(model, **{name: np.tile(getattr(model, name), (k,) + (1,) * (
-        getattr(model, name).ndim - 1)) for name in _PER_FACE})
-    g_x, g_phi = _face_gradient(batch, tiled_x, tiled_phi)
-    columns = np.concatenate([g_x.reshape(k, m, 18), g_phi.reshape(k, m, 3)], axis=2)
-    columns = columns[:, :, :k].imag / _CSTEP
-    blocks = np.transpose(columns, (1, 2, 0))  # [face, gradient dof, perturbed dof]
-    blocks = 0.5 * (blocks + np.swapaxes(blocks, 1, 2))
+    if _kernels.enabled():
+        blocks = _kernels.hessian_blocks(model, xs, phis, k, _CSTEP)
+    else:
+        blocks = _hessian_blocks(model, xs, phis, k)
     dof = model.dofs[:, :k]
     rows = np.broadcast_to(dof[:, :, None], blocks.shape).ravel()
     cols = np.broadcast_to(dof[:, None, :], blocks.shape).ravel()
