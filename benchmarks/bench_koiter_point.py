@@ -1,8 +1,9 @@
-"""Benchmark: one ``koiter-shell`` cantilever point (Γ 1005.65, ν 0.4, w = 0.4125 L) at
+"""Benchmark: one ``koiter-shell`` cantilever point (Γ 1005.65 or ``--gamma G``, ν 0.4,
+w = 0.4125 L) at
 ``--mesh-x N`` (default 30): CPU of the solve and, by cProfile (process time), of the bending
 Hessian, gradient, energy and SuperLU within it. Prints H/L and W/L to 17 digits, to compare the
 numpy path and the kernels. ``PHYSVAL_NUMBA=0`` times the numpy path. Run on demand:
-``python benchmarks/bench_koiter_point.py [--mesh-x N] [--no-profile]``.
+``python benchmarks/bench_koiter_point.py [--mesh-x N] [--gamma G] [--no-profile]``.
 """
 
 from __future__ import annotations
@@ -20,13 +21,13 @@ PROFILED = ("koiter_hessian", "koiter_gradient", "koiter_energy", "splu", "_face
             "membrane_hessian_blocks", "_hessian")
 
 
-def _length() -> float:
+def _length(gamma: float) -> float:
     unit = gravito_bending(1.0, H, RHO, E, NU, 9.80665)
-    return (GAMMA / unit) ** (1.0 / 3.0)
+    return (gamma / unit) ** (1.0 / 3.0)
 
 
-def main(mesh_x: int = 30, profile: bool = True) -> None:
-    length = _length()
+def main(mesh_x: int = 30, profile: bool = True, gamma: float = GAMMA) -> None:
+    length = _length(gamma)
 
     def solve():
         return simulate_cantilever_koiter(length, 0.4125 * length, H, RHO, E, NU,
@@ -52,4 +53,5 @@ def main(mesh_x: int = 30, profile: bool = True) -> None:
 if __name__ == "__main__":
     args = sys.argv[1:]
     main(int(args[args.index("--mesh-x") + 1]) if "--mesh-x" in args else 30,
-         "--no-profile" not in args)
+         "--no-profile" not in args,
+         float(args[args.index("--gamma") + 1]) if "--gamma" in args else GAMMA)

@@ -366,15 +366,38 @@ def block_pattern(element_sets, n_vertices: int, free: np.ndarray) -> BlockPatte
     -------
     BlockPattern
     """
+    return dof_block_pattern([(3 * e[:, :, None] + np.arange(3)).reshape(len(e), 3 * e.shape[1])
+                              for e in element_sets], 3 * n_vertices, free)
+
+
+def dof_block_pattern(dof_sets, n_dofs: int, free: np.ndarray) -> BlockPattern:
+    """Sparsity pattern of the free-dof matrix assembled from per-element blocks over any
+    degrees of freedom (:func:`block_pattern` for vertex blocks; koiter-shell's faces also
+    carry director angles).
+
+    Parameters
+    ----------
+    dof_sets : sequence of numpy.ndarray
+        Global dof indices per element set, each shape (m, k): the rows (and columns) of the
+        set's (m, k, k) blocks.
+    n_dofs : int
+        Length of the global dof vector.
+    free : numpy.ndarray
+        Free dof indices; row and column ``k`` of the pattern is dof ``free[k]``.
+
+    Returns
+    -------
+    BlockPattern
+    """
     size = len(free)
-    where = np.full(3 * n_vertices, -1, dtype=np.int64)
+    where = np.full(n_dofs, -1, dtype=np.int64)
     where[free] = np.arange(size)
     keys = []
-    for elements in element_sets:
-        m, k = elements.shape
-        dof = where[(3 * elements[:, :, None] + np.arange(3)).reshape(m, 3 * k)]
-        rows = np.broadcast_to(dof[:, :, None], (m, 3 * k, 3 * k))
-        cols = np.broadcast_to(dof[:, None, :], (m, 3 * k, 3 * k))
+    for dofs in dof_sets:
+        m, k = dofs.shape
+        dof = where[dofs]
+        rows = np.broadcast_to(dof[:, :, None], (m, k, k))
+        cols = np.broadcast_to(dof[:, None, :], (m, k, k))
         keys.append(np.where((rows >= 0) & (cols >= 0), cols * size + rows, -1).ravel())
     allkeys = np.concatenate(keys)
     unique, inverse = np.unique(allkeys, return_inverse=True)

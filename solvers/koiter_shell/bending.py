@@ -443,9 +443,10 @@ def _hessian_blocks(model: KoiterBending, xs: np.ndarray, phis: np.ndarray, k: i
     return blocks
 
 
-def koiter_hessian(model: KoiterBending, q: np.ndarray) -> sp.csr_matrix:
-    """Exact sparse Hessian of the bending energy w.r.t. the state vector (complex step of
-    the gradient), shape (n_dofs, n_dofs).
+def koiter_hessian_blocks(model: KoiterBending, q: np.ndarray) -> np.ndarray:
+    """Per-face blocks of the exact Hessian (complex step of the gradient), shape (m, k, k)
+    over each face's dofs ``model.dofs[:, :k]`` (``k`` 21, or 18 for ``average``), summed
+    into the sparse Hessian by :func:`koiter_hessian`. [N/m, N/rad or J/rad²]
 
     Parameters
     ----------
@@ -457,10 +458,22 @@ def koiter_hessian(model: KoiterBending, q: np.ndarray) -> sp.csr_matrix:
     xs = x[model.stencils]
     k = 21 if model.n_edges else 18
     if _kernels.enabled():
-        blocks = _kernels.hessian_blocks(model, xs, phis, k, _CSTEP)
-    else:
-        blocks = _hessian_blocks(model, xs, phis, k)
-    dof = model.dofs[:, :k]
+        return _kernels.hessian_blocks(model, xs, phis, k, _CSTEP)
+    return _hessian_blocks(model, xs, phis, k)
+
+
+def koiter_hessian(model: KoiterBending, q: np.ndarray) -> sp.csr_matrix:
+    """Exact sparse Hessian of the bending energy w.r.t. the state vector (complex step of
+    the gradient), shape (n_dofs, n_dofs).
+
+    Parameters
+    ----------
+    model : KoiterBending
+    q : numpy.ndarray
+        State vector (:func:`state`).
+    """
+    blocks = koiter_hessian_blocks(model, q)
+    dof = model.dofs[:, :blocks.shape[1]]
     rows = np.broadcast_to(dof[:, :, None], blocks.shape).ravel()
     cols = np.broadcast_to(dof[:, None, :], blocks.shape).ravel()
     # a boundary edge's placeholder vertex has zero rows and columns: assembling it is harmless
