@@ -45,58 +45,61 @@ _ROWS = 51
 
 
 @njit(cache=True)
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+def _dot(w, a, b):
+    """``w[a] · w[b]`` (rows of the work array: no array views, whose reference counting
+    costs more than the arithmetic here)."""
+    return w[a, 0] * w[b, 0] + w[a, 1] * w[b, 1] + w[a, 2] * w[b, 2]
 
 
 @njit(cache=True)
-def _cross(a, b, out):
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
+def _cross(w, a, b, out):
+    """``w[out] = w[a] × w[b]``."""
+    w[out, 0] = w[a, 1] * w[b, 2] - w[a, 2] * w[b, 1]
+    w[out, 1] = w[a, 2] * w[b, 0] - w[a, 0] * w[b, 2]
+    w[out, 2] = w[a, 0] * w[b, 1] - w[a, 1] * w[b, 0]
 
 
 @njit(cache=True)
-def _unit_into(out):
-    """Normalise ``out`` in place; returns its length."""
-    length = np.sqrt(_dot(out, out))
+def _unit(w, r):
+    """Normalise ``w[r]`` in place; returns its length."""
+    length = np.sqrt(_dot(w, r, r))
     for c in range(3):
-        out[c] = out[c] / length
+        w[r, c] = w[r, c] / length
     return length
 
 
 @njit(cache=True)
-def _kinematics(xs, phi, own, nbs, sign, tangent, w):
-    """Normals, directors and ``b = (b11, b22, b12)`` of one face into ``w`` (as
-    :func:`.bending._kinematics`); returns b."""
+def _kinematics(xs, fx, phis, own, nbs, sign, f, tangent, w):
+    """Normals, directors and ``b = (b11, b22, b12)`` of face ``f`` (positions ``xs[fx]``,
+    angles ``phis[fx]``) into ``w``, as :func:`.bending._kinematics`; returns b and |N_f|."""
     for c in range(3):
-        w[_E1, c] = xs[1, c] - xs[0, c]
-        w[_E2, c] = xs[2, c] - xs[0, c]
-    _cross(w[_E1], w[_E2], w[_FN])
-    face_len = _unit_into(w[_FN])
+        w[_E1, c] = xs[fx, 1, c] - xs[fx, 0, c]
+        w[_E2, c] = xs[fx, 2, c] - xs[fx, 0, c]
+    _cross(w, _E1, _E2, _FN)
+    face_len = _unit(w, _FN)
     for i in range(3):
         j, k = (i + 1) % 3, (i + 2) % 3
         for c in range(3):
-            w[_NBU + i, c] = xs[j, c] - xs[k, c]
-            w[_NBV + i, c] = xs[3 + i, c] - xs[k, c]
-        _cross(w[_NBU + i], w[_NBV + i], w[_NBN + i])
-        w[_NBL, i] = _unit_into(w[_NBN + i])
+            w[_NBU + i, c] = xs[fx, j, c] - xs[fx, k, c]
+            w[_NBV + i, c] = xs[fx, 3 + i, c] - xs[fx, k, c]
+        _cross(w, _NBU + i, _NBV + i, _NBN + i)
+        w[_NBL, i] = _unit(w, _NBN + i)
         for c in range(3):
-            w[_AVG + i, c] = own[i] * w[_FN, c] + nbs[i] * w[_NBN + i, c]
-        w[_SL, i] = _unit_into(w[_AVG + i])
+            w[_AVG + i, c] = own[f, i] * w[_FN, c] + nbs[f, i] * w[_NBN + i, c]
+        w[_SL, i] = _unit(w, _AVG + i)
         for c in range(3):
-            w[_TAN + i, c] = xs[k, c] - xs[j, c]
-        w[_TL, i] = _unit_into(w[_TAN + i])
+            w[_TAN + i, c] = xs[fx, k, c] - xs[fx, j, c]
+        w[_TL, i] = _unit(w, _TAN + i)
         for c in range(3):
-            w[_TAN + i, c] = w[_TAN + i, c] * sign[i]
-        _cross(w[_TAN + i], w[_AVG + i], w[_BIN + i])
-        cs, sn = np.cos(phi[i]), np.sin(phi[i])
+            w[_TAN + i, c] = w[_TAN + i, c] * sign[f, i]
+        _cross(w, _TAN + i, _AVG + i, _BIN + i)
+        cs, sn = np.cos(phis[fx, i]), np.sin(phis[fx, i])
         w[_COS, i] = cs
         w[_SIN, i] = sn
         for c in range(3):
             w[_MID + i, c] = cs * w[_AVG + i, c] + sn * w[_BIN + i, c]
         if tangent:
-            lift = _dot(w[_MID + i], w[_FN])
+            lift = _dot(w, _MID + i, _FN)
             w[_LIFT, i] = lift
             for c in range(3):
                 w[_MEAS + i, c] = w[_MID + i, c] / lift
@@ -106,36 +109,40 @@ def _kinematics(xs, phi, own, nbs, sign, tangent, w):
     for c in range(3):
         w[_D1, c] = w[_MEAS + 1, c] - w[_MEAS, c]
         w[_D2, c] = w[_MEAS + 2, c] - w[_MEAS, c]
-    b0 = 2.0 * _dot(w[_D1], w[_E1])
-    b1 = 2.0 * _dot(w[_D2], w[_E2])
-    b2 = _dot(w[_D1], w[_E2]) + _dot(w[_D2], w[_E1])
+    b0 = 2.0 * _dot(w, _D1, _E1)
+    b1 = 2.0 * _dot(w, _D2, _E2)
+    b2 = _dot(w, _D1, _E2) + _dot(w, _D2, _E1)
     return b0, b1, b2, face_len
 
 
 @njit(cache=True)
-def _shape(b0, b1, b2, a, rest):
-    """``S = ā⁻¹ (b − b̄)`` as :func:`.bending._shape_change`: (S00, S01, S10, S11)."""
-    d0, d1, d2 = b0 - rest[0], b1 - rest[1], b2 - rest[2]
-    return (a[0, 0] * d0 + a[0, 1] * d2, a[0, 0] * d2 + a[0, 1] * d1,
-            a[1, 0] * d0 + a[1, 1] * d2, a[1, 0] * d2 + a[1, 1] * d1)
+def _shape(b0, b1, b2, a, rest, f):
+    """``S = ā⁻¹ (b − b̄)`` of face ``f`` as :func:`.bending._shape_change`: (S00, S01, S10,
+    S11)."""
+    d0, d1, d2 = b0 - rest[f, 0], b1 - rest[f, 1], b2 - rest[f, 2]
+    return (a[f, 0, 0] * d0 + a[f, 0, 1] * d2, a[f, 0, 0] * d2 + a[f, 0, 1] * d1,
+            a[f, 1, 0] * d0 + a[f, 1, 1] * d2, a[f, 1, 0] * d2 + a[f, 1, 1] * d1)
 
 
 @njit(cache=True)
-def _face_gradient(xs, phi, own, nbs, sign, directed, a, rest, weight, lam, mu, tangent,
-                   w, gx, gphi):
-    """Gradient of one face's energy w.r.t. its stencil (into ``gx``, (6, 3)) and its three
-    director angles (into ``gphi``), as :func:`.bending._face_gradient`."""
-    b0, b1, b2, face_len = _kinematics(xs, phi, own, nbs, sign, tangent, w)
-    s00, s01, s10, s11 = _shape(b0, b1, b2, a, rest)
+def _face_gradient(xs, fx, phis, own, nbs, sign, directed, a, rest, weight, f, lam, mu,
+                   tangent, w, gx, gphi):
+    """Gradient of face ``f``'s energy (positions ``xs[fx]``, angles ``phis[fx]``) w.r.t. its
+    stencil (into ``gx``, (6, 3)) and its three director angles (into ``gphi``), as
+    :func:`.bending._face_gradient`."""
+    b0, b1, b2, face_len = _kinematics(xs, fx, phis, own, nbs, sign, f, tangent, w)
+    s00, s01, s10, s11 = _shape(b0, b1, b2, a, rest, f)
     tr = s00 + s11
     # g_shape = 2 μ Sᵀ + λ tr I, g_b = ā⁻ᵀ g_shape · weight
     h00 = 2.0 * mu * s00 + lam * tr
     h01 = 2.0 * mu * s10
     h10 = 2.0 * mu * s01
     h11 = 2.0 * mu * s11 + lam * tr
-    g11 = (a[0, 0] * h00 + a[1, 0] * h10) * weight
-    g22 = (a[0, 1] * h01 + a[1, 1] * h11) * weight
-    g12 = (a[0, 0] * h01 + a[1, 0] * h11) * weight + (a[0, 1] * h00 + a[1, 1] * h10) * weight
+    wf = weight[f]
+    g11 = (a[f, 0, 0] * h00 + a[f, 1, 0] * h10) * wf
+    g22 = (a[f, 0, 1] * h01 + a[f, 1, 1] * h11) * wf
+    g12 = (a[f, 0, 0] * h01 + a[f, 1, 0] * h11) * wf + (a[f, 0, 1] * h00
+                                                       + a[f, 1, 1] * h10) * wf
     for c in range(3):
         gd1 = 2.0 * g11 * w[_E1, c] + g12 * w[_E2, c]
         gd2 = 2.0 * g22 * w[_E2, c] + g12 * w[_E1, c]
@@ -150,31 +157,31 @@ def _face_gradient(xs, phi, own, nbs, sign, directed, a, rest, weight, lam, mu, 
             lift = w[_LIFT, i]
             for c in range(3):
                 w[_T0, c] = w[_GMID + i, c] / lift
-            along = _dot(w[_T0], w[_MID + i]) / lift
+            along = _dot(w, _T0, _MID + i) / lift
             for c in range(3):
                 w[_GMID + i, c] = w[_T0, c] - w[_FN, c] * along
                 w[_GFN, c] = w[_GFN, c] - w[_MID + i, c] * along
     for i in range(3):
-        cs, sn, sg = w[_COS, i], w[_SIN, i], sign[i]
-        gm, av, tn = w[_GMID + i], w[_AVG + i], w[_TAN + i]
-        gphi[i] = (_dot(gm, w[_BIN + i]) * cs - _dot(gm, av) * sn) * directed[i]
-        _cross(gm, tn, w[_T0])
+        cs, sn, sg = w[_COS, i], w[_SIN, i], sign[f, i]
+        gm, av, tn = _GMID + i, _AVG + i, _TAN + i
+        gphi[i] = (_dot(w, gm, _BIN + i) * cs - _dot(w, gm, av) * sn) * directed[f, i]
+        _cross(w, gm, tn, _T0)
         for c in range(3):
-            w[_T0, c] = cs * gm[c] + sn * w[_T0, c]  # g_avg
-        _cross(av, gm, w[_T1])
+            w[_T0, c] = cs * w[gm, c] + sn * w[_T0, c]  # g_avg
+        _cross(w, av, gm, _T1)
         for c in range(3):
             w[_T1, c] = sn * w[_T1, c] * sg  # g_tan
         for c in range(3):
-            w[_GCF, c] = tn[c] * sg  # the edge's unit vector p_k − p_j
-        along = _dot(w[_GCF], w[_T1])
+            w[_GCF, c] = w[tn, c] * sg  # the edge's unit vector p_k − p_j
+        along = _dot(w, _GCF, _T1)
         for c in range(3):
             w[_GEDGE + i, c] = (w[_T1, c] - w[_GCF, c] * along) / w[_TL, i]
-        along = _dot(av, w[_T0])
+        along = _dot(w, av, _T0)
         for c in range(3):
-            w[_T0, c] = (w[_T0, c] - av[c] * along) / w[_SL, i]  # g_s
+            w[_T0, c] = (w[_T0, c] - w[av, c] * along) / w[_SL, i]  # g_s
         for c in range(3):
-            w[_GNBC + i, c] = w[_T0, c] * nbs[i]  # g_nb_n
-            w[_GCF, c] = w[_T0, c] * own[i]
+            w[_GNBC + i, c] = w[_T0, c] * nbs[f, i]  # g_nb_n
+            w[_GCF, c] = w[_T0, c] * own[f, i]
         if i == 0:
             for c in range(3):
                 w[_GC, c] = w[_GCF, c]
@@ -183,15 +190,15 @@ def _face_gradient(xs, phi, own, nbs, sign, directed, a, rest, weight, lam, mu, 
                 w[_GC, c] = w[_GC, c] + w[_GCF, c]
     for c in range(3):
         w[_GC, c] = w[_GC, c] + w[_GFN, c]  # g_face_n
-    along = _dot(w[_FN], w[_GC])
+    along = _dot(w, _FN, _GC)
     for c in range(3):
         w[_GC, c] = (w[_GC, c] - w[_FN, c] * along) / face_len
     for i in range(3):
-        along = _dot(w[_NBN + i], w[_GNBC + i])
+        along = _dot(w, _NBN + i, _GNBC + i)
         for c in range(3):
             w[_GNBC + i, c] = (w[_GNBC + i, c] - w[_NBN + i, c] * along) / w[_NBL, i]
-    _cross(w[_E2], w[_GC], w[_T0])
-    _cross(w[_GC], w[_E1], w[_T1])
+    _cross(w, _E2, _GC, _T0)
+    _cross(w, _GC, _E1, _T1)
     for c in range(3):
         gu = w[_T0, c] + w[_GU, c]
         gv = w[_T1, c] + w[_GV, c]
@@ -202,8 +209,8 @@ def _face_gradient(xs, phi, own, nbs, sign, directed, a, rest, weight, lam, mu, 
         gx[0, c] = gx[0, c] - (gu + gv)
     for i in range(3):
         j, k = (i + 1) % 3, (i + 2) % 3
-        _cross(w[_NBV + i], w[_GNBC + i], w[_T0])  # g_nu
-        _cross(w[_GNBC + i], w[_NBU + i], w[_T1])  # g_nv
+        _cross(w, _NBV + i, _GNBC + i, _T0)  # g_nu
+        _cross(w, _GNBC + i, _NBU + i, _T1)  # g_nv
         for c in range(3):
             gx[j, c] = gx[j, c] + (w[_T0, c] - w[_GEDGE + i, c])
             gx[3 + i, c] = gx[3 + i, c] + w[_T1, c]
@@ -216,8 +223,8 @@ def _face_energies(xs, phis, own, nbs, sign, inverse_metric, rest, weight, lam, 
     out = np.empty(m)
     w = np.empty((_ROWS, 3))
     for f in range(m):
-        b0, b1, b2, _ = _kinematics(xs[f], phis[f], own[f], nbs[f], sign[f], tangent, w)
-        s00, s01, s10, s11 = _shape(b0, b1, b2, inverse_metric[f], rest[f])
+        b0, b1, b2, _ = _kinematics(xs, f, phis, own, nbs, sign, f, tangent, w)
+        s00, s01, s10, s11 = _shape(b0, b1, b2, inverse_metric, rest, f)
         tr = s00 + s11
         tr2 = s00 * s00 + s01 * s10 + s10 * s01 + s11 * s11
         e = weight[f] * (0.5 * lam * tr**2 + mu * tr2)
@@ -236,8 +243,8 @@ def _gradient(xs, phis, own, nbs, sign, directed, inverse_metric, rest, weight, 
     gx = np.empty((6, 3))
     gphi = np.empty(3)
     for f in range(xs.shape[0]):
-        _face_gradient(xs[f], phis[f], own[f], nbs[f], sign[f], directed[f],
-                       inverse_metric[f], rest[f], weight[f], lam, mu, tangent, w, gx, gphi)
+        _face_gradient(xs, f, phis, own, nbs, sign, directed, inverse_metric, rest, weight, f,
+                       lam, mu, tangent, w, gx, gphi)
         # positions and angles are distinct entries: each entry gets its terms in the face
         # order of the numpy path's two np.add.at calls
         for v in range(6):
@@ -255,8 +262,8 @@ def _hessian_blocks(xs, phis, own, nbs, sign, directed, inverse_metric, rest, we
     m = xs.shape[0]
     out = np.empty((m, k, k))
     w = np.empty((_ROWS, 3), np.complex128)
-    cx = np.empty((6, 3), np.complex128)
-    cphi = np.empty(3, np.complex128)
+    cx = np.empty((1, 6, 3), np.complex128)
+    cphi = np.empty((1, 3), np.complex128)
     gx = np.empty((6, 3), np.complex128)
     gphi = np.empty(3, np.complex128)
     columns = np.empty((k, 21))  # [perturbed dof, gradient dof]
@@ -264,16 +271,15 @@ def _hessian_blocks(xs, phis, own, nbs, sign, directed, inverse_metric, rest, we
         for d in range(k):
             for v in range(6):
                 for c in range(3):
-                    cx[v, c] = xs[f, v, c]
+                    cx[0, v, c] = xs[f, v, c]
             for i in range(3):
-                cphi[i] = phis[f, i]
+                cphi[0, i] = phis[f, i]
             if d < 18:
-                cx[d // 3, d % 3] = xs[f, d // 3, d % 3] + 1j * step
+                cx[0, d // 3, d % 3] = xs[f, d // 3, d % 3] + 1j * step
             else:
-                cphi[d - 18] = phis[f, d - 18] + (1j * step) * directed[f, d - 18]
-            _face_gradient(cx, cphi, own[f], nbs[f], sign[f], directed[f],
-                           inverse_metric[f], rest[f], weight[f], lam, mu, tangent, w, gx,
-                           gphi)
+                cphi[0, d - 18] = phis[f, d - 18] + (1j * step) * directed[f, d - 18]
+            _face_gradient(cx, 0, cphi, own, nbs, sign, directed, inverse_metric, rest,
+                           weight, f, lam, mu, tangent, w, gx, gphi)
             for v in range(6):
                 for c in range(3):
                     columns[d, 3 * v + c] = gx[v, c].imag / step
