@@ -17,8 +17,8 @@ from solvers.discrete_shell.solve import gravito_bending
 from solvers.koiter_shell.solve import simulate_cantilever_koiter
 
 GAMMA, NU, H, RHO, E = 1005.65, 0.4, 1e-4, 1380.0, 5e9
-PROFILED = ("koiter_hessian", "koiter_gradient", "koiter_energy", "splu", "_face_gradient",
-            "membrane_hessian_blocks", "_hessian")
+PROFILED = ("koiter_hessian_blocks", "koiter_hessian", "koiter_gradient", "koiter_energy",
+            "splu", "_face_gradient", "membrane_hessian_blocks", "_hessian", "_direction")
 
 
 def _length(gamma: float) -> float:
