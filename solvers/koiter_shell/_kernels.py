@@ -20,7 +20,9 @@ numba is optional (the ``fast`` extra): without it :data:`AVAILABLE` is False an
 :mod:`.bending` keeps its numpy path; :func:`set_enabled` switches the kernels off and back
 on at run time, and ``PHYSVAL_NUMBA=0`` switches them off at import
 (:mod:`physval_data._numba`). Kernels are compiled on first use and cached (``cache=True``)
-in ``__pycache__``. Measured timings: ``benchmarks/bench_koiter_point.py``.
+in ``__pycache__`` (cold compile about 21 s of CPU, 0.5 s to load). Measured (one call at
+mesh_x 30, 660 faces, numpy → kernels): Hessian blocks 187 → 31 ms, gradient 4.3 → 0.95 ms,
+energy 1.8 → 0.5 ms; a cantilever point ``benchmarks/bench_koiter_point.py``.
 """
 
 from __future__ import annotations
