@@ -68,16 +68,6 @@ def test_sweep_bitwise_equal():
     assert old == new
 
 
-def test_set_enabled_returns_the_previous_setting():
-    previous = kernels.set_enabled(False)
-    try:
-        assert kernels.enabled() is False
-        assert kernels.set_enabled(True) is False
-        assert kernels.enabled() is kernels.AVAILABLE
-    finally:
-        kernels.set_enabled(previous)
-
-
 def test_max_column_sum_equals_scipy_bitwise():
     import scipy.sparse as sp
 

@@ -518,3 +518,48 @@ def test_default_resolution_does_not_fold_the_longest_bundled_plates():
         assert w > 0.0, gamma
         ref_hw = float(ref.H_over_L[k] / ref.W_over_L[k])
         assert h / w == pytest.approx(ref_hw, rel=0.08), gamma
+
+
+@pytest.mark.slow
+def test_bundled_cantilever_grade_is_at_the_exact_elasticas_level(tmp_path):
+    """The bundled cantilever campaign's 30 plate points at the default variant (u_num from
+    the half-resolution run), graded by the campaign's χ² rule, against the exact elastica
+    (kirchhoff-rod at n = 200, the generator's own model) graded on the same points.
+
+    The synthetic readings' noise puts the exact elastica itself just past the pass line on
+    these points (measured χ² 44.05, q95 43.77: OK). koiter-shell must not be worse than
+    that (measured at mesh_x 20: χ² 43.04 with u_num, pass with it and OK without, hence
+    ``refine``; at 30: 41.24) and must converge at every point; with the sine measure the
+    folded clamp layers gave χ² 1637 (fail)."""
+    from physval_data.ingest import ingest_campaign
+    from physval_data.protocols.cantilever import reduce as cantilever
+    from physval_data.scoring import grade, score_entry
+    from physval_data.simulate import simulate_entry
+    from physval_data.store import Store
+
+    store = Store(tmp_path / "store")
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    measured_id = ingest_campaign(root / "experiments" / "cantilever"
+                                  / "synthetic-pet-acetate-vps", store).put.id
+    measured = store.entry(measured_id)
+    solver = registry().get("koiter-shell")
+    dataset_id, _ = simulate_entry(store, measured, solver, solver.resolve_variant())
+    simulated = store.get(dataset_id)
+    plate = simulated["applicable"].to_numpy().astype(bool)
+    assert plate.sum() == 30 and simulated["converged"].to_numpy()[plate].all()
+    row = score_entry(store, store.entry(dataset_id))
+    shell_chi2 = float(store.get(row["score_dataset"]).attrs["chi2"])
+
+    rod = registry().get("kirchhoff-rod")
+    exact = rod.run("cantilever", cantilever.sweep_inputs(store.get(measured_id)),
+                    **rod.resolve_variant({"n_elements": 200}))
+    exact["applicable"] = simulated["applicable"]
+    for name in ("H", "W", "H_over_L", "W_over_L", "H_over_W"):
+        values = exact[name].to_numpy().copy()
+        values[~plate] = np.nan
+        exact[name] = (exact[name].dims, values)
+    exact_score = grade(store.get(measured_id), exact)
+    assert int(exact_score.attrs["chi2_dof"]) == 30
+    assert row["grade"] != "fail" and row["consistent_grade"] in ("pass", "OK")
+    assert shell_chi2 <= float(exact_score.attrs["chi2"]), (shell_chi2,
+                                                            exact_score.attrs["chi2"])

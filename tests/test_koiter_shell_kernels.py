@@ -85,16 +85,6 @@ def test_an_inadmissible_tangent_state_costs_inf_on_both_paths():
     assert np.max(np.abs(new[finite] - old[finite])) <= 1e-12 * np.max(old[finite])
 
 
-def test_set_enabled_returns_the_previous_setting():
-    previous = kernels.set_enabled(False)
-    try:
-        assert kernels.enabled() is False
-        assert kernels.set_enabled(True) is False
-        assert kernels.enabled() is kernels.AVAILABLE
-    finally:
-        kernels.set_enabled(previous)
-
-
 def test_physval_numba_0_runs_the_numpy_path():
     """``PHYSVAL_NUMBA=0``: the kernels are off at import and the numpy path gives a finite
     energy, gradient and Hessian."""

@@ -354,7 +354,7 @@ def simulate_cantilever_koiter(
     young_modulus: float,
     poisson_ratio: float,
     *,
-    mesh_x: int = 20,
+    mesh_x: int = 30,
     mesh: str = "regular",
     gravity: float = 9.80665,
     seed: int = 0,
@@ -470,7 +470,7 @@ def simulate_cantilever_koiter_sweep(
 
     return warm_started_sweep(
         lengths, width,
-        lambda length, w: koiter_mesh(length, w, int(kw.get("mesh_x", 20)),
+        lambda length, w: koiter_mesh(length, w, int(kw.get("mesh_x", 30)),
                                       kw.get("mesh", "regular"), kw.get("seed", 0),
                                       gamma_of(length) if kw.get("graded", True) else None),
         gamma_of,
