@@ -212,18 +212,25 @@ def test_clamp_grading_keeps_the_mesh_and_moves_points_toward_the_clamp():
 
 
 @pytest.mark.slow
-def test_graded_mesh_resolves_the_clamp_layer_at_large_gamma():
+@pytest.mark.parametrize("normals, coarse_bound, lowest_order",
+                         [("edge-director-tan", 0.05, 0.9), ("edge-director", 0.15, 1.8)])
+def test_graded_mesh_resolves_the_clamp_layer_at_large_gamma(normals, coarse_bound,
+                                                              lowest_order):
     """Γ = 237, ν = 0.4: the clamp layer (length about L/√Γ = 0.065 L) under a uniform mesh
     of 20 points swings the free end behind the clamp (measured W/L −0.047 on the bundled
     campaign, the elastica +0.10); graded, W/L converges to the exact elastica (a different
-    code) at order about 2 (measured H/W error +11.1 % at mesh_x 20, +2.15 % at 40: 2.4)."""
+    code). Measured H/W error: tangent measure (default) +3.48 % at mesh_x 20, +1.47 % at 40,
+    order 1.24 (at ν = 0.4 the free edges' directors converge at order 1: the convergence
+    table of the solver's docstring); sine measure +11.1 %, +2.15 %, order 2.4 (its coarse
+    error is the clamp layer's near-fold)."""
     ref = master_curve([237.0])
     ref_hw = ref.H_over_L[0] / ref.W_over_L[0]
-    coarse, fine = (_solve(237.0, 0.4, n) for n in (20, 40))
+    coarse, fine = (_solve(237.0, 0.4, n, normals=normals) for n in (20, 40))
     assert coarse[1] > 0.0 and fine[1] > 0.0
     errors = [abs(h / w / ref_hw - 1.0) for h, w in (coarse, fine)]
     order = math.log(errors[0] / errors[1]) / math.log(2.0)
-    assert errors[1] < 0.03 and 1.8 <= order <= 3.0, (errors, order)
+    assert errors[0] < coarse_bound and errors[1] < 0.03, errors
+    assert lowest_order <= order <= 3.0, (errors, order)
 
 
 def test_a_tiny_newton_budget_raises():
