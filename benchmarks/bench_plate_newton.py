@@ -77,7 +77,7 @@ def _former_newton_at_load(p, x, lam, tol, max_iter):
     step_norm = math.inf
     for it in range(1, max_iter + 1):
         g = shell_solve._gradient(p, x, lam)
-        d, shifted, _ = shell_solve._newton_direction(shell_solve._hessian(p, x), g)
+        d, shifted, _ = shell_solve.newton_direction(shell_solve._hessian(p, x), g)
         step_norm = float(np.max(np.abs(d))) / p.length
         slope = float(np.dot(g, d))
         allowance = 1e-12 * abs(e)

@@ -50,13 +50,13 @@ def test_ordered_pattern_is_a_symmetric_permutation():
     assert np.array_equal(pattern.matrix(blocks).toarray(), natural[np.ix_(pos, pos)])
 
 
-def test_newton_direction_falls_back_when_diagonal_pivots_fail():
+def testnewton_direction_falls_back_when_diagonal_pivots_fail():
     """A zero diagonal (an indefinite matrix the diagonal-pivot factorisation cannot take):
     the threshold-pivoting solve answers."""
     h = sp.csc_matrix(np.array([[0.0, 2.0, 0.0], [2.0, 0.0, 1.0], [0.0, 1.0, 3.0]]))
     assert shell_solve._diagonal_solve(h, np.ones(3)) is None
     g = h @ np.array([0.0, 0.0, 1.0])  # gᵀ H⁻¹ g = 3 > 0: the unshifted step descends
-    d, shifted, _ = shell_solve._newton_direction(h, g)
+    d, shifted, _ = shell_solve.newton_direction(h, g)
     assert not shifted
     assert np.allclose(d, [0.0, 0.0, -1.0])
 

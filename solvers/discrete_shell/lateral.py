@@ -42,7 +42,7 @@ from .bending import bending_hessian, hinge_model
 from .lateral_tilt import hinge_tilted
 from .membrane import membrane_energy, membrane_gradient, membrane_hessian_blocks, membrane_model
 from .mesh import assemble_blocks, lumped_masses
-from .solve import _build, _newton_direction
+from .solve import _build, newton_direction
 
 THICKNESS_RATIO = 1e-3  # h / L of the plate whose threshold is computed [-]
 
@@ -62,7 +62,7 @@ def _planar(p, load: float, x0: np.ndarray, tol: float = 1e-9, max_iter: int = 5
         g = g.ravel()[free]
         h = assemble_blocks(p.membrane.triangles, membrane_hessian_blocks(p.membrane, x),
                             len(x))[free][:, free].tocsc()
-        d, _, _ = _newton_direction(h, g)
+        d, _, _ = newton_direction(h, g)
         if float(np.max(np.abs(d))) <= tol * p.length:  # converged: below the energy's round-off
             trial = x.copy().reshape(-1)
             trial[free] += d

@@ -289,8 +289,21 @@ def _diagonal_solve(h: sp.csc_matrix, g: np.ndarray):
     return None
 
 
-def _newton_direction(h: sp.csc_matrix, g: np.ndarray):
-    """Solve ``H d = −g``, shifting H if needed. Returns (d, shifted, solve)."""
+def newton_direction(h: sp.csc_matrix, g: np.ndarray, *, fallback: dict | None = None,
+                     solver: str = "discrete-shell"):
+    """Solve ``H d = −g``, shifting H by ``μ I`` until d is a descent direction: the
+    diagonal-pivot factorisation in H's own order when it is accurate (:func:`_diagonal_solve`,
+    unless ``_USE_DIAGONAL`` is off), else SuperLU with ``fallback`` options (default
+    :data:`_SPLU_OPTIONS`; koiter-shell passes ``{}``, SuperLU's defaults, because the
+    minimum-degree order of A + Aᵀ took 1.7 s instead of 66 ms per factorisation there, at
+    mesh_x 30). Returns (d, shifted, solve).
+
+    Raises
+    ------
+    ConvergenceError
+        No descent direction even with a large shift (the message names ``solver``).
+    """
+    options = _SPLU_OPTIONS if fallback is None else fallback
     mu = 0.0
     eye = None  # the shift's identity and base, built only when a shift is needed
     for _ in range(40):
@@ -300,7 +313,7 @@ def _newton_direction(h: sp.csc_matrix, g: np.ndarray):
             if fast is not None:
                 x, solve = fast
             else:
-                lu = spla.splu(m, **_SPLU_OPTIONS)
+                lu = spla.splu(m, **options)
                 x, solve = lu.solve(g), lu.solve
             d = -x
             if np.all(np.isfinite(d)) and float(np.dot(g, d)) < 0.0:
@@ -311,7 +324,7 @@ def _newton_direction(h: sp.csc_matrix, g: np.ndarray):
             base = 1e-3 * max(float(np.min(np.abs(h.diagonal()))), 1e-300)
             eye = sp.identity(h.shape[0], format="csc")
         mu = base if mu == 0.0 else 10.0 * mu
-    raise ConvergenceError("discrete-shell: no descent direction even with a large Hessian shift")
+    raise ConvergenceError(f"{solver}: no descent direction even with a large Hessian shift")
 
 
 def newton_at_load(p: _Problem, x: np.ndarray, lam: float, tol: float, max_iter: int):
@@ -324,7 +337,7 @@ def newton_at_load(p: _Problem, x: np.ndarray, lam: float, tol: float, max_iter:
     step_norm = math.inf
     for it in range(1, max_iter + 1):
         g = _gradient(p, x, lam)
-        d, shifted, _ = _newton_direction(_hessian(p, x), g)
+        d, shifted, _ = newton_direction(_hessian(p, x), g)
         step_norm = float(np.max(np.abs(d))) / p.length
         if not shifted and step_norm <= tol:  # converged: the full step, no line search
             trial = flat.copy()

@@ -16,7 +16,7 @@ exact sparse Hessian (membrane: analytic; bending: complex step of the hand-deri
 assembled into a free-dof CSC pattern fixed once per mesh, the free dofs listed in a
 fill-reducing order (:func:`solvers.discrete_shell.mesh.fill_reducing_order`); SuperLU then
 factorises with that order and diagonal pivots, kept when the solve's backward error is at
-round-off (:func:`solvers.discrete_shell.solve._diagonal_solve`), else with its own ordering
+round-off (:func:`solvers.discrete_shell.solve.newton_direction`), else with its own ordering
 and partial pivoting (measured at mesh_x 30: 16 ms instead of 66 ms, half the fill).
 If the factorisation fails or the step is not a descent direction, a positive shift ``μ I`` is
 added (the Hessian was indefinite there); an Armijo backtracking line search on the energy
@@ -52,7 +52,6 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from physval_data.errors import ConvergenceError
 from solvers.discrete_shell.membrane import (
@@ -74,8 +73,8 @@ from solvers.discrete_shell.predictor import elastica_guess
 from solvers.discrete_shell.solve import (
     DEFAULT_WIDTH_RATIO,
     ShellSolution,
-    _diagonal_solve,
     gravito_bending,
+    newton_direction,
     warm_started_sweep,
 )
 
@@ -237,21 +236,11 @@ def _hessian(p: _Problem, q: np.ndarray) -> sp.csc_matrix:
 
 
 def _direction(h: sp.csc_matrix, g: np.ndarray) -> tuple[np.ndarray, bool]:
-    """Solve ``H d = −g``, shifting H by ``μ I`` until d is a descent direction."""
-    base = 1e-3 * max(float(np.min(np.abs(h.diagonal()))), 1e-300)
-    eye = sp.identity(h.shape[0], format="csc")
-    mu = 0.0
-    for _ in range(40):
-        m = h + mu * eye if mu else h
-        try:  # the pattern's own order and diagonal pivots, if accurate (module doc)
-            fast = _diagonal_solve(m, g)
-            d = -(fast[0] if fast is not None else spla.splu(m).solve(g))
-            if np.all(np.isfinite(d)) and float(np.dot(g, d)) < 0.0:
-                return d, mu > 0.0
-        except RuntimeError:  # exactly singular factor
-            pass
-        mu = base if mu == 0.0 else 10.0 * mu
-    raise ConvergenceError("koiter-shell: no descent direction even with a large Hessian shift")
+    """Solve ``H d = −g``, shifting H by ``μ I`` until d is a descent direction
+    (:func:`solvers.discrete_shell.solve.newton_direction`, SuperLU's default options when the
+    diagonal pivots are not accurate)."""
+    d, shifted, _ = newton_direction(h, g, fallback={}, solver="koiter-shell")
+    return d, shifted
 
 
 def _step_size(p: _Problem, d: np.ndarray) -> float:
