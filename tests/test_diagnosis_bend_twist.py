@@ -140,7 +140,8 @@ def test_interpolated_transitions_match_the_stand_in(tmp_path):
         assert np.allclose(tables.at("rigidity_scale", c**3)[0], exact(c, 0.0), rtol=0.01), c
 
 
-@pytest.mark.parametrize("seed", [11, 12, 13])
+@pytest.mark.parametrize("seed", [11, pytest.param(12, marks=pytest.mark.slow),
+                                  pytest.param(13, marks=pytest.mark.slow)])  # ~12 s each
 def test_hidden_torsion_recovered_on_the_stand_in(tmp_path, seed):
     truth = 2.5
     result = diagnose_bend_twist(_campaign(tmp_path, seed, truth, rods=MORE_RODS,
@@ -156,6 +157,7 @@ def test_hidden_torsion_recovered_on_the_stand_in(tmp_path, seed):
         assert loc.start <= loc.stop and loc.to_dict()["variable"] == "length"
 
 
+@pytest.mark.slow  # a bend-twist diagnosis with its bootstrap (~25 s)
 def test_a_marginally_adequate_answer_is_flagged_outside_the_catalogue(tmp_path, monkeypatch):
     """Plumbing of the marginal rule (as in the cantilever, lateral and stick-slip diagnoses):
     the stand-in makes and fits the data, and the bootstrap p of the declared fit is replaced

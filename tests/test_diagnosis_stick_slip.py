@@ -112,6 +112,7 @@ def test_null_campaign_gives_none(tmp_path, seed):
     assert 0.6 < result.fit_before.chi2_per_dof < 1.5
 
 
+@pytest.mark.slow  # a stick-slip diagnosis of a sliding campaign (~15 s)
 def test_null_campaign_that_slides_gives_none(tmp_path):
     """Stated = true μ = 0.2: the runs slide where the stated μ says they should."""
     measured = _reduced(tmp_path, 5, friction_coefficient=0.2)

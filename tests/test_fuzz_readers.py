@@ -6,6 +6,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
+import pytest
 from conftest import EXAMPLE_MEASUREMENTS, EXAMPLE_SAMPLES, EXAMPLE_TOML, write_campaign
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -36,6 +37,7 @@ def _check(folder: Path) -> None:
             assert str(problem).strip()
 
 
+@pytest.mark.slow  # 150 generated files through the reader (~35 s)
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(headers, min_size=1, max_size=5),
        st.lists(st.lists(cells, min_size=0, max_size=6), max_size=5))
@@ -64,6 +66,7 @@ toml_values = st.one_of(st.text(max_size=15), st.integers().map(str), st.sampled
     ['"cantilever"', '"0.5 mm"', '"1 kg"', "true", "[1, 2]", '"x"', "{a = 1}", '"nan mm"']))
 
 
+@pytest.mark.slow  # 150 generated campaign.toml files through the reader (~35 s)
 @settings(max_examples=150, deadline=None)
 @given(st.lists(st.tuples(st.sampled_from(["protocol", "title", "synthetic", "seed",
                                            "uncertainty", "[uncertainty]", "H", "length"]),

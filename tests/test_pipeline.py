@@ -182,6 +182,7 @@ def _markdown_tables(store: Store) -> list[str]:
     return [tb.markdown(t) for t in make_tables(collect(store))]
 
 
+@pytest.mark.slow  # three pipeline runs, one on two dask workers (~35 s)
 def test_grades_and_tables_identical_cold_warm_and_parallel(tmp_path):
     pytest.importorskip("distributed", reason="dask.distributed (extra [dist]) not installed")
     experiments = _cantilever_experiments(tmp_path)

@@ -51,6 +51,8 @@ def test_small_gamma_limit_is_gamma_over_8():
     assert s.static_correction < 1e-4
 
 
+@pytest.mark.slow  # thousands of local/global iterations at Γ = 10 (~20 s); the small-Γ limit
+# Γ/8 stays in the fast tier
 def test_master_curve_values_at_gamma_1_and_10():
     """Defaults (n = 50, 300 iterations per step, h = 0.25 T). Measured errors of H/L, W/L:
     Γ = 1: +7.2e-5, +1.3e-4; Γ = 10: +2.6e-3, −1.1e-3. The Γ = 10 error is the soft strain

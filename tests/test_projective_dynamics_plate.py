@@ -101,6 +101,7 @@ def _rigidities(w_over_l, mesh_x):
     return b, torque / twist / w_over_l
 
 
+@pytest.mark.slow  # a narrow-strip threshold search on the PD plate (~20 s)
 def test_narrow_strip_threshold_matches_12_854_sqrt_bc():
     """Γ*_c at w/L = 0.1 (where lateral perturbations start to grow under the local/global
     iteration: lowest mode of H v = μ L v) against 12.854 √(B C)/(D w) with the PD strip's own

@@ -128,6 +128,8 @@ def test_diagnosed_report_writes_every_table_and_figure(
     _assert_every_table_and_figure(diagnosed_report, TABLES + ("campaign_diagnosis",))
 
 
+@pytest.mark.slow  # a second report build (~40 s); the tables' identity is in the fast tier's
+# test_results_table_cells_come_from_the_score_datasets and the pipeline's slow cold/warm test
 def test_same_store_gives_byte_identical_files(store: Store, report: tuple[Path, list[Path]],
                                                tmp_path: Path) -> None:
     out, written = report
@@ -495,6 +497,7 @@ def test_protocol_figures_are_byte_identical_on_rebuild(
     assert len(first) > 10 and first == second
 
 
+@pytest.mark.slow  # a third build of the protocols' report, on two processes (~25 s)
 def test_figures_drawn_on_two_processes_are_byte_identical(
         protocol_report: tuple[Store, Path, list[Path]], tmp_path: Path) -> None:
     """``jobs=2`` draws the campaigns' figures on forked processes: the same files, byte for

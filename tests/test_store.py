@@ -88,7 +88,9 @@ def _many_campaigns(root: Path, count: int) -> list[Path]:
 INGEST = [sys.executable, "-m", "physval_data.cli"]
 
 
-@pytest.mark.parametrize("delay", [0.4, 0.9, 1.6, 2.5])
+@pytest.mark.parametrize("delay", [pytest.param(0.4, marks=pytest.mark.slow), 0.9,
+                                   pytest.param(1.6, marks=pytest.mark.slow),
+                                   pytest.param(2.5, marks=pytest.mark.slow)])  # ~18 s each
 def test_ingest_killed_at_any_moment_leaves_a_consistent_store(tmp_path, delay):
     folders = _many_campaigns(tmp_path / "campaigns", 12)
     store_path = tmp_path / "store"
