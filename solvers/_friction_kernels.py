@@ -9,8 +9,8 @@ the sums are reordered, so results agree to round-off, not bit for bit):
   :meth:`solvers.friction.RodOnFloor.kinematics` (the dense Jacobian A is
   :func:`dense_jacobian`);
 * :func:`system` — :func:`solvers.friction.incremental_system` (inertia, bending, gravity and
-  Kelvin–Voigt damping), using the structure of A (node j depends on angles 1..j) to form the
-  inertia gradient in O(n) and its Hessian in O(n²);
+  Kelvin–Voigt damping), with :func:`inertia` using the structure of A (node j depends on
+  angles 1..j) to form the inertia gradient in O(n) and its Hessian in O(n²);
 * :func:`weighted_hessian` — :meth:`solvers.friction.RodOnFloor.weighted_hessian`;
 * :func:`solve_case` — the whole equality-constrained Newton iteration of one built-in contact
   case (stick, slide, viscous, free) of :func:`solvers.friction._solve_case`.
@@ -29,9 +29,9 @@ import numpy as np
 
 from physval_data._numba import AVAILABLE, KernelSwitch, njit
 
-__all__ = ["AVAILABLE", "CASES", "chain", "dense_jacobian", "enabled", "rod_kinematics",
-           "rod_system", "rod_weighted_hessian", "run_case", "set_enabled", "solve_case",
-           "system", "weighted_hessian"]
+__all__ = ["AVAILABLE", "CASES", "chain", "dense_jacobian", "enabled", "inertia",
+           "rod_kinematics", "rod_system", "rod_weighted_hessian", "run_case", "set_enabled",
+           "solve_case", "system", "tip_jacobian", "weighted_hessian"]
 
 #: Codes of the built-in contact cases of :func:`solve_case`.
 CASES = {"stick": 0, "slide": 1, "viscous": 2, "free": 3}
@@ -164,6 +164,65 @@ def weighted_hessian(weights: np.ndarray, second: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
+def inertia(R: np.ndarray, phi_a: np.ndarray, phi_b: np.ndarray, second: np.ndarray,
+            mass: np.ndarray, a: float, clamp: np.ndarray, target: np.ndarray, hessian: bool
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Gradient and Hessian of Σⱼ a mⱼ |rⱼ(θ) − targetⱼ|² / 2 (rⱼ = Rⱼ + clamp) from the
+    output of :func:`chain`, using the structure of A (node j depends on angles 1..j): the
+    gradient in O(n), the Hessian in O(n²) (a (0, 0) array when ``hessian`` is False);
+    dimensionless, ``a`` [1/T²] the weight of the masses [w L]."""
+    n = phi_a.shape[0]
+    # S_j = Σ_{i ≥ j} mᵢ a (rᵢ − targetᵢ)
+    S = np.zeros((n + 1, 2))
+    for j in range(n - 1, -1, -1):
+        for c in range(2):
+            S[j, c] = S[j + 1, c] + (R[j + 1, c] + clamp[c] - target[j, c]) * (mass[j] * a)
+    B = np.zeros((n, 2))  # ∂r_j/∂θ_k for j > k
+    for k in range(n - 1):
+        for c in range(2):
+            B[k, c] = phi_b[k, c] + phi_a[k + 1, c]
+    grad = np.empty(n)
+    for k in range(n):
+        grad[k] = phi_b[k, 0] * S[k, 0] + phi_b[k, 1] * S[k, 1]
+        if k + 1 < n:
+            grad[k] += phi_a[k + 1, 0] * S[k + 1, 0] + phi_a[k + 1, 1] * S[k + 1, 1]
+    if not hessian:
+        return grad, np.zeros((0, 0))
+    # Σ_j mⱼ a Aⱼᵀ Aⱼ: entry (k, l), k < l, is B_k · C_l
+    M = np.zeros(n + 1)
+    for j in range(n - 1, -1, -1):
+        M[j] = M[j + 1] + mass[j] * a
+    hess = np.empty((n, n))
+    for col in range(n):
+        mc = mass[col] * a
+        c0 = mc * phi_b[col, 0] + M[col + 1] * B[col, 0]
+        c1 = mc * phi_b[col, 1] + M[col + 1] * B[col, 1]
+        hess[col, col] = mc * (phi_b[col, 0] ** 2 + phi_b[col, 1] ** 2) + \
+            M[col + 1] * (B[col, 0] ** 2 + B[col, 1] ** 2)
+        for k in range(col):
+            v = B[k, 0] * c0 + B[k, 1] * c1
+            hess[k, col] = v
+            hess[col, k] = v
+    _add_weighted(hess, S[:n], second, 1.0)
+    return grad, hess
+
+
+@njit(cache=True)
+def tip_jacobian(R: np.ndarray, phi_a: np.ndarray, phi_b: np.ndarray, clamp: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Tip position R_n + clamp (2,) [L] and its Jacobian by the angles (2, n) [L/rad]."""
+    n = phi_a.shape[0]
+    tip = np.empty(2)
+    jt = np.empty((2, n))
+    for c in range(2):
+        tip[c] = R[n, c] + clamp[c]
+        for k in range(n - 1):
+            jt[c, k] = phi_b[k, c] + phi_a[k + 1, c]
+        jt[c, n - 1] = phi_b[n - 1, c]
+    return tip, jt
+
+
+@njit(cache=True)
 def system(theta: np.ndarray, theta0: float, h: np.ndarray, mass: np.ndarray,
            gauss_t: np.ndarray, load: np.ndarray, kbar: np.ndarray, dt: float,
            clamp: np.ndarray, predicted: np.ndarray, curvature_prev: np.ndarray,
@@ -204,21 +263,8 @@ def system(theta: np.ndarray, theta0: float, h: np.ndarray, mass: np.ndarray,
     """
     n = theta.shape[0]
     R, phi_a, phi_b, second = chain(theta0, theta, h)
-    a = 1.0 / dt**2
-    # inertia: S_j = Σ_{i ≥ j} mᵢ a (rᵢ − predictedᵢ); node j depends on angles 1..j
-    S = np.zeros((n + 1, 2))
-    for j in range(n - 1, -1, -1):
-        for c in range(2):
-            S[j, c] = S[j + 1, c] + (R[j + 1, c] + clamp[c] - predicted[j, c]) * (mass[j] * a)
-    B = np.zeros((n, 2))  # ∂r_j/∂θ_k for j > k
-    for k in range(n - 1):
-        for c in range(2):
-            B[k, c] = phi_b[k, c] + phi_a[k + 1, c]
-    grad = np.empty(n)
-    for k in range(n):
-        grad[k] = phi_b[k, 0] * S[k, 0] + phi_b[k, 1] * S[k, 1]
-        if k + 1 < n:
-            grad[k] += phi_a[k + 1, 0] * S[k + 1, 0] + phi_a[k + 1, 1] * S[k + 1, 1]
+    grad, hess = inertia(R, phi_a, phi_b, second, mass, 1.0 / dt**2, clamp, predicted,
+                         hessian)
     # bending and gravity (PlanarRodEnergy.gradient / hessian_banded)
     m_q = gauss_t.shape[0]
     moment = np.empty(n)
@@ -263,36 +309,13 @@ def system(theta: np.ndarray, theta0: float, h: np.ndarray, mass: np.ndarray,
                 diag[i - 1] += d
                 off[i] -= d
             start = theta[i]
-    tip = np.empty(2)
-    jt = np.empty((2, n))
-    for c in range(2):
-        tip[c] = R[n, c] + clamp[c]
-        for k in range(n - 1):
-            jt[c, k] = B[k, c]
-        jt[c, n - 1] = phi_b[n - 1, c]
-    if not hessian:
-        return grad, np.zeros((0, 0)), tip, jt, second
-    # inertia Hessian Σ_j m_j a A_jᵀ A_j: entry (k, l), k < l, is B_k · C_l
-    M = np.zeros(n + 1)
-    for j in range(n - 1, -1, -1):
-        M[j] = M[j + 1] + mass[j] * a
-    hess = np.empty((n, n))
-    for col in range(n):
-        mc = mass[col] * a
-        c0 = mc * phi_b[col, 0] + M[col + 1] * B[col, 0]
-        c1 = mc * phi_b[col, 1] + M[col + 1] * B[col, 1]
-        hess[col, col] = mc * (phi_b[col, 0] ** 2 + phi_b[col, 1] ** 2) + \
-            M[col + 1] * (B[col, 0] ** 2 + B[col, 1] ** 2)
-        for k in range(col):
-            v = B[k, 0] * c0 + B[k, 1] * c1
-            hess[k, col] = v
-            hess[col, k] = v
-    _add_weighted(hess, S[:n], second, 1.0)
-    for i in range(n):
-        hess[i, i] += diag[i]
-        if i > 0:
-            hess[i - 1, i] += off[i]
-            hess[i, i - 1] += off[i]
+    tip, jt = tip_jacobian(R, phi_a, phi_b, clamp)
+    if hessian:
+        for i in range(n):
+            hess[i, i] += diag[i]
+            if i > 0:
+                hess[i - 1, i] += off[i]
+                hess[i, i - 1] += off[i]
     return grad, hess, tip, jt, second
 
 

@@ -57,8 +57,10 @@ import numpy as np
 from physval_data.errors import ConvergenceError
 from physval_data.reference.newton import capped_newton_step
 from physval_data.registry import SolverInfo, Variant
+from solvers import _bridson_kernels, _friction_kernels
 from solvers.friction import (
     _COMMON,
+    _NEWTON_TOL,
     ContactLaw,
     RodOnFloor,
     _FrictionSolver,
@@ -103,6 +105,10 @@ def mass_projection(rod: RodOnFloor, step: _Step, theta: np.ndarray, target: np.
         The projected angles, the force on the tip (tangential: the friction impulse over h;
         normal: the multiplier holding the tip height) and the tip position.
     """
+    if _friction_kernels.enabled():
+        return _bridson_kernels.run_mass_projection(rod, step, theta, target, tip_x, tip_z,
+                                                    force_x, _MAX_NEWTON, _MAX_STEP,
+                                                    _NEWTON_TOL)
     n = rod.n
     theta = theta.copy()
     weight = rod.mass / step.dt**2
@@ -159,6 +165,9 @@ class BridsonHarmonContact(ContactLaw):
         """
         n = rod.n
         k = self.stiffness if pressed else 0.0
+        if _friction_kernels.enabled():
+            return _bridson_kernels.run_penalty_step(rod, step, theta, k, _MAX_NEWTON, _MAX_STEP,
+                                                     _NEWTON_TOL)
         theta = theta.copy()
         for _ in range(_MAX_NEWTON):
             grad, hess, tip, jt, second = incremental_system(rod, step, theta)

@@ -2,7 +2,9 @@
 
 :mod:`solvers._friction_kernels` replaces the per-step numpy code of :mod:`solvers.friction`
 (kinematics, incremental system, weighted Hessian, the Newton iteration of each built-in
-contact case); both paths run here on the same random states and must agree to round-off.
+contact case) and :mod:`solvers._bridson_kernels` the Newton iterations of ``bridson-harmon``
+(penalty step, friction-impulse projection); both paths run here on the same random states and
+must agree to round-off.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from conftest import numpy_then_kernels
 from physval_data.errors import ConvergenceError
 from solvers import _friction_kernels as kernels
 from solvers import friction
+from solvers.friction_bridson_harmon import BridsonHarmonContact, mass_projection
 from solvers.kirchhoff_rod import mesh_nodes, solve_planar_cantilever
 from solvers.planar_rod_energy import PlanarRodEnergy
 
@@ -72,12 +75,34 @@ def test_kinematics_and_incremental_system_match_the_numpy_path(seed, damping):
     _close(*_both(lambda: rod.weighted_hessian(weights, second)))
 
 
+_MU, _ETA = 0.1, 2.0
+_BRIDSON = BridsonHarmonContact(1000.0 * 0.2**3 / 7.75e-5)  # k = 1000 N/m, the seed's strip
+
+
+#: One Newton iteration of each kind the kernels compile: (rod, step, angles, last floor force,
+#: target positions of a projection) -> its result.
+STEPS = {
+    "stick": lambda r, s, th, f, _: friction._solve_case(r, s, th, "stick", 0.0, _MU, _ETA, f),
+    "slide+": lambda r, s, th, f, _: friction._solve_case(r, s, th, "slide", 1.0, _MU, _ETA, f),
+    "slide-": lambda r, s, th, f, _: friction._solve_case(r, s, th, "slide", -1.0, _MU, _ETA, f),
+    "viscous": lambda r, s, th, f, _: friction._solve_case(r, s, th, "viscous", 0.0, _MU, _ETA,
+                                                           f),
+    "free": lambda r, s, th, f, _: friction._solve_case(r, s, th, "free", 0.0, _MU, _ETA, f),
+    "bridson penalty on": lambda r, s, th, f, _: _BRIDSON.penalty_step(r, s, th, True),
+    "bridson penalty off": lambda r, s, th, f, _: _BRIDSON.penalty_step(r, s, th, False),
+    "bridson impulse stuck": lambda r, s, th, f, tg: mass_projection(
+        r, s, th, tg, float(s.tip_prev[0]), float(tg[-1, 1])),
+    "bridson impulse given": lambda r, s, th, f, tg: mass_projection(
+        r, s, th, tg, None, float(tg[-1, 1]), -0.3),
+}
+
+
 @needs_numba
-@pytest.mark.parametrize("case, sign", [("stick", 0.0), ("slide", 1.0), ("slide", -1.0),
-                                        ("viscous", 0.0), ("free", 0.0)])
-def test_each_contact_case_newton_matches_the_numpy_path(case, sign):
-    """One step of each case from a rod at first contact, its clamp lowered and shaken."""
-    n, gamma, angle, mu, eta = 16, 4.0, 1.4, 0.1, 2.0
+@pytest.mark.parametrize("kind", list(STEPS))
+def test_each_contact_step_newton_matches_the_numpy_path(kind):
+    """One step of each built-in contact case and of each bridson-harmon solve from a rod at
+    first contact, its clamp lowered and shaken."""
+    n, gamma, angle = 16, 4.0, 1.4
     rng = np.random.default_rng(7)
     hanging = solve_planar_cantilever(1.0, 1.0, gamma / 9.80665, n, clamp_angle=-angle,
                                       mesh_grading=1.0, tol=1e-12)
@@ -92,10 +117,14 @@ def test_each_contact_case_newton_matches_the_numpy_path(case, sign):
                           np.diff(np.concatenate(([angle], theta))) / rod.energy.h, 0.05,
                           R[-1] + start)
     f_start = np.array([-0.5, 2.0])
+    target = None
+    if kind.startswith("bridson impulse"):  # after the dynamics step, as solve_step does
+        theta = _BRIDSON.penalty_step(rod, step, theta, True)[0]
+        target = rod.kinematics(theta)[0][1:] + step.clamp
 
     def solve():
         try:
-            return friction._solve_case(rod, step, theta, case, sign, mu, eta, f_start)
+            return STEPS[kind](rod, step, theta, f_start, target)
         except ConvergenceError as exc:
             return str(exc)
 
@@ -104,8 +133,15 @@ def test_each_contact_case_newton_matches_the_numpy_path(case, sign):
     assert not isinstance(new, str), new
     for a, b in zip(old, new, strict=True):
         _close(a, b, 1e-9)
-    if case != "free":
-        assert abs(new[2][1]) < 1e-8  # the tip is on the floor
+    tip = new[2]
+    if kind.startswith("bridson impulse"):  # the height is held; x too when stuck
+        assert abs(tip[1] - target[-1, 1]) < 1e-8
+        assert (abs(tip[0] - step.tip_prev[0]) < 1e-8) == kind.endswith("stuck")
+        assert abs(new[1][0]) > 1e-3  # a friction impulse: the dynamics step moved the tip
+    elif kind == "bridson penalty on":
+        assert new[1] > 0.0 and tip[1] < 0.0  # the spring pushes a tip below the floor
+    elif kind != "free" and kind != "bridson penalty off":
+        assert abs(tip[1]) < 1e-8  # the tip is on the floor
 
 
 @needs_numba
