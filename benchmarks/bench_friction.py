@@ -11,9 +11,10 @@ tip series per time step), max |new − old| / max |old| over the field (lengths
 contact cases of every step agree. The kernels are compiled (or loaded from their cache)
 before the timed runs; that first-call time is printed separately. Run on demand:
 ``python benchmarks/bench_friction.py [--cold] [NAME ...]`` (NAMEs: friction solvers, default
-``coulomb viscous``; the plug-in laws ``bridson-harmon`` and ``projective-friction`` use the
-kernels through :func:`solvers.friction.incremental_system`; ``--cold``: delete the kernels'
-numba cache in ``solvers/__pycache__`` first, to time a cold compile).
+``coulomb viscous``; the plug-in laws ``bridson-harmon`` (its own Newton iterations compiled in
+:mod:`solvers._bridson_kernels`, on the same switch) and ``projective-friction`` (the kernels
+through :func:`solvers.friction.incremental_system`); ``--cold``: delete the kernels' numba
+cache in ``solvers/__pycache__`` first, to time a cold compile).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from physval_data.protocols.stick_slip import reduce as protocol
 from physval_data.protocols.stick_slip.grade import DRIFT_TOLERANCE
 from physval_data.registry import registry
 from solvers import _friction_kernels as kernels
+from solvers.friction_bridson_harmon import BridsonHarmonContact
 
 CAMPAIGN = Path(__file__).resolve().parents[1] / "experiments" / "stick_slip" / \
     "synthetic-pet-85deg"
@@ -93,7 +95,7 @@ def _warm_up() -> tuple[float, float]:
     start, cpu = time.perf_counter(), time.process_time()
     previous = kernels.set_enabled(True)
     try:
-        for law, eta in (("coulomb", 0.0), ("viscous", 1.0)):
+        for law, eta in (("coulomb", 0.0), ("viscous", 1.0), (BridsonHarmonContact(100.0), 0.0)):
             friction.simulate_stick_slip(2.0, 1.4, 0.5, [0.01], law=law, n_elements=10,
                                          step_time=0.2, dt=0.05, eta=eta)
     finally:
@@ -108,9 +110,9 @@ def main(names: tuple[str, ...] = ("coulomb", "viscous"), cold: bool = False) ->
         return
     if cold:
         cache = Path(kernels.__file__).parent / "__pycache__"
-        for path in list(cache.glob("_friction_kernels.*.nbi")) + \
-                list(cache.glob("_friction_kernels.*.nbc")):
-            path.unlink()
+        for module in ("_friction_kernels", "_bridson_kernels"):
+            for path in list(cache.glob(f"{module}.*.nbi")) + list(cache.glob(f"{module}.*.nbc")):
+                path.unlink()
     wall, cpu = _warm_up()
     print(f"kernels first call ({'cold compile' if cold else 'compile or cache load'}): "
           f"{wall:.2f} s wall, {cpu:.2f} s CPU")

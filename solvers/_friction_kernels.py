@@ -15,6 +15,9 @@ the sums are reordered, so results agree to round-off, not bit for bit):
 * :func:`solve_case` — the whole equality-constrained Newton iteration of one built-in contact
   case (stick, slide, viscous, free) of :func:`solvers.friction._solve_case`.
 
+:mod:`solvers._bridson_kernels` builds ``bridson-harmon``'s Newton iterations on these (and this
+module's switch).
+
 numba is optional (the ``fast`` extra; ``peers`` brings it too): without it :data:`AVAILABLE`
 is False and :mod:`solvers.friction` keeps its numpy path. :func:`set_enabled` switches the
 kernels off (and back on) at run time, e.g. to compare both paths in one process

@@ -41,7 +41,9 @@ Other laws plug in as a :class:`ContactLaw` (one time step from the current stat
 When numba is importable the per-step math (kinematics, incremental system, weighted Hessian
 and the built-in cases' Newton iteration) runs in the compiled kernels of
 :mod:`solvers._friction_kernels`, equal to the numpy code here to round-off (about 20 times
-faster on n = 10..40 elements); otherwise, or with ``PHYSVAL_NUMBA=0``, in numpy.
+faster on n = 10..40 elements; ``bridson-harmon``'s own Newton iterations in
+:mod:`solvers._bridson_kernels`, on the same switch); otherwise, or with ``PHYSVAL_NUMBA=0``,
+in numpy.
 
 Loading: the clamp goes through the sample's measured Δy in order, each step of duration
 ``duration / (2 · 0.33 / δ + 1)`` (δ the sample's median step; 60 s for a full 2 mm cycle of

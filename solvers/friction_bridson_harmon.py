@@ -48,6 +48,15 @@ k = 1000 N/m; max |Q/P − stuck elastica|):
 * in ``penalty_stiffness`` at 0.005 s (n = 10): 2.83e-2, 3.06e-2, 3.08e-2 at k = 100, 1000,
   10000 N/m — the penalty's own error is hidden under the splitting error.
 * the tip never creeps: its largest slip in every study is below 1e-9 L.
+
+Cost (measured, 2026-12-24, ``benchmarks/bench_default_sweeps.py``): when numba is importable
+the penalty step and the friction-impulse projection run whole in the compiled kernels of
+:mod:`solvers._bridson_kernels` (else, or with ``PHYSVAL_NUMBA=0``, in numpy: the reference,
+equal to round-off; Q/P over the bundled campaign within 8e-12). The default sweep of the
+bundled campaign takes 8 to 11 s of CPU (94 to 133 s with only the rod's kinematics and
+incremental system compiled, 393 s in numpy), its seven one-at-a-time variants 65 s together
+(n = 40: 20 s, dt = 2.5 ms: 14 s), within the 2-minute budget of a default report sweep: the
+default report runs them all. First compile about 12 s of CPU once (cached in ``__pycache__``).
 """
 
 from __future__ import annotations
@@ -214,7 +223,8 @@ class BridsonHarmonContact(ContactLaw):
 
 class BridsonHarmonSolver(_FrictionSolver):
     """``bridson-harmon``: the friction rod with penalty repulsion and clamped friction
-    impulses (Bridson et al. 2002); module docstring."""
+    impulses (Bridson et al. 2002); module docstring. In the default report with all its
+    variants (65 s of CPU together on the bundled campaign; module docstring, Cost)."""
 
     name = "bridson-harmon"
     protocols = ("stick_slip",)
@@ -226,14 +236,6 @@ class BridsonHarmonSolver(_FrictionSolver):
         1000.0, values=(100.0, 10000.0),
         description="stiffness k of the penalty repulsion spring of the tip [N/m]"))
     positive = _FrictionSolver.positive + ("penalty_stiffness",)
-    in_report = False
-    not_in_report_reason = (
-        "its default variant (dt = 5 ms) takes 102 to 164 s of CPU on the bundled campaign with"
-        " the friction kernels (102 s in bench_friction.py; 130 s and 164 s, the latter with the"
-        " kernels' first compile and a busier machine, in bench_default_sweeps.py on"
-        " 2026-12-23; 393 s without the kernels), 100x coulomb's default and over the"
-        " 2-minute budget for a default report sweep; report_variants = 'default' with"
-        " in_report = True would run just that default")
     info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
                       reference="reduced-coordinate rod + penalty repulsion and Coulomb friction"
                                 " impulses clamped at mu times the normal impulse"

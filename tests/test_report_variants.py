@@ -141,10 +141,16 @@ def test_the_seed_codes_table_says_which_configurations_the_report_leaves_out() 
     assert {r[5] for r in table.rows if r[3].startswith(("toy-default", "toy-out"))} == {"OK"}
 
 
-def test_projective_dynamics_runs_its_default_only_in_the_default_report() -> None:
-    cls = registry().solvers["projective-dynamics"]
+@pytest.mark.parametrize("name, runs", [("projective-dynamics", "default"),
+                                        ("bridson-harmon", "all")])
+def test_solvers_made_fast_enough_are_in_the_default_report(name, runs) -> None:
+    """Solvers once kept out for time: ``projective-dynamics`` with its default only,
+    ``bridson-harmon`` (compiled kernels: 65 s of CPU for its full sweep) with every variant."""
+    cls = registry().solvers[name]
     solver = cls()
-    assert cls.in_report and cls.report_variants == "default"
+    assert cls.in_report and cls.report_variants == runs
     for protocol in cls.protocols:
-        assert solver.report_sweep(protocol) == [solver.resolve_variant()]
-        assert len(solver.report_sweep(protocol, full=True)) > 1
+        full = solver.report_sweep(protocol, full=True)
+        assert len(full) > 1
+        assert solver.report_sweep(protocol) == (full if runs == "all" else full[:1])
+        assert full[0] == solver.resolve_variant()
