@@ -21,6 +21,7 @@ from conftest import numpy_then_kernels
 from physval_data.errors import ConvergenceError
 from solvers import _friction_kernels as kernels
 from solvers import friction
+from solvers import friction_bridson_harmon as bridson
 from solvers.friction_bridson_harmon import BridsonHarmonContact, mass_projection
 from solvers.kirchhoff_rod import mesh_nodes, solve_planar_cantilever
 from solvers.planar_rod_energy import PlanarRodEnergy
@@ -144,10 +145,26 @@ def test_each_contact_step_newton_matches_the_numpy_path(kind):
         assert abs(tip[1]) < 1e-8  # the tip is on the floor
 
 
+#: A Newton iteration that cannot converge in two steps from a far start: (module whose
+#: _MAX_NEWTON it reads, call on (rod, step, angles), the error it raises).
+FAR_STARTS = {
+    "stick": (friction, lambda r, s, th: friction._solve_case(r, s, th, "stick", 0.0, 0.3, 0.0,
+                                                              np.zeros(2)),
+              "friction rod: stick step did not converge in 2"),
+    "bridson penalty": (bridson, lambda r, s, th: _BRIDSON.penalty_step(r, s, th, True),
+                        "bridson-harmon: penalty step did not converge in 2"),
+    "bridson impulse": (bridson, lambda r, s, th: mass_projection(
+        r, s, th, r.kinematics(th)[0][1:] + s.clamp, float(s.tip_prev[0]) + 0.1, 0.2),
+                        "bridson-harmon: friction impulse did not converge in 2"),
+}
+
+
 @needs_numba
-def test_a_newton_that_cannot_converge_raises_on_both_paths(monkeypatch):
+@pytest.mark.parametrize("kind", list(FAR_STARTS))
+def test_a_newton_that_cannot_converge_raises_on_both_paths(monkeypatch, kind):
     """Two Newton iterations are not enough from a far start: both paths raise."""
-    monkeypatch.setattr(friction, "_MAX_NEWTON", 2)
+    module, call, message = FAR_STARTS[kind]
+    monkeypatch.setattr(module, "_MAX_NEWTON", 2)
     rod = _rod(12)
     theta = np.full(12, 0.2)
     R = rod.kinematics(theta)[0]
@@ -156,8 +173,8 @@ def test_a_newton_that_cannot_converge_raises_on_both_paths(monkeypatch):
     for flag in (False, True):
         previous = kernels.set_enabled(flag)
         try:
-            with pytest.raises(ConvergenceError, match="stick step did not converge in 2"):
-                friction._solve_case(rod, step, theta, "stick", 0.0, 0.3, 0.0, np.zeros(2))
+            with pytest.raises(ConvergenceError, match=message):
+                call(rod, step, theta)
         finally:
             kernels.set_enabled(previous)
 
@@ -166,10 +183,12 @@ def test_without_numba_the_numpy_path_runs():
     """numba is optional: with it unimportable the solvers run on their numpy path."""
     code = ("import sys; sys.modules['numba'] = None\n"
             "from solvers import _friction_kernels as k, friction as f\n"
+            "from solvers.friction_bridson_harmon import BridsonHarmonContact\n"
             "assert not k.AVAILABLE and not k.enabled() and not k.set_enabled(True)\n"
-            "run = f.simulate_stick_slip(2.0, 1.4, 0.5, [0.01], law='coulomb', n_elements=6,"
+            "for law in ('coulomb', BridsonHarmonContact(100.0)):\n"
+            "    run = f.simulate_stick_slip(2.0, 1.4, 0.5, [0.01], law=law, n_elements=6,"
             " step_time=0.2, dt=0.05)\n"
-            "assert run.converged.all(), run.message\n")
+            "    assert run.converged.all(), run.message\n")
     root = Path(__file__).resolve().parents[1]
     done = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True,
                           text=True, env={**os.environ, "PYTHONPATH": str(root)})
