@@ -4,6 +4,7 @@ suggested measurements — on data made by the independent ``solve_bvp`` generat
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -29,7 +30,7 @@ from physval_data.protocols.cantilever.bvp_generator import (
     generate_readings,
 )
 from physval_data.protocols.cantilever.combinations import fit_combinations, predicted_pair_chi2
-from physval_data.protocols.cantilever.consistency import sample_consistency
+from physval_data.protocols.cantilever.consistency import nuisance_pulls, sample_consistency
 from physval_data.protocols.cantilever.diagnose import (
     RIVAL_MARGIN,
     _fit_singles,
@@ -228,15 +229,20 @@ def test_left_out_compliance_named_as_a_lip_is_not_confident(tmp_path):
     assert any("not confident" in note for note in diagnosis.notes)
 
 
+def _drawn(folder: Path, seed: int, kind: str, which: str) -> CantileverData:
+    """An open-world benchmark case (the independent solve_bvp generator), written and read."""
+    files, _ = draw_open_world_case(seed, kind, which)
+    for name, text in files.items():
+        (folder / name).write_text(text)
+    return _data(folder)
+
+
 def test_a_lip_mimicked_by_a_compliant_clamp_fails_the_per_sample_check(tmp_path):
     # Benchmark case 2021: a 71-Δχ² clamp lip diagnosed without length_offset in the
     # catalogue. A compliant clamp fits the whole campaign adequately (it acts as a lip of
     # B/(k w) to first order), but that lip differs per sample: refitted with one stiffness per
     # sample the χ² drops beyond chance, so the answer is not confident.
-    files, _ = draw_open_world_case(2021, "leave-one-out", "length_offset")
-    for name, text in files.items():
-        (tmp_path / name).write_text(text)
-    data = _data(tmp_path)
+    data = _drawn(tmp_path, 2021, "leave-one-out", "length_offset")
     catalogue = {k: v for k, v in CANTILEVER_EFFECTS.items() if k != "length_offset"}
     diagnosis = diagnose_data(data, catalogue=catalogue)
     assert diagnosis.effect == "clamp_compliance" and diagnosis.adequacy_after.adequate
@@ -247,6 +253,36 @@ def test_a_lip_mimicked_by_a_compliant_clamp_fails_the_per_sample_check(tmp_path
     assert check.dof == len(data.samples) - 1 and check.p_value < 0.01
     stiffness = [1 / v for v in check.values]  # ψ = 1/k per sample: they disagree
     assert max(stiffness) > 3 * min(stiffness)
+
+
+@pytest.mark.parametrize(("seed", "kind", "found", "flagged"), [
+    (3021, "leave-one-out", "height_offset", True), (3017, "single", "length_offset", False)])
+def test_an_answer_that_leans_on_every_samples_materials_is_not_confident(tmp_path, seed, kind,
+                                                                          found, flagged):
+    # Benchmark cases 3021 and 3017, made by the independent generator with a 52- and a
+    # 65-Δχ² clamp lip (length_offset). Without length_offset in the catalogue (3021) a
+    # height datum fits adequately (p 0.07) and passes the per-sample check, but only with
+    # the three samples' Γ pulled by about -1.6 to -2.6 of their material sds at once: the
+    # nuisance test rejects it, so the name is not confident. With it (3017) the lip is named
+    # and its pulls are within their priors.
+    data = _drawn(tmp_path, seed, kind, "length_offset")
+    left_out = "length_offset" if kind == "leave-one-out" else ""
+    catalogue = {k: v for k, v in CANTILEVER_EFFECTS.items() if k != left_out}
+    diagnosis = diagnose_data(data, catalogue=catalogue)
+    assert diagnosis.effect == found and diagnosis.adequacy_after.adequate
+    pulls = nuisance_pulls(data, diagnosis.fits[found])
+    stated = data.eta_sd > 0
+    expected = diagnosis.fits[found].eta[stated] / data.eta_sd[stated]
+    assert pulls.dof == stated.sum() and np.allclose(pulls.pulls, expected)
+    assert np.isclose(pulls.statistic, np.sum(expected**2))
+    noted = any("materials moved beyond their stated sds" in n for n in diagnosis.notes)
+    assert (OUTSIDE_CATALOGUE in diagnosis.degenerate_with) is flagged and noted is flagged
+    if flagged:
+        assert pulls.p_value < 0.01 and np.all(np.sign(expected) == np.sign(expected[0]))
+    else:
+        assert pulls.p_value > 0.05
+    unstated = dataclasses.replace(data, eta_sd=np.zeros_like(data.eta_sd))
+    assert nuisance_pulls(unstated, diagnosis.fits[found]) is None  # simulated data: no prior
 
 
 def test_a_shared_effect_that_is_the_physics_passes_the_per_sample_check(tmp_path):

@@ -26,7 +26,8 @@ from physval_data.protocols.cantilever.combinations import safe_fit
 from physval_data.protocols.cantilever.effects import CantileverData, Effect
 from physval_data.protocols.cantilever.fit import Whitener
 
-__all__ = ["SampleConsistency", "per_sample_effect", "sample_consistency"]
+__all__ = ["NuisancePulls", "SampleConsistency", "nuisance_pulls", "per_sample_effect",
+           "sample_consistency"]
 
 
 @dataclass(frozen=True)
@@ -112,3 +113,60 @@ def sample_consistency(data: CantileverData, white: Whitener,
         if worst is None or p_value < worst.p_value:
             worst = SampleConsistency(statistic, dof, p_value, fit.values[:len(variants)])
     return worst
+
+
+@dataclass(frozen=True)
+class NuisancePulls:
+    """How far a fit moved the samples' stated materials: the nuisance pulls.
+
+    Attributes
+    ----------
+    statistic : float
+        Σ (η_s / σ_η,s)² over the samples with a material prior: the fitted log-Γ factors
+        in units of their prior sds (the nuisance part of the fit's χ²). [-]
+    dof : int
+        Number of samples with a prior. [-]
+    p_value : float
+        χ² survival function of ``statistic`` on ``dof``. [-]
+    pulls : tuple of float
+        η_s / σ_η,s per sample with a prior, in sample order. [-]
+    """
+
+    statistic: float
+    dof: int
+    p_value: float
+    pulls: tuple[float, ...]
+
+
+def nuisance_pulls(data: CantileverData, fit: FitResult) -> NuisancePulls | None:
+    """Test the declared fit's material nuisances against their stated priors.
+
+    The adequacy test counts the prior terms among all the readings' χ² (two per point), so
+    an answer can pass it while leaning on every sample's materials at two or three sds at
+    once: the common-mode shift a missing effect leaves when the declared one does not
+    reproduce it (measured on the open-world benchmark: a clamp lip left out and named a
+    height datum pulled the three samples' Γ by −1.8, −1.6 and −2.6 sds). Here those terms
+    alone are tested against the χ² law with one degree of freedom per sample. The fitted
+    pulls are shrunk towards 0 by the data, so the law is an upper bound under a right answer.
+
+    Parameters
+    ----------
+    data : CantileverData
+        The campaign (``eta_sd``: the prior sds; 0 for a sample without material sds).
+    fit : FitResult
+        The declared model's fit.
+
+    Returns
+    -------
+    NuisancePulls or None
+        None when no sample has a material prior (simulated data, or no sds stated).
+    """
+    prior = np.asarray(data.eta_sd, dtype=float)
+    stated = prior > 0.0
+    if not np.any(stated):
+        return None
+    pulls = np.asarray(fit.eta, dtype=float)[stated] / prior[stated]
+    statistic = float(np.sum(pulls**2))
+    dof = int(stated.sum())
+    return NuisancePulls(statistic, dof, float(chdtrc(dof, statistic)),
+                         tuple(float(v) for v in pulls))

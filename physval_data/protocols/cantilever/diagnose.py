@@ -29,6 +29,11 @@ benchmark, these are where an effect left out of the catalogue got a confident w
   5 % level (:data:`~physval_data.diagnosis.selection.MARGINAL_LEVEL`, as a marginal fit does)
   the answer is degenerate with ``outside_catalogue``: a catalogued effect mimicking other
   physics needs a different value on each sample.
+* the declared fit's material nuisances are tested against their stated priors alone
+  (:func:`~physval_data.protocols.cantilever.consistency.nuisance_pulls`); failing at the
+  adequacy level (1 %) marks the answer degenerate with ``outside_catalogue``: it explains the
+  readings only with every sample's materials moved together, the common-mode shift a missing
+  effect leaves.
 
 Neither consults any effect but those in the catalogue given.
 
@@ -62,7 +67,7 @@ from physval_data.diagnosis.selection import (
     settle_open_world,
 )
 from physval_data.protocols.cantilever.combinations import fit_combinations, safe_fit
-from physval_data.protocols.cantilever.consistency import sample_consistency
+from physval_data.protocols.cantilever.consistency import nuisance_pulls, sample_consistency
 from physval_data.protocols.cantilever.effects import (
     RELATIVE_LENGTH_OFFSET,
     CantileverData,
@@ -497,6 +502,15 @@ def diagnose_data(data: CantileverData, effects: list[str] | None = None,
                          f"{check.p_value:.2g} < {MARGINAL_LEVEL:g}): a shared effect of this kind "
                          "is not the whole story; physics outside the catalogue that it mimics "
                          "on this campaign is not excluded")
+    pulls = nuisance_pulls(data, fits[effect]) if mismatch else None
+    if (pulls is not None and adequacy[effect].adequate and pulls.p_value < ADEQUACY_LEVEL
+            and OUTSIDE_CATALOGUE not in degenerate):
+        degenerate.append(OUTSIDE_CATALOGUE)
+        notes.append(f"{effect}: it fits only with the samples' materials moved beyond their "
+                     f"stated sds (pulls " + ", ".join(f"{v:+.1f}" for v in pulls.pulls)
+                     + f" sd; Σ² = {pulls.statistic:.1f} on {pulls.dof}, p = "
+                     f"{pulls.p_value:.2g} < {ADEQUACY_LEVEL:g}): physics outside the catalogue, "
+                     "or misstated materials, is not excluded")
     settled = adequacy[effect]
     after = fits[effect]
     located_fit = none
