@@ -42,12 +42,13 @@ Residual of the full nonlinear equations: ``r = ∇E − f`` on the free vertice
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from solvers import _pd_plate_kernels as kernels
 from solvers.discrete_shell.mesh import PlateMesh, lumped_masses, plate_mesh
 
 
@@ -84,6 +85,15 @@ class PDPlate:
     mass: np.ndarray
     force: np.ndarray
     length: float
+    _stencil: np.ndarray | None = field(default=None, init=False, repr=False)
+
+    def strain_stencil(self) -> np.ndarray:
+        """``strain_op`` per triangle (m, 3, 2) for the compiled kernels
+        (:func:`solvers._pd_plate_kernels.strain_stencil`, computed once). [1/m]"""
+        if self._stencil is None:
+            self._stencil = kernels.strain_stencil(self.strain_op,
+                                                   np.ascontiguousarray(self.mesh.triangles))
+        return self._stencil
 
     @property
     def free(self) -> np.ndarray:
@@ -197,7 +207,12 @@ def _gradients(plate: PDPlate, q: np.ndarray) -> np.ndarray:
 
 
 def projection_force(plate: PDPlate, q: np.ndarray) -> np.ndarray:
-    """``Σ w Aᵀ p`` of the local step at q (n, 3); the bending projections are 0. [N]"""
+    """``Σ w Aᵀ p`` of the local step at q (n, 3); the bending projections are 0 (compiled
+    when :mod:`solvers._pd_plate_kernels` is enabled). [N]"""
+    if kernels.enabled():
+        return kernels.projection_force(np.ascontiguousarray(q, dtype=float),
+                                        np.ascontiguousarray(plate.mesh.triangles),
+                                        plate.strain_stencil(), plate.strain_weight)
     r = polar_factors(_gradients(plate, q))
     weighted = (plate.strain_weight[:, None, None] * r).transpose(0, 2, 1).reshape(-1, 3)
     return plate.strain_op.T @ weighted
@@ -231,7 +246,10 @@ class GlobalStep:
         free, fixed = plate.free, plate.fixed
         self.free, self.fixed = free, fixed
         self.coupling = full[free][:, fixed]
-        self.lu = spla.splu(full[free][:, free].tocsc())
+        block = full[free][:, free].tocsc()
+        self.lu = spla.splu(block)
+        # the compiled iteration's banded Cholesky factor of the same matrix (None: numpy path)
+        self.band = kernels.band_factor(block) if kernels.enabled() else None
 
     def iterate(self, q: np.ndarray, s: np.ndarray | None, iterations: int) -> np.ndarray:
         """``iterations`` local/global iterations from q; s is the inertial target (ignored
@@ -240,6 +258,14 @@ class GlobalStep:
         y = q.copy()
         base = plate.force if s is None or math.isinf(self.h) else self.inertia[:, None] * s
         clamp_rhs = self.coupling @ y[self.fixed]
+        if self.band is not None and kernels.enabled():
+            y = np.ascontiguousarray(y, dtype=float)
+            kernels.iterate(y, np.ascontiguousarray(plate.mesh.triangles),
+                            plate.strain_stencil(), plate.strain_weight, self.free,
+                            np.ascontiguousarray(base, dtype=float),
+                            np.ascontiguousarray(clamp_rhs, dtype=float), self.band,
+                            int(iterations))
+            return y
         for _ in range(int(iterations)):
             rhs = base + projection_force(plate, y)
             y[self.free] = self.lu.solve(rhs[self.free] - clamp_rhs)

@@ -5,7 +5,9 @@ Truth: the polar factor by SVD; the PD energy's gradient by finite differences; 
 narrow-strip lateral-buckling constant (q L³)_c = 12.854 √(B C) (PHYSICS.md) with B and C of the
 PD plate's own bending energy from direct linear solves (a beam under its weight, a strip under
 an end torque) — the threshold itself comes from the growth of a perturbation under the
-local/global iteration, a different computation.
+local/global iteration, a different computation. The compiled kernels
+(:mod:`solvers._pd_plate_kernels`) against the numpy path, and their residual against the
+finite differences of the numpy energy.
 """
 
 from __future__ import annotations
@@ -14,10 +16,12 @@ import math
 
 import numpy as np
 import pytest
+from conftest import numpy_then_kernels
 
 from physval_data.errors import ConvergenceError, UnknownSolverError
 from physval_data.registry import registry
-from solvers.pd_plate import build_plate, pd_energy, polar_factors, residual
+from solvers import _pd_plate_kernels as kernels
+from solvers.pd_plate import GlobalStep, build_plate, pd_energy, polar_factors, residual
 from solvers.pd_plate_lateral import lateral_threshold
 from solvers.pd_plate_relax import relax
 
@@ -30,11 +34,21 @@ def test_polar_factor_is_the_svd_rotation():
     assert np.allclose(polar_factors(f), u @ vt, atol=1e-12)
 
 
-def test_residual_is_the_energy_gradient():
+needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not importable")
+
+
+@pytest.mark.parametrize("compiled", [False, pytest.param(True, marks=needs_numba)])
+def test_residual_is_the_energy_gradient(compiled):
+    """The residual (numpy or compiled local step) against central differences of the numpy
+    energy."""
     plate = build_plate(1.0, 0.4, 1.0, 50.0, 0.1, 6, (0.0, 0.0, -G0))
     rng = np.random.default_rng(2)
     q = plate.mesh.rest + 0.01 * rng.standard_normal(plate.mesh.rest.shape)
-    r = residual(plate, q)
+    previous = kernels.set_enabled(compiled)
+    try:
+        r = residual(plate, q)
+    finally:
+        kernels.set_enabled(previous)
     eps = 1e-6
     for k in plate.free[::5]:
         for c in range(3):
@@ -42,6 +56,29 @@ def test_residual_is_the_energy_gradient():
             dq[k, c] = eps
             fd = (pd_energy(plate, q + dq) - pd_energy(plate, q - dq)) / (2 * eps)
             assert fd == pytest.approx(r[k, c], rel=1e-6, abs=1e-8)
+
+
+@needs_numba
+@pytest.mark.parametrize("mesh, time_step", [("regular", math.inf), ("irregular", math.inf),
+                                             ("regular", 0.05)])
+def test_compiled_iteration_matches_the_numpy_path(mesh, time_step):
+    """300 local/global iterations from a perturbed plate (Γ = 100, large strains) with the
+    compiled kernels (banded Cholesky global step) and the numpy path (sparse LU) agree to
+    round-off (measured 1e-13 relative; tolerance 1e-11), quasi-static and with a finite
+    time step."""
+    plate = build_plate(1.0, 0.4125, 1.0, 1e4, 100.0 / G0, 8, (0.0, 0.0, -G0), mesh=mesh)
+    rng = np.random.default_rng(3)
+    start = plate.mesh.rest.copy()
+    start[plate.free] += 0.05 * rng.standard_normal((len(plate.free), 3))
+
+    def run():
+        step = GlobalStep(plate, time_step)
+        return step.iterate(start, start + 0.01, 300), (step.band is not None)
+
+    (plain, banded_plain), (compiled, banded) = numpy_then_kernels(kernels, run)
+    assert banded and not banded_plain
+    assert np.max(np.abs(compiled - plain)) < 1e-11 * np.max(np.abs(plain))
+    assert np.max(np.abs(plain[plate.free] - start[plate.free])) > 1e-2  # the iteration moved
 
 
 def _linear_deflection(plate, load):
