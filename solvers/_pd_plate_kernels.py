@@ -53,9 +53,10 @@ def strain_stencil(strain_op: sp.csr_matrix, triangles: np.ndarray) -> np.ndarra
 
 
 def band_factor(matrix: sp.spmatrix) -> np.ndarray | None:
-    """Lower banded Cholesky factor of the symmetric positive definite ``matrix`` (LAPACK
-    storage ``ab[i − j, j] = L[i, j]``, shape (bandwidth + 1, n)), or None if it is not
-    positive definite (the caller then keeps the sparse LU)."""
+    """Banded Cholesky factor ``L`` (``L Lᵀ = matrix``) of the symmetric positive definite
+    ``matrix`` by rows: ``rows[i, k] = L[i, i − b + k]`` (b the bandwidth; entries before
+    column 0 are 0), shape (n, b + 1); or None if it is not positive definite (the caller
+    then keeps the sparse LU)."""
     coo = sp.coo_matrix(matrix)
     n = matrix.shape[0]
     lower = coo.row >= coo.col
@@ -63,9 +64,14 @@ def band_factor(matrix: sp.spmatrix) -> np.ndarray | None:
     ab = np.zeros((band + 1, n))
     np.add.at(ab, (coo.row[lower] - coo.col[lower], coo.col[lower]), coo.data[lower])
     try:
-        return np.ascontiguousarray(sla.cholesky_banded(ab, lower=True))
+        ab = sla.cholesky_banded(ab, lower=True)  # LAPACK storage ab[i - j, j] = L[i, j]
     except np.linalg.LinAlgError:
         return None
+    rows = np.zeros((n, band + 1))
+    for k in range(band + 1):
+        i = np.arange(max(0, band - k), n)
+        rows[i, k] = ab[band - k, i - band + k]
+    return rows
 
 
 @njit(cache=True)
@@ -87,13 +93,14 @@ def _local_step(y, triangles, stencil, weight, out):
         c01 = fx0 * fy0 + fx1 * fy1 + fx2 * fy2
         c11 = fy0 * fy0 + fy1 * fy1 + fy2 * fy2
         sdet = math.sqrt(max(c00 * c11 - c01 * c01, 0.0))
-        trace = math.sqrt(max(c00 + c11 + 2.0 * sdet, 1e-300))
-        r00, r01, r11 = (c00 + sdet) / trace, c01 / trace, (c11 + sdet) / trace
+        # √C = (C + √det I) / √(tr C + 2 √det), and w (√C)⁻¹ (two divisions per triangle)
+        scale = 1.0 / math.sqrt(max(c00 + c11 + 2.0 * sdet, 1e-300))
+        r00, r01, r11 = (c00 + sdet) * scale, c01 * scale, (c11 + sdet) * scale
         rdet = r00 * r11 - r01 * r01
         if not abs(rdet) > 1e-300:
             rdet = 1e-300
-        w = weight[t]
-        i00, i01, i11 = w * r11 / rdet, -w * r01 / rdet, w * r00 / rdet
+        w = weight[t] / rdet
+        i00, i01, i11 = w * r11, -w * r01, w * r00
         # w R = w F (√C)⁻¹, scattered by Aᵀ
         px0, py0 = fx0 * i00 + fy0 * i01, fx0 * i01 + fy0 * i11
         px1, py1 = fx1 * i00 + fy1 * i01, fx1 * i01 + fy1 * i11
@@ -119,35 +126,36 @@ def projection_force(y, triangles, stencil, weight):
 
 
 @njit(cache=True)
-def _band_solve(ab, b):
-    """Solve ``L Lᵀ x = b`` in place for the columns of b (n, 3), L in lower band storage."""
-    band = ab.shape[0] - 1
-    n = ab.shape[1]
+def _band_solve(rows, b):
+    """Solve ``L Lᵀ x = b`` in place for the columns of b (n, 3), L by rows
+    (:func:`band_factor`); both sweeps read L row by row."""
+    n, width = rows.shape
+    band = width - 1
     for i in range(n):  # forward: L z = b
         s0, s1, s2 = b[i, 0], b[i, 1], b[i, 2]
         for j in range(max(0, i - band), i):
-            lij = ab[i - j, j]
+            lij = rows[i, j - i + band]
             s0 -= lij * b[j, 0]
             s1 -= lij * b[j, 1]
             s2 -= lij * b[j, 2]
-        d = ab[0, i]
+        d = rows[i, band]
         b[i, 0], b[i, 1], b[i, 2] = s0 / d, s1 / d, s2 / d
-    for i in range(n - 1, -1, -1):  # backward: Lᵀ x = z
-        s0, s1, s2 = b[i, 0], b[i, 1], b[i, 2]
-        for j in range(i + 1, min(n - 1, i + band) + 1):
-            lji = ab[j - i, i]
-            s0 -= lji * b[j, 0]
-            s1 -= lji * b[j, 1]
-            s2 -= lji * b[j, 2]
-        d = ab[0, i]
-        b[i, 0], b[i, 1], b[i, 2] = s0 / d, s1 / d, s2 / d
+    for i in range(n - 1, -1, -1):  # backward: Lᵀ x = z, by columns of Lᵀ (rows of L)
+        d = rows[i, band]
+        x0, x1, x2 = b[i, 0] / d, b[i, 1] / d, b[i, 2] / d
+        b[i, 0], b[i, 1], b[i, 2] = x0, x1, x2
+        for j in range(max(0, i - band), i):
+            lij = rows[i, j - i + band]
+            b[j, 0] -= lij * x0
+            b[j, 1] -= lij * x1
+            b[j, 2] -= lij * x2
 
 
 @njit(cache=True)
-def iterate(y, triangles, stencil, weight, free, base, clamp_rhs, ab, iterations):
+def iterate(y, triangles, stencil, weight, free, base, clamp_rhs, rows, iterations):
     """``iterations`` local/global iterations from ``y`` (n, 3), in place: the global step
     ``L Lᵀ y[free] = base[free] + (Σ w Aᵀ p)[free] − clamp_rhs`` (clamp_rhs (n_free, 3), the
-    clamped vertices' part of the matrix times their positions)."""
+    clamped vertices' part of the matrix times their positions; rows: :func:`band_factor`)."""
     nf = free.shape[0]
     rhs = np.empty((y.shape[0], 3))
     b = np.empty((nf, 3))
@@ -157,7 +165,7 @@ def iterate(y, triangles, stencil, weight, free, base, clamp_rhs, ab, iterations
         for k in range(nf):
             for d in range(3):
                 b[k, d] = rhs[free[k], d] - clamp_rhs[k, d]
-        _band_solve(ab, b)
+        _band_solve(rows, b)
         for k in range(nf):
             for d in range(3):
                 y[free[k], d] = b[k, d]

@@ -33,7 +33,10 @@ limit ``h = ∞`` (``M/h² = 0``, ``s`` drops out, each iteration is one local/g
 energy minus the work of gravity): per iteration the local step (all polar factors, vectorised)
 and the global step ``(M/h² + Σ w AᵀA) q = M s/h² + Σ w Aᵀ p (+ f when h = ∞)``, whose constant
 matrix (the same for x, y and z) is factorised once per case (scipy ``splu``). The clamped
-vertices are eliminated.
+vertices are eliminated. With numba (:mod:`solvers._pd_plate_kernels`, on unless
+``PHYSVAL_NUMBA=0``) whole runs of iterations are compiled loops, the global step by the
+banded Cholesky factor of the same matrix (also once per case): the same iteration to
+round-off, about 10× faster (0.65 ms → 0.04–0.09 ms per iteration at mesh_x = 20).
 
 Residual of the full nonlinear equations: ``r = ∇E − f`` on the free vertices (``∇E`` exact:
 ``Σ w Aᵀ (A q − P(A q))``), reported as ``max |r| / max |f|``.
