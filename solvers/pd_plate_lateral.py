@@ -31,7 +31,8 @@ is unstable; the state coming from the smallest tilt relaxes onto the buckled br
 that is not static within 50000 iterations flags its point (no value); the next tilt starts
 from the last static state. Near α = 0 the relaxation slows down (measured, L = 23 cm,
 w = 10 cm, mesh_x = 20: 8900 iterations at 90°, 5900–9900 from 75° to 30°, 44250 at 2°, not
-static at 1° — 10 to 60 s per tilt on the loaded 2-core machine).
+static at 1° — 10 to 60 s per tilt on the loaded 2-core machine on the numpy path, about a
+tenth of that with the compiled kernels of :mod:`solvers._pd_plate_kernels`).
 
 Bundled campaign (``synthetic-tilted-clamp-seed-plates``, w = 10 cm, ``mesh_x=10``; the default
 ``mesh_x=20`` was not run on it, its tilt sweep alone took about 10 min per length): 160 s,
@@ -40,6 +41,10 @@ whose relaxation from the flat strip onto the buckled branch is not static after
 iterations); predicted transition length 0.228 m (Γ*_c = 25.0–27.1 over the three lengths),
 threshold grade **refine** (P(pass) 0), tilted readings **fail**: |lateral|/L 20–35 % above
 the readings at tilts 10°–45° (the soft bending and stiff torsion of the hinge energy).
+At the default ``mesh_x=20`` (``benchmarks/bench_default_sweeps.py``, 2026-12-24, compiled
+kernels): 54–80 s of CPU (numpy path 976 s), 45/48 points (the same three
+flagged), predicted transition length 0.233 m (u_num 0.014 m from ``mesh_x=10``; Γ*_c
+26.2–28.7 over the lengths 17–27 cm), grade **refine** (u_num 72 % of u_val², median).
 """
 
 from __future__ import annotations

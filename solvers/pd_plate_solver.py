@@ -7,7 +7,8 @@ points) and protocols are not the rod's, and the registry gives each solver one 
 
 Measured (``benchmarks/bench_projective_dynamics.py --plate`` reprints these; regular mesh,
 w/L = 0.4125, quasi-static, residual ``max |∇E − f| / max |f| < 1e−5``; 2-core machine at load
-average 12, so seconds are upper bounds)
+average 12, so seconds are upper bounds; seconds of the numpy path — the compiled kernels of
+:mod:`solvers._pd_plate_kernels` take the same iterations in about a tenth of the time)
 ------------------------------------------------------------------------------------------------
 **Iterations needed** (local/global iterations to the residual test; seconds; largest strain):
 
@@ -52,9 +53,20 @@ Brute-force growth of a perturbation is not usable: at w/L = 0.1 the growth rate
 per iteration changes sign at Γ* ≈ 11 after 4000 iterations and ≈ 15 after 16000 (rates of
 order 1e−5; true threshold 24.77).
 
-**Bundled cantilever campaign** (``synthetic-pet-acetate-vps``, default variant): 227 s,
-30/30 strips converged (the 10 circular-rod points are not applicable); grade **refine**
-(P(pass) 0): the plate sags 30 % more than the elastica at small Γ and its own u_num is large.
+**Bundled campaigns, default variant** (``benchmarks/bench_default_sweeps.py``, CPU seconds,
+2026-12-24, load average 2–3; numba cache warm — the kernels' first compilation costs about
+10 s of CPU once, loading them from the cache 0.4 s): cantilever (``synthetic-pet-acetate-vps``,
+Richardson half-resolution run included) 8.7–12.8 s with the kernels against 135–227 s on the
+numpy path, 30/30 strips converged (the 10 circular-rod points are not applicable), grade
+**refine** (u_num 93 % of u_val², median): the plate sags 30 % more than the elastica at small
+Γ and its own u_num is large; lateral buckling (``synthetic-tilted-clamp-seed-plates``)
+54–80 s with the kernels against 976 s on the numpy path, 45/48 points (the
+same three flagged as at ``mesh_x=10``), predicted transition length 0.233 m (u_num 0.014 m;
+Γ*_c 26.2–28.7 over the lengths), grade **refine** (u_num 72 % of u_val², median). Against
+the numpy path's sweeps the kernels change the results by round-off only: max |ΔH/L| 9.6e−13,
+|ΔW/L| 7.2e−13, |ΔΓ*_c| 5.7e−10, |Δ lateral/L| 7.1e−12; the same points converge and the
+same three are flagged, with the same messages (single points at Γ = 1, 10, 100, 1000: the same
+iteration counts, 750 to 17500).
 """
 
 from __future__ import annotations
@@ -75,8 +87,9 @@ class ProjectiveDynamicsPlateSolver(PlateStripSolver):
     """``projective-dynamics-plate``: PD on a clamped triangle-mesh plate — triangle strain
     constraints projected onto rotations (a ν = 0 membrane, softened) and Bergou et al.'s
     quadratic cotangent bending (flat rest: linear), one prefactorised global matrix per case,
-    local steps vectorised; implicit Euler with ``iterations`` local/global iterations per step
-    or its quasi-static limit (``time_step=inf``, the default). A point whose residual of the
+    local steps vectorised (compiled with numba, :mod:`solvers._pd_plate_kernels`); implicit
+    Euler with ``iterations`` local/global iterations per step or its quasi-static limit
+    (``time_step=inf``, the default). A point whose residual of the
     full nonlinear equations stays above 1e−5 after ``MAX_ITERATIONS`` iterations is flagged
     unconverged. Lateral buckling: threshold from the growth of a lateral perturbation under
     the iteration (:mod:`solvers.pd_plate_lateral`).
@@ -104,13 +117,18 @@ class ProjectiveDynamicsPlateSolver(PlateStripSolver):
     ignored_variants = {"lateral_buckling": ("time_step",)}
     """The lateral threshold is an eigen-analysis of the iteration and the tilted readings are
     relaxed quasi-statically: no time step enters."""
-    in_report = False
+    report_variants = "default"
     not_in_report_reason = (
-        "its default variant alone exceeds the 2-minute budget: 190 s of CPU for the bundled"
-        " cantilever sweep (Richardson half-resolution run included) and more than 180 s for"
-        " the bundled tilted-clamp campaign (stopped there; 2026-12-23,"
-        " benchmarks/bench_default_sweeps.py): thousands of local/global iterations per"
-        " point (up to 20000 at Gamma = 1000) to bring the residual below 1e-5")
+        "the default report runs its default variant only: with the numba kernels its bundled"
+        " sweeps take 9-13 s of CPU on the cantilever (Richardson half-resolution run"
+        " included) and 54-80 s on lateral buckling (2026-12-24,"
+        " benchmarks/bench_default_sweeps.py), within the 2-minute budget; its other"
+        " one-at-a-time variants (mesh_x 10 and 40, the irregular mesh, 10 iterations per"
+        " step, implicit Euler; not timed: mesh_x = 40 has four times the vertices and twice"
+        " the bandwidth of the default's global matrix) run with"
+        " --include projective-dynamics-plate;"
+        " without numba (PHYSVAL_NUMBA=0) the default sweeps take 135-227 s and"
+        " 976 s respectively")
 
     def resolve_variant(self, given=None):
         """As the base class, then range checks naming the variant (one line)."""

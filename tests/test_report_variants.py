@@ -141,8 +141,9 @@ def test_the_seed_codes_table_says_which_configurations_the_report_leaves_out() 
     assert {r[5] for r in table.rows if r[3].startswith(("toy-default", "toy-out"))} == {"OK"}
 
 
-def test_projective_dynamics_runs_its_default_only_in_the_default_report() -> None:
-    cls = registry().solvers["projective-dynamics"]
+@pytest.mark.parametrize("name", ["projective-dynamics", "projective-dynamics-plate"])
+def test_projective_dynamics_runs_its_default_only_in_the_default_report(name) -> None:
+    cls = registry().solvers[name]
     solver = cls()
     assert cls.in_report and cls.report_variants == "default"
     for protocol in cls.protocols:
