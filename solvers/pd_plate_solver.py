@@ -54,9 +54,10 @@ per iteration changes sign at Γ* ≈ 11 after 4000 iterations and ≈ 15 after 
 order 1e−5; true threshold 24.77).
 
 **Bundled campaigns, default variant** (``benchmarks/bench_default_sweeps.py``, CPU seconds,
-2026-12-24, load average 2–3; numba cache warm — the kernels' first compilation costs about
-10 s of CPU once, loading them from the cache 0.4 s): cantilever (``synthetic-pet-acetate-vps``,
-Richardson half-resolution run included) 8.7–12.8 s with the kernels against 135–227 s on the
+2026-12-24, four runs at load average 2–3, the spread is the shared machine's; numba cache
+warm — the kernels' first compilation costs about 10 s of CPU once, loading them from the
+cache 0.4 s): cantilever (``synthetic-pet-acetate-vps``,
+Richardson half-resolution run included) 7.4–12.8 s with the kernels against 135–227 s on the
 numpy path, 30/30 strips converged (the 10 circular-rod points are not applicable), grade
 **refine** (u_num 93 % of u_val², median): the plate sags 30 % more than the elastica at small
 Γ and its own u_num is large; lateral buckling (``synthetic-tilted-clamp-seed-plates``)
@@ -120,7 +121,7 @@ class ProjectiveDynamicsPlateSolver(PlateStripSolver):
     report_variants = "default"
     not_in_report_reason = (
         "the default report runs its default variant only: with the numba kernels its bundled"
-        " sweeps take 9-13 s of CPU on the cantilever (Richardson half-resolution run"
+        " sweeps take 7-13 s of CPU on the cantilever (Richardson half-resolution run"
         " included) and 54-80 s on lateral buckling (2026-12-24,"
         " benchmarks/bench_default_sweeps.py), within the 2-minute budget; its other"
         " one-at-a-time variants (mesh_x 10 and 40, the irregular mesh, 10 iterations per"
