@@ -142,10 +142,12 @@ def test_the_seed_codes_table_says_which_configurations_the_report_leaves_out() 
 
 
 @pytest.mark.parametrize("name, runs", [("projective-dynamics", "default"),
+                                        ("projective-dynamics-plate", "default"),
                                         ("bridson-harmon", "all")])
 def test_solvers_made_fast_enough_are_in_the_default_report(name, runs) -> None:
-    """Solvers once kept out for time: ``projective-dynamics`` with its default only,
-    ``bridson-harmon`` (compiled kernels: 65 s of CPU for its full sweep) with every variant."""
+    """Solvers once kept out for time: the two ``projective-dynamics`` solvers with their
+    default only, ``bridson-harmon`` (compiled kernels: 65 s of CPU for its full sweep) with
+    every variant."""
     cls = registry().solvers[name]
     solver = cls()
     assert cls.in_report and cls.report_variants == runs
