@@ -115,6 +115,11 @@ class ProjectiveDynamicsPlateSolver(PlateStripSolver):
                       seed_codes=(("Projective Dynamics", {}),))
     resolution = "mesh_x"
     order = 1.0
+    convergence_resolutions = (10, 20, 40)
+    """The report's cantilever study (measured 2026-12-24 with the kernels, 14.3 s of CPU):
+    max error against the elastica master curve 0.145, 0.104, 0.085 at mesh_x = 10, 20, 40
+    (observed order 0.48, then 0.29): the plate converges at first order to its own limit,
+    about 25 % softer than a plate strip at small Γ (module docstring), not to the elastica."""
     ignored_variants = {"lateral_buckling": ("time_step",)}
     """The lateral threshold is an eigen-analysis of the iteration and the tilted readings are
     relaxed quasi-statically: no time step enters."""

@@ -284,6 +284,12 @@ class RibbonSolver(Solver):
                       seed_codes=(("Super-Ribbon", {}),))
     resolution = "n_elements"
     order = _ORDER
+    convergence_resolutions = (10, 20, 40)
+    """The report's cantilever study (measured 2026-12-24, 3.6 s of CPU): max error against
+    the elastica master curve 5.5e-3, 5.3e-3, 5.4e-3 at n = 10, 20, 40, so no observed order:
+    the default regularisation's model error (a curvature-dependent rigidity) is above the
+    discretisation error from n = 10 on; with e -> 0 the order is 2
+    (:data:`CANTILEVER_GRADING`)."""
 
     def resolve_variant(self, given=None):
         """As the base class, then range checks naming the variant."""
