@@ -84,6 +84,7 @@ def test_a_faithful_solver_gives_the_reference_diagnosis(measured, with_stand_in
     assert any("rescaled-reference" in note for note in result.notes)
 
 
+@pytest.mark.slow  # a second diagnosis against a solver (~14 s); the faithful one stays fast
 def test_a_too_stiff_solver_is_named_rigidity_scale(measured, with_stand_in):
     result = diagnose_against_solver(measured, "rescaled-reference", {"stiffness": "2.0"})
     assert result.mismatch and result.effect == "rigidity_scale"

@@ -139,7 +139,8 @@ def _assert_stored_finite(store: Store, dataset_id: int) -> None:
                 assert not np.any(np.isnan(var.values)), name
 
 
-@pytest.mark.parametrize("protocol", sorted(CAMPAIGNS))
+@pytest.mark.parametrize("protocol", [  # the cantilever's in the fast tier, ~8 s each
+    p if p == "cantilever" else pytest.param(p, marks=pytest.mark.slow) for p in sorted(CAMPAIGNS)])
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_extreme_magnitudes_are_stored_finite_or_refused_in_one_line(protocol, data):

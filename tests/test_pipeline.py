@@ -93,6 +93,7 @@ def test_an_edited_reading_reuses_the_sweeps_an_edited_length_reruns_them(tmp_pa
     assert third.simulated == 6 and third.reused == 12
 
 
+@pytest.mark.slow  # two diagnosed pipeline runs (~15 s); the edited-reading reuse stays fast
 def test_an_edited_reading_copies_the_solver_output_diagnoses(tmp_path, monkeypatch, capsys):
     from physval_data.diagnosis.stored import diagnose_simulated_store, read_diagnosis
     from physval_data.protocols.cantilever.protocol import CantileverProtocol

@@ -271,6 +271,7 @@ HOSTILE = ["'); DROP TABLE campaigns; --", "../../../../etc/passwd", "x\" OR 1=1
            "%s %(x)s {0} $1 \\x00", "Robert'); DELETE FROM datasets WHERE ('1'='1"]
 
 
+@pytest.mark.slow  # ingests in subprocesses against PostgreSQL (~18 s)
 def test_hostile_titles_and_sample_ids_are_data(pg, tmp_path):
     folders = _campaigns(tmp_path / "c", HOSTILE)
     samples = (DATA / "pet_clamp_a" / "samples.csv").read_text()
@@ -293,6 +294,7 @@ def test_hostile_titles_and_sample_ids_are_data(pg, tmp_path):
     _check_clean(pg, tmp_path / "objects")
 
 
+@pytest.mark.slow  # two pushes of the bundled campaigns in subprocesses (~17 s)
 def test_push_into_the_shared_store_twice_changes_nothing(pg, tmp_path):
     from physval_data.ingest import ingest_campaign
 
