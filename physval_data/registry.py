@@ -87,8 +87,13 @@ class Solver:
     variants: ClassVar[dict[str, Variant]] = {}
     info: ClassVar[SolverInfo] = SolverInfo()
     description: ClassVar[str] = ""
-    convergence_resolutions: ClassVar[tuple[int, ...]] = ()
-    """Resolutions of the solver's convergence study in the main job (empty: none)."""
+    convergence_resolutions: ClassVar[tuple[float, ...]] = ()
+    """Values of the solver's convergence study in the main job, coarse to fine (empty:
+    none): of :attr:`convergence_key`."""
+    convergence_key: ClassVar[str | None] = None
+    """The variant the study refines (default: ``resolution``). A solver that has no
+    Richardson resolution (``resolution = None``: the friction solvers, whose time step is a
+    variant) names it here, e.g. ``"time_step"``."""
     in_report: ClassVar[bool] = True
     """Whether ``physval report`` runs this solver without being asked (a solver too slow for
     the default sweep sets False and says why in ``not_in_report_reason``)."""

@@ -27,19 +27,19 @@ class ConvergenceTask:
 
     protocol: str
     solver: str
-    resolutions: list[int]
+    resolutions: list[float]
     digest: str
     campaign_id: None = None
     """No campaign: a study runs against the exact reference (kept so that every task has
     the same labelling fields)."""
 
     @property
-    def variant(self) -> dict[str, list[int]]:
+    def variant(self) -> dict[str, list[float]]:
         """How the study is catalogued: its resolutions."""
         return {"resolutions": list(self.resolutions)}
 
 
-def convergence_digest(solver_name: str, resolutions: list[int]) -> str:
+def convergence_digest(solver_name: str, resolutions: list[float]) -> str:
     """Input digest of a study: the solver, its resolutions and the physval version."""
     from physval_data import __version__
 
@@ -76,13 +76,15 @@ def plan_convergence(store: Store, names: list[str] | None = None,
         if protocols is not None and protocol.name not in protocols:
             continue
         for solver in registry().for_protocol(protocol.name):
-            if not (getattr(solver, "resolution", None) and solver.convergence_resolutions):
+            key = solver.convergence_key or getattr(solver, "resolution", None)
+            if not (key and solver.convergence_resolutions):
                 continue
             if names is not None and solver.name not in names:
                 continue
             if names is None and not solver.in_report and solver.name not in include:
                 continue
-            resolutions = [int(n) for n in solver.convergence_resolutions]
+            resolutions = [v if isinstance(v, float) else int(v)
+                           for v in solver.convergence_resolutions]
             task = ConvergenceTask(protocol.name, solver.name, resolutions,
                                    convergence_digest(solver.name, resolutions))
             found = store.find("convergence", task.protocol, task.solver, task.variant,

@@ -241,6 +241,12 @@ class BridsonHarmonSolver(_FrictionSolver):
                                 " impulses clamped at mu times the normal impulse"
                                 " (Bridson et al. 2002)",
                       seed_codes=(("Bridson-Harmon (+ Arcsim)", {}),))
+    convergence_key = "time_step"
+    convergence_resolutions = (0.01, 0.005, 0.0025)
+    """The report's stick-slip study in the time step at the default n = 20 (measured
+    2026-12-24, 7.7 s of CPU): max |Q/P − stuck elastica| 0.193, 0.0288, 0.00285 at dt = 0.01,
+    0.005, 0.0025 s, **observed order 2.7 then 3.3** (n = 10 in the module docstring: 2.6 then
+    1.7); the tip's largest slip 2.4e-9 L: it holds."""
 
     def contact_law(self, variant, length, bending, t_unit):
         """Penalty stiffness k [N/m] → k L³ / B."""

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
+import xarray as xr
 
 from physval_data.protocols.cantilever.convergence import convergence_study
 from physval_data.registry import registry
@@ -56,3 +58,50 @@ def test_no_grade_improves_under_coarsening(ladder_grades):
     ranks = [VALIDATED[g] for g in grades]
     assert ranks == sorted(ranks), grades
     assert grades[-1] != "refine"
+
+
+def _study(protocol: str, key: str, values, errors, passing) -> xr.Dataset:
+    out = xr.Dataset(coords={"resolution": np.asarray(values, dtype=float)})
+    out["max_error"] = ("resolution", np.asarray(errors, dtype=float))
+    order = [np.nan] + [float(np.log(errors[i - 1] / errors[i]) / np.log(
+        max(values[i] / values[i - 1], values[i - 1] / values[i]))) for i in range(1, len(values))]
+    out["observed_order"] = ("resolution", np.asarray(order))
+    out.attrs.update({"solver": "s-" + protocol, "resolution_key": key, "tolerance": 2e-3,
+                      "coarsest_passing": passing, "protocol": protocol})
+    return out
+
+
+def test_a_time_step_study_of_a_friction_solver_is_planned_and_reported(tmp_path) -> None:
+    """bridson-harmon has no Richardson resolution (``resolution = None``) but a study in its
+    time step (``convergence_key``): the report plans it on the stick-slip protocol, and its
+    row keeps the time steps as floats and a NaN "none passing" as none."""
+    import matplotlib.image as mpimg
+
+    from physval_data import studies
+    from physval_data.report import tables as tb
+    from physval_data.report.build import _convergence_row
+    from physval_data.report.figures import convergence_figure
+    from physval_data.store import Store
+
+    planned = [t for t in studies.plan_convergence(Store(tmp_path / "store"),
+                                                   protocols=["stick_slip"])]
+    (task,) = [t for t in planned if t.solver == "bridson-harmon"]
+    assert task.protocol == "stick_slip" and task.resolutions == [0.01, 0.005, 0.0025]
+    assert registry().get("bridson-harmon").resolution is None
+    friction = _study("stick_slip", "time_step", [0.01, 0.005, 0.0025], [0.19, 0.029, 0.0029],
+                      float("nan"))
+    row = _convergence_row(friction, "bridson-harmon")
+    assert row.resolutions == (0.01, 0.005, 0.0025) and row.coarsest_passing == -1
+    assert row.protocol == "stick_slip"
+    assert [r[0] for r in tb.convergence_table(row).rows] == ["0.01", "0.005", "0.0025"]
+    rod = _study("cantilever", "n_elements", [10, 20, 40], [4e-3, 1e-3, 2.5e-4], 20)
+    rod_row = _convergence_row(rod, "kirchhoff-rod")
+    assert rod_row.resolutions == (10, 20, 40) and rod_row.coarsest_passing == 20
+    summary = tb.convergence_summary_table([rod_row, row])
+    assert any("Q/P against the stuck elastica" in note for note in summary.notes)
+    assert not any("Q/P" in note for note in tb.convergence_summary_table([rod_row]).notes)
+    single = convergence_figure([rod], tmp_path / "one")
+    both = convergence_figure([rod, friction], tmp_path / "two")
+    width = {name: mpimg.imread(next(p for p in paths if p.suffix == ".png")).shape[1]
+             for name, paths in (("one", single), ("two", both))}
+    assert width["two"] > 1.8 * width["one"]  # one panel per protocol

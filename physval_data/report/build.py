@@ -173,11 +173,21 @@ def _convergence_row(study: xr.Dataset, name: str) -> tb.ConvergenceRow:
     return tb.ConvergenceRow(
         solver=str(study.attrs.get("solver", name)),
         resolution_key=str(study.attrs.get("resolution_key", "resolution")),
-        resolutions=tuple(int(n) for n in study["resolution"].to_numpy()),
+        resolutions=tuple(_whole(n) for n in study["resolution"].to_numpy()),
         max_error=tuple(float(x) for x in study["max_error"].to_numpy()),
         observed_order=tuple(float(x) for x in study["observed_order"].to_numpy()),
         tolerance=float(study.attrs.get("tolerance", float("nan"))),
-        coarsest_passing=int(study.attrs.get("coarsest_passing", -1)))
+        coarsest_passing=_whole(study.attrs.get("coarsest_passing", -1), missing=-1),
+        protocol=str(study.attrs.get("protocol", "cantilever")))
+
+
+def _whole(value: Any, missing: float = float("nan")) -> int | float:
+    """A resolution as stored (an element count, or a time step): an int when it is whole;
+    ``missing`` for NaN (a stick-slip study stores NaN for "none passing")."""
+    number = float(value)
+    if not np.isfinite(number):
+        return missing
+    return int(number) if number.is_integer() else number
 
 
 def _yes_no(value: Any) -> str:

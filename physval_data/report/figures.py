@@ -47,23 +47,45 @@ def save_figure(fig: plt.Figure, path: Path) -> list[Path]:
     return written
 
 
+_CONVERGENCE_AXES = {
+    "cantilever": ("resolution (elements / vertices)  [-]", "max |error| of H/L, W/L  [-]"),
+    "stick_slip": ("time step [s] or elements [-] (as the legend)", "max |error| of Q/P  [-]"),
+}
+"""Axis labels of the convergence figure's panel of each protocol (x, y)."""
+
+
 def convergence_figure(studies: list[xr.Dataset], path: Path) -> list[Path]:
-    """Max error against the master curve vs resolution, log-log, one line per solver."""
-    fig, ax = plt.subplots(figsize=(4.8, 3.6))
-    for k, study in enumerate(studies):
-        n = study["resolution"].to_numpy()
-        ax.loglog(n, study["max_error"].to_numpy(), "o-", color=f"C{k}",
-                  label=f"{study.attrs['solver']} (order {float(study['observed_order'][-1]):.2f})")
-    ax.axhline(studies[0].attrs["tolerance"] if studies else 1e-3, color="0.4", ls="--", lw=0.8,
-               label="pass tolerance")
-    ticks = sorted({int(n) for study in studies for n in study["resolution"].to_numpy()})
-    if ticks:
-        ax.xaxis.set_major_locator(matplotlib.ticker.FixedLocator(ticks))
-        ax.xaxis.set_major_formatter(matplotlib.ticker.FixedFormatter([str(t) for t in ticks]))
-        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-    ax.set_xlabel("resolution (elements / vertices)  [-]")
-    ax.set_ylabel("max |error| of H/L, W/L  [-]")
-    ax.grid(True, which="both", lw=0.3)
-    ax.legend(fontsize=7)
+    """Max error against the protocol's exact reference vs resolution, log-log, one line per
+    solver, one panel per protocol (cantilever first)."""
+    groups: dict[str, list[xr.Dataset]] = {}
+    for study in studies:
+        groups.setdefault(str(study.attrs.get("protocol", "cantilever")), []).append(study)
+    names = sorted(groups, key=lambda name: (name != "cantilever", name)) or ["cantilever"]
+    fig, axes = plt.subplots(1, len(names), figsize=(4.8 * len(names), 3.6), squeeze=False)
+    colour = 0
+    for ax, name in zip(axes[0], names, strict=True):
+        group = groups.get(name, [])
+        for study in group:
+            n = study["resolution"].to_numpy()
+            key = "" if name == "cantilever" else f"{study.attrs.get('resolution_key', '')}, "
+            ax.loglog(n, study["max_error"].to_numpy(), "o-", color=f"C{colour}",
+                      label=f"{study.attrs['solver']} ({key}order "
+                            f"{float(study['observed_order'][-1]):.2f})")
+            colour += 1
+        ax.axhline(group[0].attrs["tolerance"] if group else 1e-3, color="0.4", ls="--",
+                   lw=0.8, label="pass tolerance")
+        ticks = sorted({float(n) for study in group for n in study["resolution"].to_numpy()})
+        if ticks:
+            ax.xaxis.set_major_locator(matplotlib.ticker.FixedLocator(ticks))
+            ax.xaxis.set_major_formatter(matplotlib.ticker.FixedFormatter(
+                [f"{t:g}" for t in ticks]))
+            ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        xlabel, ylabel = _CONVERGENCE_AXES.get(name, ("resolution", "max |error|  [-]"))
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        if len(names) > 1:
+            ax.set_title(name, fontsize=9)
+        ax.grid(True, which="both", lw=0.3)
+        ax.legend(fontsize=7)
     fig.tight_layout()
     return save_figure(fig, path)

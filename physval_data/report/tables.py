@@ -154,29 +154,32 @@ class ConvergenceRow:
         Solver name.
     resolution_key : str
         Variant key of the resolution.
-    resolutions : tuple of int
-        Resolutions run.
+    resolutions : tuple of int or float
+        Resolutions run (element counts, or time steps for a stick-slip study). [-] or [s]
     max_error : tuple of float
         Max |error| of H/L and W/L against the master curve at each resolution. [-]
     observed_order : tuple of float
         Observed order from each refinement (NaN at the first). [-]
     tolerance : float
         Max error for a resolution to pass. [-]
-    coarsest_passing : int
+    coarsest_passing : int or float
         Coarsest passing resolution (-1: none).
     no_refine_from : str
         Per protocol, the coarsest graded resolution from which no finer graded one is
         ``refine`` (from the report's grades; "" when none were graded).
+    protocol : str
+        The protocol whose reference the error is measured against.
     """
 
     solver: str
     resolution_key: str
-    resolutions: tuple[int, ...]
+    resolutions: tuple[int | float, ...]
     max_error: tuple[float, ...]
     observed_order: tuple[float, ...]
     tolerance: float
-    coarsest_passing: int
+    coarsest_passing: int | float
     no_refine_from: str = ""
+    protocol: str = "cantilever"
 
 
 @dataclass(frozen=True)
@@ -492,6 +495,11 @@ def convergence_summary_table(studies: Sequence[ConvergenceRow]) -> Table:
              "No refine from: per protocol, the coarsest graded resolution from which no"
              " finer graded variant is 'refine' (u_num > half of u_val^2 or unknown), i.e."
              " where the solver stops needing refinement on the report's campaigns.")
+    if any(s.protocol == "stick_slip" for s in studies):
+        notes += ("Stick-slip studies (the friction solvers): max |error| of Q/P against the"
+                  " stuck elastica of the seed's PET strip clamped at 85°, Δy/L = 0.05 … 0.20;"
+                  " a time step refines downwards; an unconverged point counts as an infinite"
+                  " error.",)
     return Table("convergence", "Convergence studies", columns, tuple(body), notes)
 
 

@@ -58,6 +58,14 @@ class StickSlipProtocol(ReductionModuleProtocol):
 
         return suggest_measurements(diagnosis)
 
+    def convergence_study(self, solver, resolutions: list) -> xr.Dataset:
+        """Stuck Q/P against the stuck elastica over the solver's ``convergence_key`` values
+        (:func:`physval_data.protocols.stick_slip.convergence.stick_slip_convergence_study`)."""
+        from physval_data.protocols.stick_slip.convergence import stick_slip_convergence_study
+
+        key = solver.convergence_key or solver.resolution
+        return stick_slip_convergence_study(solver, list(resolutions), key=key)
+
     def synthesize(self, seed: int) -> dict[str, str]:
         from physval_data.protocols.stick_slip.synth import stick_slip_campaign
 
