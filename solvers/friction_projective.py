@@ -43,6 +43,11 @@ cycle, dt = 0.02 s; max |Q/P − stuck elastica|):
   and 3.7e-9 L there: the unsettled iteration barely creeps. 8 and 16 iterations converge and
   give the rod's own 2.46e-4.
 
+**Not reproduced (2026-12-24):** the same study run today (and in session 8's tree) gives
+0.023, 0.0091, 0.0090 at n = 5, 10, 20 with the tip slipping 0.017 L, against the numbers above;
+``coulomb`` still gives its own. The cause is not established, so the solver has no convergence
+study in the report.
+
 On the bundled campaign (measured): once the tip is down it never creeps (the same tip slip
 at every hold, drift 0), but it **hops at first contact**. With the clamp barely below first
 contact (Δy/L = 1e-4), the one-contact problem of a step has two solutions: stick with P > 0
