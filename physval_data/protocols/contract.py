@@ -52,6 +52,11 @@ class Protocol(abc.ABC):
     """Human-readable name for tables and figures."""
     order: ClassVar[int] = 1000
     """Position among the protocols in tables and listings (then by name)."""
+    convergence_axes: ClassVar[tuple[str, str]] = ("resolution  [-]", "max |error|  [-]")
+    """x and y labels of this protocol's panel of the report's convergence figure."""
+    convergence_note: ClassVar[str] = ""
+    """What a convergence study's error is, for the report's summary table ("" when the
+    table's own note says it)."""
     measurement_columns: ClassVar[tuple[ColumnSpec, ...]] = ()
     """Columns of ``measurements.csv``."""
     settings: ClassVar[tuple[SettingSpec, ...]] = ()

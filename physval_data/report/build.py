@@ -170,6 +170,7 @@ def collect(store: Store) -> ReportData:
 
 
 def _convergence_row(study: xr.Dataset, name: str) -> tb.ConvergenceRow:
+    protocol = str(study.attrs.get("protocol", "cantilever"))
     return tb.ConvergenceRow(
         solver=str(study.attrs.get("solver", name)),
         resolution_key=str(study.attrs.get("resolution_key", "resolution")),
@@ -178,7 +179,7 @@ def _convergence_row(study: xr.Dataset, name: str) -> tb.ConvergenceRow:
         observed_order=tuple(float(x) for x in study["observed_order"].to_numpy()),
         tolerance=float(study.attrs.get("tolerance", float("nan"))),
         coarsest_passing=_whole(study.attrs.get("coarsest_passing", -1), missing=-1),
-        protocol=str(study.attrs.get("protocol", "cantilever")))
+        protocol=protocol, note=get_protocol(protocol).convergence_note)
 
 
 def _whole(value: Any, missing: float = float("nan")) -> int | float:

@@ -47,27 +47,23 @@ def save_figure(fig: plt.Figure, path: Path) -> list[Path]:
     return written
 
 
-_CONVERGENCE_AXES = {
-    "cantilever": ("resolution (elements / vertices)  [-]", "max |error| of H/L, W/L  [-]"),
-    "stick_slip": ("time step [s] or elements [-] (as the legend)", "max |error| of Q/P  [-]"),
-}
-"""Axis labels of the convergence figure's panel of each protocol (x, y)."""
-
-
 def convergence_figure(studies: list[xr.Dataset], path: Path) -> list[Path]:
     """Max error against the protocol's exact reference vs resolution, log-log, one line per
-    solver, one panel per protocol (cantilever first)."""
+    solver, one panel per protocol (in protocol order, labelled by
+    :attr:`~physval_data.protocols.contract.Protocol.convergence_axes`)."""
     groups: dict[str, list[xr.Dataset]] = {}
     for study in studies:
         groups.setdefault(str(study.attrs.get("protocol", "cantilever")), []).append(study)
-    names = sorted(groups, key=lambda name: (name != "cantilever", name)) or ["cantilever"]
+    from physval_data.protocols.registry import get_protocol
+
+    names = sorted(groups, key=lambda name: (get_protocol(name).order, name)) or ["cantilever"]
     fig, axes = plt.subplots(1, len(names), figsize=(4.8 * len(names), 3.6), squeeze=False)
     colour = 0
     for ax, name in zip(axes[0], names, strict=True):
         group = groups.get(name, [])
         for study in group:
             n = study["resolution"].to_numpy()
-            key = "" if name == "cantilever" else f"{study.attrs.get('resolution_key', '')}, "
+            key = "" if len(names) == 1 else f"{study.attrs.get('resolution_key', '')}, "
             ax.loglog(n, study["max_error"].to_numpy(), "o-", color=f"C{colour}",
                       label=f"{study.attrs['solver']} ({key}order "
                             f"{float(study['observed_order'][-1]):.2f})")
@@ -80,7 +76,7 @@ def convergence_figure(studies: list[xr.Dataset], path: Path) -> list[Path]:
             ax.xaxis.set_major_formatter(matplotlib.ticker.FixedFormatter(
                 [f"{t:g}" for t in ticks]))
             ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-        xlabel, ylabel = _CONVERGENCE_AXES.get(name, ("resolution", "max |error|  [-]"))
+        xlabel, ylabel = get_protocol(name).convergence_axes
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
         if len(names) > 1:

@@ -169,6 +169,9 @@ class ConvergenceRow:
         ``refine`` (from the report's grades; "" when none were graded).
     protocol : str
         The protocol whose reference the error is measured against.
+    note : str
+        What its error is, when the summary table's own note does not say
+        (:attr:`~physval_data.protocols.contract.Protocol.convergence_note`).
     """
 
     solver: str
@@ -180,6 +183,7 @@ class ConvergenceRow:
     coarsest_passing: int | float
     no_refine_from: str = ""
     protocol: str = "cantilever"
+    note: str = ""
 
 
 @dataclass(frozen=True)
@@ -495,11 +499,8 @@ def convergence_summary_table(studies: Sequence[ConvergenceRow]) -> Table:
              "No refine from: per protocol, the coarsest graded resolution from which no"
              " finer graded variant is 'refine' (u_num > half of u_val^2 or unknown), i.e."
              " where the solver stops needing refinement on the report's campaigns.")
-    if any(s.protocol == "stick_slip" for s in studies):
-        notes += ("Stick-slip studies (the friction solvers): max |error| of Q/P against the"
-                  " stuck elastica of the seed's PET strip clamped at 85°, Δy/L = 0.05 … 0.20;"
-                  " a time step refines downwards; an unconverged point counts as an infinite"
-                  " error.",)
+    notes += tuple(dict.fromkeys(s.note for s in sorted(studies, key=lambda s: s.solver)
+                                 if s.note))
     return Table("convergence", "Convergence studies", columns, tuple(body), notes)
 
 

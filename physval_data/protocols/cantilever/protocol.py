@@ -29,6 +29,7 @@ class CantileverProtocol(ReductionModuleProtocol):
     name = "cantilever"
     title = "Cantilever"
     order = 10
+    convergence_axes = ("resolution (elements / vertices)  [-]", "max |error| of H/L, W/L  [-]")
     reduction = _reduce
     measurement_columns = _reduce.MEASUREMENT_COLUMNS
     observables = _reduce.OBSERVABLES

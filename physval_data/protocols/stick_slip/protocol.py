@@ -28,6 +28,11 @@ class StickSlipProtocol(ReductionModuleProtocol):
     name = "stick_slip"
     title = "Stick-Slip"
     order = 40
+    convergence_axes = ("time step [s] or elements [-] (as the legend)", "max |error| of Q/P  [-]")
+    convergence_note = ("Stick-slip studies (the friction solvers): max |error| of Q/P against the"
+                        " stuck elastica of the seed's PET strip clamped at 85°, Δy/L = 0.05 …"
+                        " 0.20; a time step refines downwards; an unconverged point counts as an"
+                        " infinite error.")
     reduction = _reduce
     measurement_columns = _reduce.MEASUREMENT_COLUMNS
     settings = _reduce.SETTINGS
