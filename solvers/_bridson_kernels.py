@@ -27,7 +27,8 @@ from solvers._friction_kernels import (
     NOT_CONVERGED,
     SINGULAR,
     _add_uniform,
-    _solve_dense,
+    _capped_update,
+    _converged,
     chain,
     inertia,
     rod_arrays,
@@ -37,38 +38,6 @@ from solvers._friction_kernels import (
 )
 
 __all__ = ["mass_projection", "penalty_step", "run_mass_projection", "run_penalty_step"]
-
-
-@njit(cache=True)
-def _capped_update(jac: np.ndarray, res: np.ndarray, theta: np.ndarray, u: np.ndarray,
-                   max_step: float) -> int:
-    """One Newton step ``jac δ = −res`` on (θ, u), its angle part scaled down to at most
-    ``max_step`` [rad] as :func:`physval_data.reference.newton.capped_newton_step` does;
-    :data:`~solvers._friction_kernels.CONVERGED` or the failure's status code."""
-    n = theta.shape[0]
-    delta, regular = _solve_dense(jac, -res)
-    if not regular:
-        return SINGULAR
-    biggest = 0.0
-    for k in range(n):
-        if not np.isfinite(delta[k]):
-            return NON_FINITE
-        biggest = max(biggest, abs(delta[k]))
-    cap = max_step / biggest if biggest > max_step else 1.0
-    for k in range(n):
-        theta[k] += delta[k] * cap
-    for j in range(u.shape[0]):
-        u[j] += delta[n + j] * cap
-    return CONVERGED
-
-
-@njit(cache=True)
-def _converged(res: np.ndarray, tol: float) -> bool:
-    """Every residual below ``tol`` (False on a NaN)."""
-    for k in range(res.shape[0]):
-        if not abs(res[k]) < tol:
-            return False
-    return True
 
 
 @njit(cache=True)

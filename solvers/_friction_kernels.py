@@ -359,6 +359,38 @@ def _solve_dense(matrix: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, bool]
 
 
 @njit(cache=True)
+def _capped_update(jac: np.ndarray, res: np.ndarray, theta: np.ndarray, u: np.ndarray,
+                   max_step: float) -> int:
+    """One Newton step ``jac δ = −res`` on (θ, u), its angle part scaled down to at most
+    ``max_step`` [rad] as :func:`physval_data.reference.newton.capped_newton_step` does;
+    :data:`CONVERGED` or the failure's status code."""
+    n = theta.shape[0]
+    delta, regular = _solve_dense(jac, -res)
+    if not regular:
+        return SINGULAR
+    biggest = 0.0
+    for k in range(n):
+        if not np.isfinite(delta[k]):
+            return NON_FINITE
+        biggest = max(biggest, abs(delta[k]))
+    cap = max_step / biggest if biggest > max_step else 1.0
+    for k in range(n):
+        theta[k] += delta[k] * cap
+    for j in range(u.shape[0]):
+        u[j] += delta[n + j] * cap
+    return CONVERGED
+
+
+@njit(cache=True)
+def _converged(res: np.ndarray, tol: float) -> bool:
+    """Every residual below ``tol`` (False on a NaN)."""
+    for k in range(res.shape[0]):
+        if not abs(res[k]) < tol:
+            return False
+    return True
+
+
+@njit(cache=True)
 def solve_case(theta_start: np.ndarray, theta0: float, h: np.ndarray, mass: np.ndarray,
                gauss_t: np.ndarray, load: np.ndarray, kbar: np.ndarray, gamma: float,
                dt: float, clamp: np.ndarray, predicted: np.ndarray,
@@ -432,27 +464,11 @@ def solve_case(theta_start: np.ndarray, theta0: float, h: np.ndarray, mass: np.n
             for k in range(n):
                 jac[k, n + j] = -(jt[0, k] * fmap[0, j] + jt[1, k] * fmap[1, j])
                 jac[n + j, k] = jt[c, k]
-        tol = newton_tol * (1.0 + max(abs(f[0]), abs(f[1])) + gamma) * dt_scale
-        converged = True
-        for k in range(size):
-            if not abs(res[k]) < tol:  # also on a NaN
-                converged = False
-            res[k] = -res[k]
-        if converged:
+        if _converged(res, newton_tol * (1.0 + max(abs(f[0]), abs(f[1])) + gamma) * dt_scale):
             return theta, f.copy(), tip, CONVERGED
-        delta, regular = _solve_dense(jac, res)
-        if not regular:
-            return theta, f.copy(), tip, SINGULAR
-        biggest = 0.0
-        for k in range(n):
-            if not np.isfinite(delta[k]):
-                return theta, f.copy(), tip, NON_FINITE
-            biggest = max(biggest, abs(delta[k]))
-        cap = max_step / biggest if biggest > max_step else 1.0
-        for k in range(n):
-            theta[k] += delta[k] * cap
-        for j in range(nu):
-            u[j] += delta[n + j] * cap
+        status = _capped_update(jac, res, theta, u, max_step)
+        if status != CONVERGED:
+            return theta, f.copy(), tip, status
     return theta, f.copy(), tip, NOT_CONVERGED
 
 
