@@ -46,17 +46,18 @@ class Variant:
     choices: tuple = ()
     description: str = ""
 
-    def parse(self, name: str, text: Any) -> Any:
-        """Convert a command-line value to the default's type, checking the choices."""
+    def parse(self, name: str, text: Any, solver: str = "") -> Any:
+        """Convert a command-line value to the default's type, checking the choices; an error
+        names the variant (and ``solver`` when given)."""
         kind = type(self.default)
+        where = f"variant {name}={text!r}" + (f" of {solver}" if solver else "")
         try:
             value = kind(text) if not isinstance(text, kind) else text
         except (TypeError, ValueError) as exc:
-            raise UnknownSolverError(
-                f"variant {name}={text!r}: expected a {kind.__name__}") from exc
+            raise UnknownSolverError(f"{where}: expected a {kind.__name__}") from exc
         if self.choices and value not in self.choices:
             raise UnknownSolverError(
-                f"variant {name}={text!r}: must be one of {', '.join(map(str, self.choices))}")
+                f"{where}: must be one of {', '.join(map(str, self.choices))}")
         return value
 
 
@@ -118,7 +119,7 @@ class Solver:
                 f"solver {self.name} has no variant parameter {', '.join(sorted(unknown))};"
                 f" known: {', '.join(self.variants) or 'none'}")
         return {
-            key: spec.parse(key, given[key]) if key in given else spec.default
+            key: spec.parse(key, given[key], self.name) if key in given else spec.default
             for key, spec in self.variants.items()
         }
 

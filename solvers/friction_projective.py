@@ -33,20 +33,23 @@ Convergence (measured;
 the seed's PET strip, Γ ≈ 3.5, clamp at 85°, μ = 1, stuck points Δy/L = 0.05 … 0.20, 15 s a
 cycle, dt = 0.02 s; max |Q/P − stuck elastica|):
 
-* in ``n_elements`` (10 iterations): 1.63e-3, 2.46e-4, 5.54e-5 at n = 5, 10, 20, **observed
-  order 2.7 then 2.2 — order 2**, as ``coulomb`` (1.62e-3, 2.42e-4, 5.16e-5): once the
-  iteration has settled it is the exact Coulomb step on the same rod (a test checks Q/P
-  against ``coulomb`` to 1e-6).
-* in ``iterations`` (n = 10): with 2 iterations half of the steps (100 of 200) stay unsettled
-  and every point is flagged unconverged; with 4 only the five steps right after first contact
-  (the impact, P up to 38 B/L²) do, which flags the first point. The tip slips at most 8.4e-6
-  and 3.7e-9 L there: the unsettled iteration barely creeps. 8 and 16 iterations converge and
-  give the rod's own 2.46e-4.
+* **Default (take-off) does not converge in** ``n_elements``: 0.023, 0.0091, 0.0090, 0.035 at
+  n = 5, 10, 20, 40 (observed order 1.3, 0.0, −2.0; the report's study runs n = 5, 10, 20).
+  The tip hops at first contact (below) and lands 0.017, 0.0071, 0.0072, 0.028 L from where
+  it touched, then sticks there: the Q/P is that of another contact point, and the landing
+  point does not settle as the rod is refined.
+* ``contact_choice="persistent"``: 1.62e-3, 2.42e-4, 5.16e-5, 1.24e-5 at n = 5, 10, 20, 40,
+  **observed order 2.7, 2.2, 2.1 — order 2**, ``coulomb``'s numbers to 1.1e-9 (the tip moves
+  less than 1e-14 L): once the iteration has settled it is the exact Coulomb step on the same
+  rod.
+* in ``iterations`` (n = 10): with 2 or 4 iterations steps stay unsettled and points are
+  flagged unconverged (either choice); 8 and 16 converge and give 0.0091 (take-off: the hop)
+  or 2.42e-4 (persistent: the rod's own error).
 
-**Not reproduced (2026-12-24):** the same study run today (and in session 8's tree) gives
-0.023, 0.0091, 0.0090 at n = 5, 10, 20 with the tip slipping 0.017 L, against the numbers above;
-``coulomb`` still gives its own. The cause is not established, so the solver has no convergence
-study in the report.
+An earlier version of this docstring gave 1.63e-3, 2.46e-4, 5.54e-5 for the default; no commit
+since the one that wrote them reproduces them with the take-off choice (checked on that commit,
+db2cbbf: 0.023, 0.0091). They are close to the persistent choice's numbers; their setting is
+not known.
 
 On the bundled campaign (measured): once the tip is down it never creeps (the same tip slip
 at every hold, drift 0), but it **hops at first contact**. With the clamp barely below first
@@ -56,7 +59,17 @@ take-off (the free displacement leaves the floor, through the tangential–norma
 of a strip meeting the floor at 85°). The local step tests take-off first, as Ly et al.'s
 does, so the tip lifts off for a few steps and lands 1.5e-3 L away (4.6e-3 L on the second
 strip): more than the 1e-3 L drift tolerance. With 40 iterations the hop is the same: it is
-the law's choice of solution, not a lack of convergence.
+the law's choice of solution, not a lack of convergence. ``contact_choice="persistent"``
+tests stick first while the tip is stuck, and the hop is gone.
+
+Why the local step solves the coupled 2 × 2 problem: Ly et al.'s local step predicts each
+contact force with the diagonal part of the global matrix (contacts on nodes), whose block has
+no tangential–normal coupling, so take-off and stick cannot both hold there. In reduced
+coordinates the tip is no node, and W is nearly rank one (the tip of an inextensible strip
+moves freely only across it): |W_nt| / √(W_tt W_nn) reaches 0.9998 on the study (median 0.29).
+A local step with the diagonal of W was tried (measured on the study at n = 10): the
+iteration diverges (the force change reaches 100 times the force scale) and every point is
+flagged unconverged.
 
 Deviation from Ly et al.: the elastic part is not PD's quadratic-constraint projection (that
 is ``projective-dynamics``); it is the exact reduced-coordinate rod, and only the coupling of
@@ -79,10 +92,11 @@ equation, relative to 1 + |r| (dimensionless forces), for a step to count as con
 bounds the error of Q/P by about 1e-4 (1 + |r|) / P, a hundredth of the bundled campaign's Q/P
 reading sd."""
 _SLACK = 1e-12
+CONTACT_CHOICES = ("take-off", "persistent")
 
 
-def coulomb_local_step(free: np.ndarray, delassus: np.ndarray, mu: float
-                       ) -> tuple[np.ndarray, str]:
+def coulomb_local_step(free: np.ndarray, delassus: np.ndarray, mu: float, *,
+                       stick_first: bool = False) -> tuple[np.ndarray, str]:
     """The exact one-contact Signorini–Coulomb force r for a linear displacement model
     u = free + W r.
 
@@ -95,6 +109,10 @@ def coulomb_local_step(free: np.ndarray, delassus: np.ndarray, mu: float
         W (2, 2): displacement per unit force. [L³ / B]
     mu : float
         Friction coefficient. [-]
+    stick_first : bool
+        Test stick before take-off. When W couples the tangential and normal directions
+        both can be consistent (stick with r_n ≥ 0 while the free displacement leaves the
+        floor); by default take-off wins, as in Ly et al.'s local step.
 
     Returns
     -------
@@ -102,10 +120,13 @@ def coulomb_local_step(free: np.ndarray, delassus: np.ndarray, mu: float
         The new floor force and its case ("free", "stick", "slide+", "slide-", or
         "projected" when no case is consistent and the stick force is projected on the cone).
     """
+    stick = np.linalg.solve(delassus, -free)
+    sticks = stick[1] >= 0.0 and abs(stick[0]) <= mu * stick[1] + _SLACK
+    if stick_first and sticks:
+        return stick, "stick"
     if free[1] >= 0.0:
         return np.zeros(2), "free"
-    stick = np.linalg.solve(delassus, -free)
-    if stick[1] >= 0.0 and abs(stick[0]) <= mu * stick[1] + _SLACK:
+    if sticks:
         return stick, "stick"
     for sign in (1.0, -1.0):
         denominator = delassus[1, 1] - sign * mu * delassus[1, 0]
@@ -127,12 +148,18 @@ class ProjectiveFrictionContact(ContactLaw):
     ----------
     iterations : int
         Local/global iterations per time step (≥ 1).
+    contact_choice : {"take-off", "persistent"}
+        Which consistent solution of the local step wins when two do (module docstring):
+        take-off (Ly et al.) or, while the tip is stuck, staying stuck.
     """
 
-    def __init__(self, iterations: int):
+    def __init__(self, iterations: int, contact_choice: str = "take-off"):
         if int(iterations) < 1:
             raise ValueError("iterations must be >= 1")
+        if contact_choice not in CONTACT_CHOICES:
+            raise ValueError(f"contact_choice must be one of {CONTACT_CHOICES}")
         self.iterations = int(iterations)
+        self.persistent = contact_choice == "persistent"
 
     def solve_step(self, rod: RodOnFloor, step, state, mu):
         """A fixed number of global and local steps from the last step's angles and force."""
@@ -149,7 +176,8 @@ class ProjectiveFrictionContact(ContactLaw):
             free_step = -solve(factor, grad)
             response = solve(factor, jt.T)  # (n, 2): angles per unit tip force
             free = np.array([tip[0] - step.tip_prev[0], tip[1]]) + jt @ free_step
-            new, case = coulomb_local_step(free, jt @ response, mu)
+            new, case = coulomb_local_step(free, jt @ response, mu,
+                                           stick_first=self.persistent and case == "stick")
             theta = theta + free_step + response @ new
             change = float(np.max(np.abs(new - force)))
             force = new
@@ -170,8 +198,13 @@ class ProjectiveFrictionSolver(_FrictionSolver):
 
     name = "projective-friction"
     protocols = ("stick_slip",)
+    convergence_key = "n_elements"
+    convergence_resolutions = (5, 10, 20)
     variants = dict(_COMMON, iterations=Variant(
-        10, values=(3, 30), description="local/global iterations per time step"))
+        10, values=(3, 30), description="local/global iterations per time step"),
+        contact_choice=Variant("take-off", choices=CONTACT_CHOICES,
+                               description="solution kept when the local step has two: take-"
+                                           "off (Ly et al.) or, while stuck, stick"))
     positive = _FrictionSolver.positive + ("iterations",)
     info = SolverInfo(parameters="dimensional", time="dynamic", adaptive=False,
                       reference="reduced-coordinate rod + local/global iteration with a Coulomb"
@@ -180,4 +213,5 @@ class ProjectiveFrictionSolver(_FrictionSolver):
 
     def contact_law(self, variant, length, bending, t_unit):
         """The iteration count is dimensionless."""
-        return ProjectiveFrictionContact(int(variant["iterations"]))
+        return ProjectiveFrictionContact(int(variant["iterations"]),
+                                         str(variant["contact_choice"]))

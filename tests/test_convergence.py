@@ -90,13 +90,18 @@ def test_a_time_step_study_of_a_friction_solver_is_planned_and_reported(tmp_path
     assert registry().get("bridson-harmon").resolution is None
     friction = _study("stick_slip", "time_step", [0.01, 0.005, 0.0025], [0.19, 0.029, 0.0029],
                       float("nan"))
+    friction["max_tip_slip"] = ("resolution", np.array([2e-3, 4e-4, 1e-5]))
     row = _convergence_row(friction, "bridson-harmon")
     assert row.resolutions == (0.01, 0.005, 0.0025) and row.coarsest_passing == -1
     assert row.protocol == "stick_slip"
-    assert [r[0] for r in tb.convergence_table(row).rows] == ["0.01", "0.005", "0.0025"]
+    table = tb.convergence_table(row)
+    assert [r[0] for r in table.rows] == ["0.01", "0.005", "0.0025"]
+    assert table.columns[-1].markdown == "max tip slip / L"  # a stuck tip's hop or creep
+    assert [r[-1] for r in table.rows] == ["2.00e-03", "4.00e-04", "1.00e-05"]
     rod = _study("cantilever", "n_elements", [10, 20, 40], [4e-3, 1e-3, 2.5e-4], 20)
     rod_row = _convergence_row(rod, "kirchhoff-rod")
     assert rod_row.resolutions == (10, 20, 40) and rod_row.coarsest_passing == 20
+    assert rod_row.tip_slip == () and len(tb.convergence_table(rod_row).columns) == 4
     summary = tb.convergence_summary_table([rod_row, row])
     assert any("Q/P against the stuck elastica" in note for note in summary.notes)
     assert not any("Q/P" in note for note in tb.convergence_summary_table([rod_row]).notes)

@@ -115,8 +115,41 @@ def test_coulomb_local_step_cases():
     assert u[1] == pytest.approx(0.0, abs=1e-14) and u[0] > 0
 
 
+def test_coulomb_local_step_with_two_solutions_keeps_take_off_or_stick_as_asked():
+    """A coupled W where the free displacement leaves the floor and yet the stick force
+    pushes (r_n > 0) inside the cone: both are Signorini–Coulomb solutions."""
+    W = np.array([[1.0, 0.9], [0.9, 1.0]])
+    free = np.array([1.0, 0.1])
+    force, case = coulomb_local_step(free, W, 1.5)
+    assert case == "free" and not force.any()
+    force, case = coulomb_local_step(free, W, 1.5, stick_first=True)
+    assert case == "stick" and force[1] > 0 and abs(force[0]) <= 1.5 * force[1]
+    np.testing.assert_allclose(free + W @ force, 0.0, atol=1e-14)
+    force, case = coulomb_local_step(free, W, 0.5, stick_first=True)  # stick outside the cone
+    assert case == "free"
+
+
+@pytest.mark.slow
+def test_projective_friction_persistent_converges_as_coulomb_take_off_hops():
+    """Against the stuck elastica (independent collocation code): the persistent choice is
+    second order and equals coulomb; the default's first-contact hop moves the tip and
+    keeps its error above the study's tolerance at every n (documented, not converged)."""
+    solver, dy = registry().get("projective-friction"), (0.05, 0.15)
+    persistent = stick_slip_convergence_study(solver, [5, 10], dy=dy,
+                                              variant={"contact_choice": "persistent"})
+    coulomb = stick_slip_convergence_study(registry().get("coulomb"), [5, 10], dy=dy)
+    np.testing.assert_allclose(persistent["max_error"], coulomb["max_error"], rtol=1e-5)
+    assert 1.5 < persistent["observed_order"].values[1] < 3.5
+    assert persistent["max_tip_slip"].max() < 1e-9
+    take_off = stick_slip_convergence_study(solver, [5, 10], dy=dy)
+    assert (take_off["max_tip_slip"] > 1e-3).all()
+    assert (take_off["max_error"] > persistent.attrs["tolerance"]).all()
+    assert np.isnan(take_off.attrs["coarsest_passing"])
+
+
 @pytest.mark.parametrize("name, key, value", [
     ("projective-friction", "iterations", -1), ("projective-friction", "iterations", 0),
+    ("projective-friction", "contact_choice", "sticky"),
     ("bridson-harmon", "penalty_stiffness", 0.0), ("bridson-harmon", "time_step", -0.01),
     ("bridson-harmon", "n_elements", 0),
 ])

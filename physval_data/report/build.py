@@ -179,7 +179,9 @@ def _convergence_row(study: xr.Dataset, name: str) -> tb.ConvergenceRow:
         observed_order=tuple(float(x) for x in study["observed_order"].to_numpy()),
         tolerance=float(study.attrs.get("tolerance", float("nan"))),
         coarsest_passing=_whole(study.attrs.get("coarsest_passing", -1), missing=-1),
-        protocol=protocol, note=get_protocol(protocol).convergence_note)
+        protocol=protocol, note=get_protocol(protocol).convergence_note,
+        tip_slip=tuple(float(x) for x in study["max_tip_slip"].to_numpy())
+        if "max_tip_slip" in study else ())
 
 
 def _whole(value: Any, missing: float = float("nan")) -> int | float:

@@ -172,6 +172,9 @@ class ConvergenceRow:
     note : str
         What its error is, when the summary table's own note does not say
         (:attr:`~physval_data.protocols.contract.Protocol.convergence_note`).
+    tip_slip : tuple of float
+        Stick-slip studies: max |tip slip| along the floor at each resolution (empty for
+        others). [L]
     """
 
     solver: str
@@ -184,6 +187,7 @@ class ConvergenceRow:
     no_refine_from: str = ""
     protocol: str = "cantilever"
     note: str = ""
+    tip_slip: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -506,16 +510,19 @@ def convergence_summary_table(studies: Sequence[ConvergenceRow]) -> Table:
 
 def convergence_table(study: ConvergenceRow) -> Table:
     """One solver's convergence study: resolution, max error, observed order, passing."""
+    slips = [(fmt_number(t, ".2e"),) for t in study.tip_slip] or [()] * len(study.resolutions)
     body = tuple(
         (str(n), fmt_number(e, ".3e"), fmt_number(o, ".2f"),
-         "yes" if e <= study.tolerance else "no")
-        for n, e, o in zip(study.resolutions, study.max_error, study.observed_order,
-                           strict=True))
+         "yes" if e <= study.tolerance else "no", *slip)
+        for n, e, o, slip in zip(study.resolutions, study.max_error, study.observed_order,
+                                 slips, strict=True))
     columns = (Column(study.resolution_key, escape_latex(study.resolution_key), "r"),
                Column("max error", "Max error", "r"),
                Column("observed order", "Observed order", "r"),
                Column(f"error <= {study.tolerance:g}",
                       rf"Error $\leq$ {escape_latex(format(study.tolerance, 'g'))}", "c"))
+    if study.tip_slip:  # stick-slip: how far the stuck tip moved (a hop or creep)
+        columns += (Column("max tip slip / L", "Max tip slip / $L$", "r"),)
     passing = (str(study.coarsest_passing) if study.coarsest_passing >= 0 else "none")
     notes = (f"Coarsest passing {study.resolution_key}: {passing}.",
              "Stops needing refine (graded campaigns) from:"
