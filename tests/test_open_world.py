@@ -23,7 +23,13 @@ from physval_data.diagnosis.selection import (
 from physval_data.errors import PhysvalError
 from physval_data.io.campaign import read_campaign
 from physval_data.protocols import reduce_campaign
-from physval_data.protocols.cantilever.blinded import DesignSample, campaign_files, strip_mechanics
+from physval_data.protocols.cantilever.blinded import (
+    DesignSample,
+    campaign_files,
+    design_data,
+    draw_design,
+    strip_mechanics,
+)
 from physval_data.protocols.cantilever.bvp_generator import (
     Physics,
     SampleMechanics,
@@ -44,7 +50,7 @@ from physval_data.protocols.cantilever.effects import (
     observe,
 )
 from physval_data.protocols.cantilever.fit import fit_candidate, predict, whitener
-from physval_data.protocols.cantilever.open_world import draw_open_world_case
+from physval_data.protocols.cantilever.open_world import draw_open_world_case, separation
 from physval_data.protocols.cantilever.suggest import suggest_measurements
 from physval_data.protocols.cantilever.synth import CANTILEVER_SAMPLES
 from physval_data.reference.elastica import solve_cantilever
@@ -227,6 +233,26 @@ def test_left_out_compliance_named_as_a_lip_is_not_confident(tmp_path):
     assert diagnosis.effect == UNEXPLAINED or diagnosis.degenerate_with
     assert "clamp_compliance" not in diagnosis.fits  # left out means left out
     assert any("not confident" in note for note in diagnosis.notes)
+
+
+@pytest.mark.slow
+def test_separation_is_the_best_wrong_names_noise_free_misfit():
+    # Benchmark case 4007: a 26-Δχ² clamp angle left out. On its noise-free readings the
+    # full catalogue's clamp_angle leaves nothing (the solve_bvp generator and the fitted
+    # elastica agree), and without it the best mimic, height_offset, leaves about 14: below
+    # the 25 from which the targets count, so no test of the readings alone can refuse it.
+    _, truth = draw_open_world_case(4007, "leave-one-out", "clamp_angle", CANTILEVER_EFFECTS)
+    assert truth["expected_delta_chi2"] >= 25
+    assert truth["mimic"] == "height_offset" and 10 < truth["separation"] < 20
+    assert truth["separation"] < truth["expected_delta_chi2"]
+    rng = np.random.default_rng(4007)  # the same design, drawn as the benchmark draws it
+    samples = draw_design(rng)
+    base = design_data(samples, float(f"{rng.uniform(0.5e-3, 2e-3):.2g}"),
+                       float(f"{rng.uniform(0.2e-3, 1e-3):.2g}"), "none", None)
+    physics = Physics(**{k: v for k, v in truth["physics"].items()})
+    chi2, mimic = separation(samples, base, physics,
+                             {"clamp_angle": CANTILEVER_EFFECTS["clamp_angle"]})
+    assert mimic == "clamp_angle" and chi2 < 1e-3
 
 
 def _drawn(folder: Path, seed: int, kind: str, which: str) -> CantileverData:

@@ -23,6 +23,12 @@ Gaussian reading noise), read, reduced and diagnosed blind. Case kinds:
 Signals are sized by a target expected Δχ² (the reference-with-nuisances misfit of the
 noise-free readings), log-uniform in :data:`TARGET_RANGE` (singles, outside physics) or
 :data:`STRONG_RANGE` (leave-one-out, each member of a pair sized alone).
+
+The *separation* of a leave-one-out or outside case is the χ² left by the best-fitting
+single effect of the catalogue the diagnosis is given, on the same noise-free readings (its
+*mimic*): the expected misfit of the best wrong name. A case whose separation is small can be
+refused by no test of its readings alone, however strong its signal: the data are as well
+explained by the mimic. The rates count those cases apart.
 """
 
 from __future__ import annotations
@@ -57,7 +63,7 @@ from physval_data.protocols.cantilever.effects import CantileverData, data_from_
 from physval_data.protocols.cantilever.fit import fit_candidate, whitener
 
 __all__ = ["DETECTABLE", "OUTSIDE", "TARGET_RANGE", "OpenWorldCase", "OpenWorldResult",
-           "draw_open_world_case", "run_open_world"]
+           "draw_open_world_case", "run_open_world", "separation"]
 
 GENERATOR = "physval.diagnosis.open_world (independent solve_bvp generator) v1"
 
@@ -117,6 +123,11 @@ class OpenWorldCase:
         Goodness-of-fit p-value of the settled model. [-]
     seconds : float
         Wall time to read, reduce and diagnose. [s]
+    separation : float
+        Leave-one-out and outside cases: noise-free χ² of the best single effect of the
+        catalogue given (module docstring); NaN for the other kinds. [-]
+    mimic : str
+        That effect ("" for the other kinds).
     """
 
     seed: int
@@ -128,6 +139,8 @@ class OpenWorldCase:
     expected_delta_chi2: float
     p_after: float
     seconds: float
+    separation: float = float("nan")
+    mimic: str = ""
 
     @property
     def confident_wrong(self) -> bool:
@@ -148,15 +161,52 @@ def _nominal(design: DesignSample) -> SampleMechanics:
     return _mechanics(design, np.array(s.size), s.density, s.young_modulus, s.poisson_ratio)
 
 
-def _signal(samples: list[DesignSample], base: CantileverData, physics: Physics) -> float:
-    """Expected Δχ²: the reference-with-nuisances χ² of the noise-free generated readings."""
+def _noise_free(samples: list[DesignSample], base: CantileverData,
+                physics: Physics) -> CantileverData:
+    """The campaign's readings made noise-free by the generator (nominal materials, lengths)."""
     y = np.empty_like(base.y)
     for k, design in enumerate(samples):
         mine = base.sample_index == k
         H, W = generate_readings(physics, _nominal(design), base.length[mine])
         y[mine] = np.column_stack([H, W]) / base.length[mine, None]
-    data = replace(base, y=y)
+    return replace(base, y=y)
+
+
+def _signal(samples: list[DesignSample], base: CantileverData, physics: Physics) -> float:
+    """Expected Δχ²: the reference-with-nuisances χ² of the noise-free generated readings."""
+    data = _noise_free(samples, base, physics)
     return float(fit_candidate(data, whitener(data), None).chi2)
+
+
+def separation(samples: list[DesignSample], base: CantileverData, physics: Physics,
+               catalogue: dict) -> tuple[float, str]:
+    """The best single effect of ``catalogue`` on the noise-free readings, and its χ².
+
+    Parameters
+    ----------
+    samples, base
+        The case's design and its campaign layout (:func:`design_data`).
+    physics : Physics
+        The concealed physics.
+    catalogue : dict
+        Effect name -> effect, as given to the diagnosis.
+
+    Returns
+    -------
+    separation, mimic
+        The smallest χ² (data and nuisance priors) over the catalogue's single effects, and
+        that effect's name (``none`` when no effect fits better than the reference). [-]
+    """
+    data = _noise_free(samples, base, physics)
+    white = whitener(data)
+    best = (float(fit_candidate(data, white, None).chi2), "none")
+    for name, effect in catalogue.items():
+        try:
+            chi2 = float(fit_candidate(data, white, effect).chi2)
+        except ConvergenceError:
+            continue
+        best = min(best, (chi2, name))
+    return best
 
 
 def _sized(samples, base, name: str, term: str, trial, rng,
@@ -186,7 +236,8 @@ def _merge(first: Physics, second: Physics) -> Physics:
     return replace(first, **changes)
 
 
-def draw_open_world_case(seed: int, kind: str, which: str | tuple[str, str]):
+def draw_open_world_case(seed: int, kind: str, which: str | tuple[str, str],
+                         catalogue: dict | None = None):
     """Draw one case: campaign files and its truth record.
 
     Parameters
@@ -197,13 +248,17 @@ def draw_open_world_case(seed: int, kind: str, which: str | tuple[str, str]):
         ``none``, ``single``, ``leave-one-out``, ``pair`` or ``outside``.
     which : str or tuple
         The effect (single, leave-one-out), the pair, or the :data:`OUTSIDE` name.
+    catalogue : dict, optional
+        The full catalogue: given, a leave-one-out or outside case also measures its
+        :func:`separation` (against the catalogue without the left-out effect).
 
     Returns
     -------
     files : dict
         File name -> text.
     truth : dict
-        ``kind``, ``truth``, ``left_out``, ``expected_delta_chi2``, ``physics``.
+        ``kind``, ``truth``, ``left_out``, ``expected_delta_chi2``, ``physics``, and
+        ``separation`` and ``mimic`` (NaN and "" unless measured).
     """
     rng = np.random.default_rng(seed)
     samples = draw_design(rng)
@@ -231,13 +286,17 @@ def draw_open_world_case(seed: int, kind: str, which: str | tuple[str, str]):
         return generate_readings(physics, _mechanics(design, size, density, modulus, nu),
                                  true_length)
 
+    apart, mimic = float("nan"), ""
+    if catalogue is not None and kind in ("leave-one-out", "outside"):
+        given = {k: v for k, v in catalogue.items() if k != which}
+        apart, mimic = separation(samples, base, physics, given)
     files = campaign_files(samples, reading_sd, length_sd, respond, seed, rng,
                            f"{GENERATOR}: concealed physics drawn by the benchmark",
                            f"Open-world cantilever case (seed {seed})")
     record = {"kind": kind, "truth": truth,
               "left_out": which if kind == "leave-one-out" else "",
               "expected_delta_chi2": float(signal), "physics": asdict(physics), "seed": seed,
-              "generator": GENERATOR}
+              "generator": GENERATOR, "separation": apart, "mimic": mimic}
     return files, record
 
 
@@ -266,6 +325,7 @@ class OpenWorldResult:
         by = {k: [c for c in self.cases if c.kind == k]
               for k in ("none", "single", "leave-one-out", "pair", "outside")}
         strong = lambda cs: [c for c in cs if c.expected_delta_chi2 >= DETECTABLE]  # noqa: E731
+        apart = lambda cs: [c for c in cs if c.separation >= DETECTABLE]  # noqa: E731
         return {
             "false alarms on none": self._rate(by["none"], lambda c: c.found != "none"),
             "single: top-1 (all)": self._rate(by["single"], lambda c: c.found == c.truth),
@@ -273,6 +333,8 @@ class OpenWorldResult:
                                                    lambda c: c.found == c.truth),
             "leave-one-out (Δχ² ≥ 25): confident wrong name":
                 self._rate(strong(by["leave-one-out"]), lambda c: c.confident_wrong),
+            "… of those, separation ≥ 25: confident wrong name":
+                self._rate(apart(strong(by["leave-one-out"])), lambda c: c.confident_wrong),
             "leave-one-out: unexplained": self._rate(by["leave-one-out"],
                                                      lambda c: c.found == UNEXPLAINED),
             "pair (each ≥ 25): named in full": self._rate(strong(by["pair"]),
@@ -281,6 +343,8 @@ class OpenWorldResult:
                 by["pair"], lambda c: bool(set(c.found.split("+")) & set(c.truth.split("+")))),
             "outside: confident wrong name": self._rate(by["outside"],
                                                         lambda c: c.confident_wrong),
+            "outside, separation ≥ 25: confident wrong name":
+                self._rate(apart(by["outside"]), lambda c: c.confident_wrong),
             "outside: unexplained": self._rate(by["outside"], lambda c: c.found == UNEXPLAINED),
         }
 
@@ -299,12 +363,15 @@ class OpenWorldResult:
                      f"{self.seconds_per_case:.2f} (max "
                      f"{max((c.seconds for c in self.cases), default=float('nan')):.2f})")
         lines += [f"  skipped (generator did not converge): {s}" for s in self.skipped]
-        lines.append("cases (seed kind truth [left out] -> found, expected Δχ², p after):")
+        lines.append("cases (seed kind truth [left out] -> found, expected Δχ², p after, and for"
+                     " leave-one-out and outside cases the separation and its mimic):")
         for c in self.cases:
             left = f" [-{c.left_out}]" if c.left_out else ""
+            apart = (f", separation {c.separation:.0f} ({c.mimic})"
+                     if np.isfinite(c.separation) else "")
             lines.append(f"  {c.seed:5d} {c.kind:<13s} {c.truth}{left} -> {c.found}"
                          f"{' (degenerate)' if c.degenerate else ''}, "
-                         f"{c.expected_delta_chi2:.0f}, p {c.p_after:.2g}")
+                         f"{c.expected_delta_chi2:.0f}, p {c.p_after:.2g}{apart}")
         return "\n".join(lines)
 
     def to_json(self) -> str:
@@ -336,7 +403,7 @@ def run_open_world(cases: int = 40, seed: int = 1000, progress=None) -> OpenWorl
     with tempfile.TemporaryDirectory() as tmp:
         for i, (kind, which) in enumerate(_schedule(cases)):
             try:
-                files, truth = draw_open_world_case(seed + i, kind, which)
+                files, truth = draw_open_world_case(seed + i, kind, which, catalogue)
             except ConvergenceError as exc:  # the generator's own failure: say, skip
                 result.skipped.append(f"seed {seed + i} ({kind} {which}): {exc}")
                 continue
@@ -353,7 +420,8 @@ def run_open_world(cases: int = 40, seed: int = 1000, progress=None) -> OpenWorl
                 seed=seed + i, kind=kind, truth=truth["truth"], left_out=truth["left_out"],
                 found=diagnosis.effect, degenerate=bool(diagnosis.degenerate_with),
                 expected_delta_chi2=truth["expected_delta_chi2"],
-                p_after=float(diagnosis.adequacy_after.p_value), seconds=seconds)
+                p_after=float(diagnosis.adequacy_after.p_value), seconds=seconds,
+                separation=truth["separation"], mimic=truth["mimic"])
             result.cases.append(case)
             if progress is not None:
                 progress(case)
