@@ -4,18 +4,20 @@
 pairs ``<name>_sd`` columns with their values and reports each problem as a
 :class:`~physval_data.errors.Problem` naming the file, the row as a spreadsheet shows it (the
 header is row 1), the column and the reason. Domain checks (positivity, bounds, choices,
-uniqueness) run through a pandera schema so that they are declared, not hand-looped.
+uniqueness) are declared once per column and, when any of them fails, run through a pandera
+schema whose failure cases become the problems; a table every check passes skips pandera
+(imported only then: its validation and first use cost more than the rest of a read).
 """
 
 from __future__ import annotations
 
 import csv
 import io
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
-import pandera.pandas as pa
 
 from physval_data.errors import Problem
 from physval_data.schema import ColumnSpec, sd_ceiling, value_limits
@@ -228,7 +230,8 @@ def check_values(
     required_rows: dict[str, pd.Series] | None = None,
     unique: tuple[str, ...] = (),
 ) -> None:
-    """Declared domain checks through a pandera schema; failures become problems.
+    """Declared domain checks; any failure is run through a pandera schema whose failure cases
+    become problems.
 
     Parameters
     ----------
@@ -249,7 +252,7 @@ def check_values(
     """
     data = parsed.data
     required_rows = dict(required_rows or {})
-    columns: dict[str, pa.Column] = {}
+    declared: dict[str, list[_Check]] = {}
     for name, spec in specs.items():
         for col in (name, name + SD_SUFFIX):
             if col not in data.columns:
@@ -259,11 +262,11 @@ def check_values(
                 mask = required_rows.get(name)
                 if spec.required or mask is not None:
                     checks.append(
-                        pa.Check(lambda s: s != "", error="missing value", ignore_na=False)
+                        _check(lambda s: s != "", error="missing value", ignore_na=False)
                     )
                 if spec.choices:
                     checks.append(
-                        pa.Check(
+                        _check(
                             lambda s, c=spec.choices: s.isin(c) | (s == ""),
                             error=f"must be one of {', '.join(spec.choices)}",
                         )
@@ -272,19 +275,19 @@ def check_values(
                 mask = required_rows.get(name)
                 if spec.required or mask is not None:
                     checks.append(
-                        pa.Check(
+                        _check(
                             lambda s, m=mask: s.notna() | (~m if m is not None else False),
                             error="missing value", ignore_na=False,
                         )
                     )
                 if spec.positive:
                     checks.append(
-                        pa.Check(lambda s: (s > 0) | s.isna(), error="must be strictly positive")
+                        _check(lambda s: (s > 0) | s.isna(), error="must be strictly positive")
                     )
                 if spec.bounds is not None:
                     low, high = spec.bounds
                     checks.append(
-                        pa.Check(
+                        _check(
                             lambda s, lo=low, hi=high: s.between(lo, hi) | s.isna(),
                             error=f"outside the physical range [{low:g}, {high:g}] (SI)",
                         )
@@ -293,23 +296,55 @@ def check_values(
                     checks.extend(_limit_checks(spec))
             else:
                 checks.append(
-                    pa.Check(lambda s: (s >= 0) | s.isna(), error="a standard deviation is >= 0")
+                    _check(lambda s: (s >= 0) | s.isna(), error="a standard deviation is >= 0")
                 )
                 ceiling = sd_ceiling(spec)
                 if ceiling is not None:
-                    checks.append(pa.Check(
+                    checks.append(_check(
                         lambda s, c=ceiling: (s <= c) | s.isna(),
                         error=f"beyond the physical bound {name}_sd <= {ceiling:g}"
                               f" {unit_label(spec.dimension)}".rstrip(),
                     ))
-            columns[col] = pa.Column(
-                None, checks=checks, nullable=True, unique=col in unique, required=False
-            )
+            declared[col] = checks
+    if all(_passes(data[col], checks, col in unique) for col, checks in declared.items()):
+        return  # what pandera would find too: nothing
+    import pandera.pandas as pa
+
+    columns = {col: pa.Column(None, checks=[pa.Check(fn, error=error, ignore_na=ignore_na)
+                                            for fn, error, ignore_na in checks],
+                              nullable=True, unique=col in unique, required=False)
+               for col, checks in declared.items()}
     schema = pa.DataFrameSchema(columns, strict=False, coerce=False)
     try:
         schema.validate(data, lazy=True)
     except pa.errors.SchemaErrors as exc:
         _collect_failures(exc.failure_cases, parsed, filename, problems)
+
+
+_Check = tuple[Callable[[pd.Series], pd.Series], str, bool]
+"""A declared check: a vectorised test of a column (True where a cell passes), its message and
+whether empty (NA) cells are left out of it (pandera's ``ignore_na``)."""
+
+
+def _check(fn: Callable[[pd.Series], pd.Series], error: str, ignore_na: bool = True) -> _Check:
+    return fn, error, ignore_na
+
+
+def _passes(column: pd.Series, checks: list[_Check], unique: bool) -> bool:
+    """Whether every check holds on every cell of ``column`` (NA cells included, so a True is
+    also pandera's verdict) and, for a unique column, no value repeats (NA included)."""
+    if unique and column.duplicated().any():
+        return False
+    for fn, _, _ in checks:
+        try:
+            result = np.asarray(fn(column))
+        except Exception:  # noqa: BLE001 - pandera reports a check that raises as a failure
+            return False
+        if result.dtype != bool or result.shape != column.shape or not result.all():
+            return False
+    return True
+
+
 
 
 def unit_label(dimension: str) -> str:
@@ -318,18 +353,18 @@ def unit_label(dimension: str) -> str:
     return "" if unit == "1" else unit
 
 
-def _limit_checks(spec: ColumnSpec) -> list[pa.Check]:
+def _limit_checks(spec: ColumnSpec) -> list[_Check]:
     """Checks of the physical bounds of :data:`~physval_data.schema.PHYSICAL_LIMITS`."""
     limits = value_limits(spec.dimension, spec.positive)
     if limits is None:
         return []
     low, high = limits
     unit = unit_label(spec.dimension)
-    checks = [pa.Check(lambda s, hi=high: (s.abs() <= hi) | s.isna(),
+    checks = [_check(lambda s, hi=high: (s.abs() <= hi) | s.isna(),
                        error=f"beyond the physical bound |{spec.name}| <= {high:g} {unit}")]
     if spec.positive:
         # Zero and negative values are the positivity check's.
-        checks.append(pa.Check(lambda s, lo=low: (s >= lo) | (s <= 0) | s.isna(),
+        checks.append(_check(lambda s, lo=low: (s >= lo) | (s <= 0) | s.isna(),
                                error=f"below the physical bound {spec.name} >= {low:g} {unit}"))
     return checks
 
