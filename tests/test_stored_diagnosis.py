@@ -9,7 +9,6 @@ from pathlib import Path
 
 import pytest
 
-from physval_data.diagnosis import diagnose
 from physval_data.diagnosis.stored import diagnose_store, read_diagnosis
 from physval_data.ingest import ingest_campaign
 from physval_data.report.diagnosis_table import campaign_diagnosis_table, stored_diagnoses
@@ -29,15 +28,29 @@ def store(tmp_path_factory) -> Store:
     return store
 
 
-def test_every_campaign_is_diagnosed_once_and_reused(store):
+def test_every_campaign_is_diagnosed_once_and_reused(store, monkeypatch):
+    """Each campaign's diagnosis is computed once, on the stored measured dataset, and stored
+    as computed (JSON read back equal); a second run reuses it."""
+    import physval_data.diagnosis as diagnosis
+
+    real, computed = diagnosis.diagnose, []
+
+    def recording(measured, *args, **kwargs):
+        result = real(measured, *args, **kwargs)
+        computed.append((measured, json.loads(result.to_json(extras=True))))
+        return result
+
+    monkeypatch.setattr(diagnosis, "diagnose", recording)
     first = diagnose_store(store)
-    assert len(first) == 2
+    assert len(first) == 2 and len(computed) == 2
     assert diagnose_store(store) == first  # unchanged inputs: reused, nothing recomputed
-    for measured, diagnosis_id in zip(store.entries(kind="measured"), first, strict=True):
+    assert len(computed) == 2
+    for measured, diagnosis_id, (argument, fresh) in zip(store.entries(kind="measured"), first,
+                                                         computed, strict=True):
         entry = store.entry(diagnosis_id)
         assert entry.kind == "diagnosis" and entry.parents == [measured.id]
+        assert argument.identical(store.get(measured.id))
         stored, error, _ = read_diagnosis(store.get(diagnosis_id))
-        fresh = json.loads(diagnose(store.get(measured.id)).to_json(extras=True))
         assert error == "" and stored["effect"] == fresh["effect"]
         assert stored["fit_before"] == fresh["fit_before"]
         assert stored["candidates"] == fresh["candidates"]
