@@ -30,6 +30,13 @@ def _diagnose_case(tmp_path, seed, effect, signal=None):
     return diagnosis, json.loads(truth_path.read_text())
 
 
+@pytest.fixture(scope="module")
+def length_offset_diagnosis(tmp_path_factory):
+    """A clear clamp lip (seed 2, Δχ² signal 100), diagnosed once for the contract and the
+    figure."""
+    return _diagnose_case(tmp_path_factory.mktemp("lip"), 2, "length_offset", signal=100.0)[0]
+
+
 @pytest.mark.parametrize("effect", list(CANTILEVER_EFFECTS))
 def test_each_effect_is_recovered_with_its_parameter(tmp_path, effect):
     seed = {"clamp_angle": 12, "frame_tilt": 15}.get(effect, 11)  # designs where it is large
@@ -91,8 +98,8 @@ def test_wide_design_tells_clamp_angle_from_curvature():
     assert "natural_curvature" not in diagnosis.degenerate_with
 
 
-def test_json_contract(tmp_path):
-    diagnosis, _ = _diagnose_case(tmp_path, 2, "length_offset", signal=100.0)
+def test_json_contract(length_offset_diagnosis):
+    diagnosis = length_offset_diagnosis
     text = diagnosis.to_json()
     out = json.loads(text)
     assert set(out) == {"protocol", "mismatch", "effect", "parameters", "located",
@@ -167,9 +174,8 @@ def test_simulated_dataset_with_a_clamp_lip_shows_length_offset():
     assert "clamp_compliance" not in dict(diagnosis.candidates)  # no geometry given
 
 
-def test_plot_writes_a_figure(tmp_path):
-    diagnosis, _ = _diagnose_case(tmp_path, 4, "clamp_angle", signal=80.0)
-    path = diagnosis.plot(tmp_path / "diagnosis.png")
+def test_plot_writes_a_figure(tmp_path, length_offset_diagnosis):
+    path = length_offset_diagnosis.plot(tmp_path / "diagnosis.png")
     assert path.stat().st_size > 10_000
 
 
