@@ -10,10 +10,21 @@ import re
 from functools import lru_cache
 
 import numpy as np
-import pint
 
-ureg = pint.UnitRegistry()
-"""The one pint registry of physval."""
+
+@lru_cache(maxsize=1)
+def unit_registry():
+    """The one pint registry of physval (``ureg``), made on first use: building it costs about
+    half a second, which commands that parse no unit (``list``, ``check``, ``migrate``) skip."""
+    import pint
+
+    return pint.UnitRegistry()
+
+
+def __getattr__(name: str):
+    if name == "ureg":
+        return unit_registry()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 STANDARD_GRAVITY = 9.80665
 """Standard acceleration of gravity. [m/s^2]"""
@@ -87,6 +98,7 @@ def si_factor(unit: str, dimension: str) -> float:
     UnitProblem
         When the unit is unknown or does not have the expected dimension.
     """
+    ureg = unit_registry()
     try:
         quantity = ureg.Quantity(1.0, unit)
     except Exception as exc:  # pint raises several unrelated types for garbage
@@ -125,6 +137,7 @@ def parse_quantity(text: str, dimension: str) -> float:
     """
     if isinstance(text, bool) or not isinstance(text, str | int | float):
         raise UnitProblem(f"expected a quantity string like '0.5 mm', got {text!r}")
+    ureg = unit_registry()
     try:
         quantity = ureg.Quantity(text) if isinstance(text, str) else ureg.Quantity(float(text))
         magnitude = float(quantity.magnitude)
