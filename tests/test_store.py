@@ -90,7 +90,7 @@ INGEST = [sys.executable, "-m", "physval_data.cli"]
 
 @pytest.mark.parametrize("delay", [pytest.param(0.4, marks=pytest.mark.slow), 0.9,
                                    pytest.param(1.6, marks=pytest.mark.slow),
-                                   pytest.param(2.5, marks=pytest.mark.slow)])  # ~18 s each
+                                   pytest.param(2.5, marks=pytest.mark.slow)])  # ~5 s each
 def test_ingest_killed_at_any_moment_leaves_a_consistent_store(tmp_path, delay):
     folders = _many_campaigns(tmp_path / "campaigns", 12)
     store_path = tmp_path / "store"
@@ -103,9 +103,9 @@ def test_ingest_killed_at_any_moment_leaves_a_consistent_store(tmp_path, delay):
     store = _consistent(store_path)
     done = len(store.entries(kind="measured"))
     assert 0 <= done <= len(folders)
-    # a rerun completes the job without duplicating anything
-    subprocess.run(INGEST + ["ingest", *map(str, folders)], env=env, check=True,
-                   stdout=subprocess.DEVNULL)
+    # a rerun (in this process: the killed one is gone) completes the job without
+    # duplicating anything
+    assert main(["--store", str(store_path), "ingest", *map(str, folders)]) == 0
     store = _consistent(store_path)
     assert len(store.entries(kind="measured")) == len(folders)
     assert list((store_path / "tmp").iterdir()) == []
