@@ -74,8 +74,9 @@ def test_null_campaigns_do_not_name_the_offset(tmp_path):
     alarms = 0
     for seed in range(20, 26):
         data = bend_twist_data(_offset_campaign(tmp_path, seed, 0.0, name=f"n{seed}"))
-        fit, *_ = fit_length_offset(data, build_tables(data, FakeSolver()))
-        none_chi2 = _fit_at_offset(data, build_tables(data, FakeSolver()), 0.0)[0].chi2
+        tables = build_tables(data, FakeSolver())
+        fit, *_ = fit_length_offset(data, tables)
+        none_chi2 = _fit_at_offset(data, tables, 0.0)[0].chi2
         alarms += none_chi2 - fit.chi2 - np.log(data.n_points) > DETECTION_THRESHOLD
         assert abs(fit.value) < 0.006, fit.value
     assert alarms <= 1
