@@ -156,11 +156,18 @@ WIDE = {"PET-250": np.round(np.geomspace(0.05, 0.30, 9), 3),
         "PET-100": np.round(np.geomspace(0.04, 0.20, 9), 3)}
 
 
-def test_two_effects_at_once_are_named_together(tmp_path):
+@pytest.fixture(scope="module")
+def curl_and_tilt(tmp_path_factory) -> CantileverData:
+    """A downward curl beside a clamp tilt (κ₀ = -2 1/m, 0.05 rad) on the wide design: made and
+    read once for the two-effect diagnosis and the pair screen."""
+    physics = Physics(natural_curvature=-2.0, clamp_angle=0.05)
+    return _data(_write_campaign(tmp_path_factory.mktemp("curl-tilt"), physics, WIDE))
+
+
+def test_two_effects_at_once_are_named_together(curl_and_tilt):
     # (a tilt down beside an upward curl: with the curl and tilt of opposite signs the curl
     # alone can absorb the pair on this design — an identifiability limit, not a test case)
-    physics = Physics(natural_curvature=-2.0, clamp_angle=0.05)
-    diagnosis = diagnose_data(_data(_write_campaign(tmp_path, physics, WIDE)))
+    diagnosis = diagnose_data(curl_and_tilt)
     assert diagnosis.effect == "natural_curvature+clamp_angle"
     assert diagnosis.mismatch and diagnosis.adequacy_after.adequate
     assert not diagnosis.adequacy_before.adequate
@@ -311,11 +318,10 @@ def test_a_per_sample_refit_that_fails_leaves_the_name_unconfirmed(tmp_path, mon
     assert OUTSIDE_CATALOGUE in diagnosis.degenerate_with, diagnosis.format()
 
 
-def test_pair_screen_keeps_the_pairs_that_matter(tmp_path):
+def test_pair_screen_keeps_the_pairs_that_matter(curl_and_tilt):
     # One Gauss-Newton step from each member's single fit ranks the pairs; the screened search
     # fits every pair that the full search (all 28) finds within the rival margin of its best.
-    data = _data(_write_campaign(tmp_path, Physics(natural_curvature=-2.0, clamp_angle=0.05),
-                                 WIDE))
+    data = curl_and_tilt
     white = whitener(data)
     none = fit_candidate(data, white, None)
     singles, specs = _fit_singles(data, white, none, CANTILEVER_EFFECTS,
