@@ -140,12 +140,28 @@ def test_interpolated_transitions_match_the_stand_in(tmp_path):
         assert np.allclose(tables.at("rigidity_scale", c**3)[0], exact(c, 0.0), rtol=0.01), c
 
 
+@pytest.fixture(scope="module")
+def torsion_diagnosis(tmp_path_factory):
+    """``seed → diagnose_bend_twist`` on the stand-in's campaign of that seed with a hidden
+    τ0 = 2.5 1/m (six rods, 12 lengths each), each seed diagnosed once per module (seed 11
+    serves the recovery and the contract tests)."""
+    diagnosed = {}
+
+    def diagnosis(seed: int):
+        if seed not in diagnosed:
+            measured = _campaign(tmp_path_factory.mktemp(f"torsion-{seed}"), seed, 2.5,
+                                 rods=MORE_RODS, lengths_per_rod=12)
+            diagnosed[seed] = diagnose_bend_twist(measured, solver=FakeSolver())
+        return diagnosed[seed]
+
+    return diagnosis
+
+
 @pytest.mark.parametrize("seed", [11, pytest.param(12, marks=pytest.mark.slow),
                                   pytest.param(13, marks=pytest.mark.slow)])  # ~12 s each
-def test_hidden_torsion_recovered_on_the_stand_in(tmp_path, seed):
+def test_hidden_torsion_recovered_on_the_stand_in(torsion_diagnosis, seed):
     truth = 2.5
-    result = diagnose_bend_twist(_campaign(tmp_path, seed, truth, rods=MORE_RODS,
-                                           lengths_per_rod=12), solver=FakeSolver())
+    result = torsion_diagnosis(seed)
     assert result.mismatch and result.effect == "intrinsic_torsion", result.format()
     p = result.parameters["intrinsic_torsion"]
     assert abs(p["value"] - truth) < max(2 * p["sd"], 0.5), p
@@ -201,9 +217,8 @@ def test_null_campaigns_give_none_on_the_stand_in(tmp_path):
     assert alarms <= 1 and located <= 2, (alarms, located)
 
 
-def test_contract_format_and_figure(tmp_path):
-    result = diagnose_bend_twist(_campaign(tmp_path, 11, 2.5, rods=MORE_RODS,
-                                           lengths_per_rod=12), solver=FakeSolver())
+def test_contract_format_and_figure(tmp_path, torsion_diagnosis):
+    result = torsion_diagnosis(11)
     out = json.loads(result.to_json())
     assert set(out) == CONTRACT and out["protocol"] == "bend_twist"
     assert out["effect"] == result.effect and out["mismatch"] is True
