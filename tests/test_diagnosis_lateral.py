@@ -100,10 +100,25 @@ def test_wrong_protocol_is_refused(tmp_path):
         lateral_data(measured)
 
 
+@pytest.fixture(scope="module")
+def imperfect_diagnosis(tmp_path_factory):
+    """``(seed, misalignment [deg]) → (stand-in, its diagnose_lateral result)`` on that seed's
+    campaign, each diagnosed once per module ((5, 1.0) serves the recovery and the figure)."""
+    diagnosed = {}
+
+    def diagnosis(seed: int, truth: float):
+        if (seed, truth) not in diagnosed:
+            solver = FakeSolver()
+            measured = _campaign(tmp_path_factory.mktemp(f"imperfect-{seed}"), seed, truth)
+            diagnosed[seed, truth] = solver, diagnose_lateral(measured, solver=solver)
+        return diagnosed[seed, truth]
+
+    return diagnosis
+
+
 @pytest.mark.parametrize(("seed", "truth"), [(5, 1.0), (6, -1.5)])
-def test_imperfection_recovered_on_the_stand_in(tmp_path, seed, truth):
-    solver = FakeSolver()
-    result = diagnose_lateral(_campaign(tmp_path, seed, truth), solver=solver)
+def test_imperfection_recovered_on_the_stand_in(imperfect_diagnosis, seed, truth):
+    solver, result = imperfect_diagnosis(seed, truth)
     assert result.effect == "imperfection" and result.mismatch
     p = result.parameters["imperfection"]
     assert p["units"] == "deg"
@@ -153,8 +168,8 @@ def test_diagnose_dispatches_lateral_buckling(tmp_path, monkeypatch):
     assert calls and calls[0] is measured
 
 
-def test_figure(tmp_path):
-    result = diagnose_lateral(_campaign(tmp_path, 5, 1.0), solver=FakeSolver())
+def test_figure(tmp_path, imperfect_diagnosis):
+    _, result = imperfect_diagnosis(5, 1.0)
     path = result.plot(tmp_path / "lateral.png")
     assert path.stat().st_size > 10_000
 
