@@ -67,9 +67,9 @@ def test_grades_are_read_for_the_exact_declared_variant_per_campaign() -> None:
     arc = rows["Arcsim | toy-arcsim (bending=arcsim, mesh_x=20)"]
     assert arc["Cantilever"] == "C1 fail, C2 OK"  # mesh_x=10 is another configuration
     assert arc["Lateral buckling"] == "not run"
-    assert arc["Cantilever output diagnosed as"] == "rigidity_scale"
+    assert arc["Output diagnosed as"] == "rigidity_scale"
     ds = rows["Discrete Shell (+ LibShell) | toy-arcsim (bending=grinspun, mesh_x=20)"]
-    assert ds["Cantilever"] == "pass" and ds["Cantilever output diagnosed as"] == tb.MISSING
+    assert ds["Cantilever"] == "pass" and ds["Output diagnosed as"] == tb.MISSING
     # Every seed code is a row; those without an analogue say so.
     assert {r[0] for r in table.rows} >= SEED_NAMES
     assert rows["Abaqus | none"]["Cantilever"] == tb.MISSING

@@ -273,6 +273,18 @@ def diagnose_simulated_store(store: Store, known: dict[int, int | None] | None =
     return ids
 
 
+def is_default_variant(entry: Entry) -> bool:
+    """Whether a solver output is its solver's default variant (an unregistered solver's
+    output counts as its default)."""
+    from physval_data.errors import UnknownSolverError
+    from physval_data.registry import registry
+
+    try:
+        return registry().get(entry.solver or "").resolve_variant() == dict(entry.variant)
+    except UnknownSolverError:
+        return True
+
+
 def diagnose_simulated_entry(store: Store, entry: Entry, latest: dict[int, Entry]
                              ) -> int | None:
     """Diagnose one stored solver output against the reference (reused when stored).
@@ -290,14 +302,18 @@ def diagnose_simulated_entry(store: Store, entry: Entry, latest: dict[int, Entry
     Returns
     -------
     int or None
-        The diagnosis dataset id; None when the protocol does not diagnose solver outputs,
-        the campaign is not the latest version, or the diagnosis failed (a one-line warning).
+        The diagnosis dataset id; None when the protocol does not diagnose solver outputs
+        (or, :attr:`~physval_data.protocols.contract.Protocol.simulated_diagnosis_defaults_only`,
+        not this variant), the campaign is not the latest version, or the diagnosis failed (a
+        one-line warning).
     """
     from physval_data.protocols.registry import get_protocol
 
     measured = latest.get(entry.parents[0]) if entry.parents else None
     protocol = get_protocol(entry.protocol)
     if measured is None or not protocol.offers("diagnose_simulated"):
+        return None
+    if protocol.simulated_diagnosis_defaults_only and not is_default_variant(entry):
         return None
     digest = simulated_digest(measured, entry)
     parents = [measured.id, entry.id]

@@ -57,6 +57,9 @@ class Protocol(abc.ABC):
     convergence_note: ClassVar[str] = ""
     """What a convergence study's error is, for the report's summary table ("" when the
     table's own note says it)."""
+    simulated_diagnosis_defaults_only: ClassVar[bool] = False
+    """The main job diagnoses only the default variant of a registered solver's output
+    (:meth:`diagnose_simulated` on demand for the others), where that diagnosis is costly."""
     measurement_columns: ClassVar[tuple[ColumnSpec, ...]] = ()
     """Columns of ``measurements.csv``."""
     settings: ClassVar[tuple[SettingSpec, ...]] = ()

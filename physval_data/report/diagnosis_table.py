@@ -1,9 +1,11 @@
 """The diagnosis table of the report: which physics each simulator's output differs by.
 
 Every stored simulated dataset (built-in or outside) of the latest campaign versions, of every
-protocol that diagnoses simulated data (today the cantilever), is diagnosed against the exact
+protocol that diagnoses simulated data (the cantilever; the stick-slip protocol for each
+solver's default variant), is diagnosed against the exact
 reference (:meth:`~physval_data.protocols.contract.Protocol.diagnose_simulated`,
-with the solver's own Richardson uncertainty as the sd of its results): a solver that only
+with the solver's own Richardson uncertainty as the sd of its results, or for the friction
+solvers a stated numerical sd): a solver that only
 carries discretisation error comes out ``none``; a simulator whose clamp sits inside its first
 element is named a ``length_offset`` of about half an element; a hinge energy with the wrong
 coefficient is named a ``rigidity_scale``. The diagnosis is deterministic, so the table is
@@ -81,9 +83,12 @@ def solver_diagnoses(store: Store, campaigns: list[int] | None = None) -> list[t
     list of tuple
         (simulated entry, diagnosis JSON dict) per dataset, in store order.
     """
+    from physval_data.diagnosis.stored import is_default_variant
+
     entries = [(protocol, entry) for protocol in protocol_registry()
                if protocol.offers("diagnose_simulated")
-               for entry in store.entries(protocol=protocol.name, kind="simulated")]
+               for entry in store.entries(protocol=protocol.name, kind="simulated")
+               if not protocol.simulated_diagnosis_defaults_only or is_default_variant(entry)]
     return [(entry, _stored_or_computed(store, protocol, entry)) for protocol, entry in entries
             if campaigns is None or entry.campaign_id in campaigns]
 
@@ -127,12 +132,14 @@ def diagnosis_table(diagnoses: list[tuple]) -> tb.Table:
     rows.sort(key=lambda r: r[0])
     return tb.Table(
         key="diagnosis",
-        caption="Diagnosis: which physics each simulator's cantilever output differs by",
+        caption="Diagnosis: which physics each simulator's output differs by",
         columns=COLUMNS,
         rows=tuple(r[1] for r in rows),
         notes=("Each simulated dataset is diagnosed against the exact elastica with the solver's"
-               " own Richardson uncertainty as the sd of its results; 'none' means its output"
-               " is consistent with the reference within that uncertainty.",
+               " own Richardson uncertainty as the sd of its results (cantilever), or against"
+               " the stuck / sliding elastica with Q/P sd 0.001 (stick-slip: each friction"
+               " solver's default variant); 'none' means its output is consistent with the"
+               " reference within that uncertainty.",
                "ΔBIC: BIC(none) - BIC(effect) of the declared effect (an effect is declared when"
                " it exceeds the diagnosis threshold and the reference fit is inconsistent).",
                "Fit after: goodness of fit of the settled model at the 1 % level; "

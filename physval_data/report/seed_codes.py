@@ -13,7 +13,8 @@ registry:
 * its grade on every campaign of every protocol, read from the stored scores (``n/a`` where the
   solver does not offer the protocol, ``not run`` where it does but no score of that exact
   variant is stored);
-* what the diagnosis of its cantilever output names (the stored solver-output diagnosis).
+* what the diagnosis of its output names (the stored solver-output diagnosis: cantilever, or
+  stick-slip for a friction solver).
 
 A seed code no solver declares is listed with ``none`` as its analogue, so the table always has
 the seed's 17 rows (plus one row per extra analogue of the same code).
@@ -200,8 +201,8 @@ def seed_codes_table(scores: Sequence[tb.ScoreRow], solvers: Mapping[str, type],
     solvers : mapping
         Registered solver classes by name.
     diagnosed : mapping
-        (solver, variant text) → what the diagnosis of its cantilever output names (effect
-        names joined by "; " when several campaigns differ).
+        (solver, variant text) → what the diagnosis of its output names (effect names
+        joined by "; " when several campaigns differ).
     protocols : sequence of str
         Registered protocols, in column order (those no analogue offers are left out).
 
@@ -238,7 +239,7 @@ def seed_codes_table(scores: Sequence[tb.ScoreRow], solvers: Mapping[str, type],
                         + (diagnosed.get((a.solver, text), tb.MISSING),))
     columns = COLUMNS + tuple(tb.Column(p.replace("_", " ").capitalize(),
                                         p.replace("_", " ").capitalize()) for p in protocols)
-    columns += (tb.Column("Cantilever output diagnosed as", "Cantilever output diagnosed as"),)
+    columns += (tb.Column("Output diagnosed as", "Output diagnosed as"),)
     return tb.Table(
         key="seed_codes",
         caption="The seed's codes (its Table 1) and their analogues here",
@@ -251,7 +252,8 @@ def seed_codes_table(scores: Sequence[tb.ScoreRow], solvers: Mapping[str, type],
                " run: no stored score; not in report: a solver, or a non-default variant of a"
                " solver whose default report runs its default only, too slow for the default"
                " report, graded by 'physval report --include <solver>'), and the diagnosis is"
-               " the stored diagnosis of its cantilever output against the exact reference.",
+               " the stored diagnosis of its output against the exact reference (its cantilever"
+               " output; a friction solver's stick-slip output).",
                "An analogue is this repository's re-implementation of the method, not the"
                " seed's code: a grade here says how the method fares on the bundled (synthetic)"
                " campaigns, not how the original software does."),

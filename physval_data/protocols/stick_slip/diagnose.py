@@ -117,7 +117,7 @@ from physval_data.protocols.stick_slip.catalogue import (
 )
 from physval_data.protocols.stick_slip.fit import StickSlipFit, fit_stick_slip
 from physval_data.protocols.stick_slip.model import StickSlipModel
-from physval_data.protocols.stick_slip.readings import stick_slip_data
+from physval_data.protocols.stick_slip.readings import StickSlipData, stick_slip_data
 
 __all__ = ["LOWER_BOUND_NOTE", "StickSlipDiagnosis", "diagnose_stick_slip"]
 
@@ -206,7 +206,8 @@ def _fit_built_in(model: StickSlipModel, name: str, none: StickSlipFit, added: d
     return fit
 
 
-def diagnose_stick_slip(measured: xr.Dataset, effects: list[str] | None = None
+def diagnose_stick_slip(measured: xr.Dataset, effects: list[str] | None = None,
+                        data: StickSlipData | None = None, pairs: bool = True
                         ) -> StickSlipDiagnosis:
     """Diagnose a reduced stick-slip campaign against the stuck / sliding elastica.
 
@@ -218,6 +219,11 @@ def diagnose_stick_slip(measured: xr.Dataset, effects: list[str] | None = None
         Candidates to fit (default: the whole registered catalogue, plug-ins included: one
         with an ``apply`` on the data is fitted like the displacement offset, one that
         raises or is not finite is left out with a note naming it).
+    data : StickSlipData, optional
+        The readings to fit instead of the dataset's own (a solver's output on the
+        campaign's points: :mod:`physval_data.protocols.stick_slip.simulated`).
+    pairs : bool
+        Try pairs of effects when the best single one is not adequate (default).
 
     Returns
     -------
@@ -239,7 +245,7 @@ def diagnose_stick_slip(measured: xr.Dataset, effects: list[str] | None = None
     unknown = [e for e in effects if e not in catalogue]
     if unknown:
         raise ValueError(f"not in the stick-slip catalogue: {', '.join(unknown)}")
-    data = stick_slip_data(measured)
+    data = stick_slip_data(measured) if data is None else data
     model = StickSlipModel(data)
     none = fit_stick_slip(model, "none")
     fits = {"none": none}
@@ -280,7 +286,7 @@ def diagnose_stick_slip(measured: xr.Dataset, effects: list[str] | None = None
         if effect_input(effect) == "friction" and not np.isfinite(fits[effect].sd):
             notes.append(LOWER_BOUND_NOTE)
     adequacy = {name: chi2_adequacy(fit) for name, fit in fits.items()}
-    if not adequacy[effect].adequate:  # two effects at once?
+    if pairs and not adequacy[effect].adequate:  # two effects at once?
         from physval_data.protocols.stick_slip.combinations import settle_pairs
 
         effect, mismatch, parameters, degenerate, candidates = settle_pairs(

@@ -26,6 +26,7 @@ class StickSlipProtocol(ReductionModuleProtocol):
     """``stick_slip``: Q/P against the clamp displacement Δy/L, stuck then sliding."""
 
     name = "stick_slip"
+    simulated_diagnosis_defaults_only = True  # 5-10 s of CPU each (26 report variants)
     title = "Stick-Slip"
     order = 40
     convergence_axes = ("time step [s] or elements [-] (as the legend)", "max |error| of Q/P  [-]")
@@ -54,6 +55,16 @@ class StickSlipProtocol(ReductionModuleProtocol):
         from physval_data.protocols.stick_slip.diagnose import diagnose_stick_slip
 
         return diagnose_stick_slip(measured)
+
+    def diagnose_simulated(self, simulated: xr.Dataset, measured: xr.Dataset | None = None):
+        """A friction solver's Q/P against the stuck / sliding elastica on the campaign's own
+        points (:mod:`physval_data.protocols.stick_slip.simulated`)."""
+        from physval_data.protocols.stick_slip.simulated import diagnose_simulated_stick_slip
+
+        if measured is None:
+            raise ValueError("a stick-slip solver's output is diagnosed on its campaign: "
+                             "give the measured dataset")
+        return diagnose_simulated_stick_slip(simulated, measured)
 
     def suggest_measurements(self, diagnosis) -> list[dict[str, Any]]:
         """Clamp displacements per sample on a fresh descent, by the expected Δχ² between the
