@@ -82,6 +82,7 @@ import numpy as np
 from scipy.linalg import cho_factor, cho_solve, lu_factor, lu_solve
 
 from physval_data.registry import SolverInfo, Variant
+from solvers import _friction_kernels, _projective_kernels
 from solvers.friction import _COMMON, ContactLaw, RodOnFloor, _FrictionSolver, incremental_system
 
 __all__ = ["ProjectiveFrictionContact", "ProjectiveFrictionSolver", "coulomb_local_step"]
@@ -163,6 +164,11 @@ class ProjectiveFrictionContact(ContactLaw):
 
     def solve_step(self, rod: RodOnFloor, step, state, mu):
         """A fixed number of global and local steps from the last step's angles and force."""
+        if _friction_kernels.enabled():
+            result = _projective_kernels.run_projective_step(
+                rod, step, state, mu, self.iterations, self.persistent, _FIXED_POINT_TOL)
+            if result is not None:  # None: the numpy path below raises on this step
+                return result
         theta = state["theta"].copy()
         force = np.array(state["f"], dtype=float)
         hess = incremental_system(rod, step, theta)[1]

@@ -184,8 +184,9 @@ def test_without_numba_the_numpy_path_runs():
     code = ("import sys; sys.modules['numba'] = None\n"
             "from solvers import _friction_kernels as k, friction as f\n"
             "from solvers.friction_bridson_harmon import BridsonHarmonContact\n"
+            "from solvers.friction_projective import ProjectiveFrictionContact\n"
             "assert not k.AVAILABLE and not k.enabled() and not k.set_enabled(True)\n"
-            "for law in ('coulomb', BridsonHarmonContact(100.0)):\n"
+            "for law in ('coulomb', BridsonHarmonContact(100.0), ProjectiveFrictionContact(8)):\n"
             "    run = f.simulate_stick_slip(2.0, 1.4, 0.5, [0.01], law=law, n_elements=6,"
             " step_time=0.2, dt=0.05)\n"
             "    assert run.converged.all(), run.message\n")
