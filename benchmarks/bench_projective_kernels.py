@@ -1,14 +1,16 @@
-"""Benchmark: ``projective-friction``'s seven report variants on the bundled stick-slip
+"""Benchmark: ``projective-friction``'s report variants on the bundled stick-slip
 campaign, CPU seconds each, with its compiled step kernel or the numpy path, and the
 differences between two such runs.
 
 Runs every variant of :meth:`Solver.sweep_variants` ("stick_slip") on
 ``experiments/stick_slip/synthetic-pet-85deg`` in this process, prints CPU seconds per variant
 (the first variant includes any compile or cache-load time of the kernels) and saves the
-per-point Q/P, drift, slip, converged flag and the time series' cases to ``--save FILE.npz``.
-``--numpy`` switches every friction kernel off (:func:`solvers._friction_kernels.set_enabled`);
-``--compare A.npz B.npz`` prints max |ΔQ/P|, |Δdrift|, |Δslip| per variant and whether the
-converged flags and the cases are identical. Run on demand, with ``nice -n 10``::
+per-point Q/P, drift, slip, converged flag and the time series (tip x, Q, cases) to
+``--save FILE.npz``. ``--persistent`` adds the default with ``contact_choice="persistent"``;
+``--numpy`` switches every friction kernel off (:func:`solvers._friction_kernels.set_enabled`,
+as ``PHYSVAL_NUMBA=0``); ``--compare A.npz B.npz`` prints max |ΔQ/P|, |Δdrift|, |Δslip| (and
+of the series) per variant and whether the converged flags and the cases are identical.
+Run on demand, with ``nice -n 10``::
 
     python benchmarks/bench_projective_kernels.py --save /tmp/on.npz
     python benchmarks/bench_projective_kernels.py --numpy --save /tmp/off.npz
@@ -46,13 +48,17 @@ def label(variant: dict) -> str:
     return ",".join(changed) or "default"
 
 
-def run(save: Path | None, only: str | None) -> None:
-    """Run the variants, print CPU seconds each, save the results."""
+def run(save: Path | None, only: str | None, persistent: bool) -> None:
+    """Run the variants (and the default with ``contact_choice="persistent"``), print CPU
+    seconds each, save the results."""
     solver = registry().get("projective-friction")
     inputs = protocol.sweep_inputs(reduce_campaign(read_campaign(CAMPAIGN)))
     out = {}
     total = 0.0
-    for variant in solver.sweep_variants("stick_slip"):
+    variants = list(solver.sweep_variants("stick_slip"))
+    if persistent:
+        variants.append(solver.resolve_variant({"contact_choice": "persistent"}))
+    for variant in variants:
         name = label(variant)
         if only is not None and name != only:
             continue
@@ -72,7 +78,7 @@ def run(save: Path | None, only: str | None) -> None:
 def compare(a: Path, b: Path) -> None:
     """Print the largest differences of two saved runs, per variant."""
     x, y = np.load(a), np.load(b)
-    names = sorted({k.split("|")[0] for k in x.files})
+    names = sorted({k.split("|")[0] for k in x.files} & {k.split("|")[0] for k in y.files})
     for name in names:
         line = [f"{name:28s}"]
         for key in ("Q_over_P", "drift", "slip", "series_tip_x", "series_Q"):
@@ -92,6 +98,8 @@ def main() -> None:
     parser.add_argument("--numpy", action="store_true", help="friction kernels off")
     parser.add_argument("--save", type=Path, help="save the results (.npz)")
     parser.add_argument("--only", help="run only this variant label (e.g. default)")
+    parser.add_argument("--persistent", action="store_true",
+                        help="also the default variant with contact_choice=persistent")
     parser.add_argument("--compare", nargs=2, type=Path, help="compare two saved runs")
     args = parser.parse_args()
     if args.compare:
@@ -101,7 +109,7 @@ def main() -> None:
         from solvers import _friction_kernels
 
         _friction_kernels.set_enabled(False)
-    run(args.save, args.only)
+    run(args.save, args.only, args.persistent)
 
 
 if __name__ == "__main__":

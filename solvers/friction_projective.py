@@ -74,6 +74,9 @@ flagged unconverged.
 Deviation from Ly et al.: the elastic part is not PD's quadratic-constraint projection (that
 is ``projective-dynamics``); it is the exact reduced-coordinate rod, and only the coupling of
 contact and dynamics follows their local/global scheme.
+
+Kernel: a step runs whole in :mod:`solvers._projective_kernels` (numba; numpy here if off): the 7
+report variants 13.3 s CPU, was 166 s (measured, ``benchmarks/bench_projective_kernels.py``).
 """
 
 from __future__ import annotations
