@@ -11,6 +11,7 @@ from scipy.linalg import cho_factor, cho_solve, lu_factor, lu_solve
 
 from solvers import _friction_kernels as kernels
 from solvers import _projective_kernels as pk
+from solvers import friction_projective
 from solvers.friction import simulate_stick_slip
 from solvers.friction_projective import ProjectiveFrictionContact, coulomb_local_step
 
@@ -65,6 +66,7 @@ def test_the_local_step_matches_coulomb_local_step_in_every_case():
             np.testing.assert_allclose([ft, fn], force, rtol=1e-9, atol=1e-12)
             seen.add(case)
     assert seen == set(pk.LOCAL_CASES)
+    assert pk._SLACK == friction_projective._SLACK  # the same tolerances of the tests
     # an exactly singular W: numpy raises, the kernel gives up (the solver runs numpy there)
     assert pk.local_step(np.array([0.1, -0.2]), np.zeros((2, 2)), 0.5, False)[2] == -1
     with pytest.raises(np.linalg.LinAlgError):
