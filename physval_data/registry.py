@@ -208,6 +208,12 @@ class Registry:
         raise UnknownSolverError(
             f"unknown solver {name!r}{hint}; known: {', '.join(sorted(self.solvers)) or 'none'}")
 
+    def stale_variant(self, name: str, variant: dict[str, Any]) -> bool:
+        """Whether a stored variant of a registered solver names other parameters than the
+        solver has now (results of an earlier version of it); False for any other solver."""
+        cls = self.solvers.get(name)
+        return cls is not None and set(variant) != set(cls.variants)
+
     def for_protocol(self, protocol: str) -> list[Solver]:
         """Instances of every solver that runs a protocol, by name."""
         return [self.solvers[n]() for n in sorted(self.solvers)

@@ -229,3 +229,23 @@ def test_jobs_above_the_cores_are_capped_with_a_note():
     assert resolve_jobs(1) == (1, None)
     default, _ = resolve_jobs(None)
     assert 1 <= default <= min(2, cores)
+
+
+@pytest.mark.slow  # a pipeline run (~15 s)
+def test_grades_of_an_earlier_variant_schema_are_left_out_with_a_notice(tmp_path, monkeypatch):
+    # A solver that gains a variant parameter: its stored grades (stored under the old set of
+    # parameters) are not shown beside the new ones; the report says how many it left out.
+    from physval_data.registry import Variant, registry
+    from physval_data.report.build import notices
+
+    store = Store(tmp_path / "store")
+    run_pipeline(store, _cantilever_experiments(tmp_path), solvers=["kirchhoff-rod"],
+                 progress=False, diagnose=False)
+    before = collect(store)
+    assert before.scores and not before.stale
+    cls = registry().solvers["kirchhoff-rod"]
+    monkeypatch.setattr(cls, "variants", {**cls.variants, "new_knob": Variant(1)})
+    after = collect(store)
+    assert not [s for s in after.scores if s.solver == "kirchhoff-rod"]
+    assert after.stale == {"kirchhoff-rod": len(before.scores)}
+    assert any("earlier set of its variant parameters" in n for n in notices(after))

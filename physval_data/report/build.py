@@ -64,6 +64,9 @@ class ReportData:
     score_entries: dict[tuple, Entry] = field(default_factory=dict)
     convergence_ids: list[int] = field(default_factory=list)
     measured_ids: dict[int, int] = field(default_factory=dict)
+    stale: dict[str, int] = field(default_factory=dict)
+    """Per registered solver, grades left out because their variant has another set of
+    parameters than the solver has now (stored by an earlier version of it)."""
 
     @property
     def synthetic(self) -> list[tb.CampaignRow]:
@@ -135,6 +138,9 @@ def collect(store: Store) -> ReportData:
         if e.campaign_id not in labels or not e.parents:
             continue
         if e.parents[0] != data.measured_ids[e.campaign_id]:
+            continue
+        if registry().stale_variant(e.solver or "", e.variant):
+            data.stale[e.solver or ""] = data.stale.get(e.solver or "", 0) + 1
             continue
         key = (e.protocol, e.campaign_id, e.solver or "", tb.variant_text(e.variant))
         if key not in latest or e.id > latest[key].id:
@@ -260,6 +266,9 @@ def notices(data: ReportData) -> list[str]:
                    " accuracy against the lab.")
     for rule in data.grade_rules:
         out.append(f"Grade rule: {rule}")
+    for solver, count in sorted(data.stale.items()):
+        out.append(f"Left out: {count} stored grade(s) of {solver} under an earlier set of its "
+                   "variant parameters (rerun 'physval report' to grade its current ones).")
     if not data.scores:
         out.append("No grades in the store: run 'physval report' or 'physval score' first.")
     return out

@@ -84,11 +84,13 @@ def solver_diagnoses(store: Store, campaigns: list[int] | None = None) -> list[t
         (simulated entry, diagnosis JSON dict) per dataset, in store order.
     """
     from physval_data.diagnosis.stored import is_default_variant
+    from physval_data.registry import registry
 
     entries = [(protocol, entry) for protocol in protocol_registry()
                if protocol.offers("diagnose_simulated")
                for entry in store.entries(protocol=protocol.name, kind="simulated")
-               if not protocol.simulated_diagnosis_defaults_only or is_default_variant(entry)]
+               if not registry().stale_variant(entry.solver or "", entry.variant)
+               and (not protocol.simulated_diagnosis_defaults_only or is_default_variant(entry))]
     return [(entry, _stored_or_computed(store, protocol, entry)) for protocol, entry in entries
             if campaigns is None or entry.campaign_id in campaigns]
 
