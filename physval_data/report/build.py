@@ -267,8 +267,8 @@ def notices(data: ReportData) -> list[str]:
     for rule in data.grade_rules:
         out.append(f"Grade rule: {rule}")
     for solver, count in sorted(data.stale.items()):
-        out.append(f"Left out: {count} stored grade(s) of {solver} under an earlier set of its "
-                   "variant parameters (rerun 'physval report' to grade its current ones).")
+        out.append(f"Left out: {count} stored grade(s) of {solver} made under an earlier set of"
+                   " its variant parameters ('physval report' grades its current variants).")
     if not data.scores:
         out.append("No grades in the store: run 'physval report' or 'physval score' first.")
     return out
