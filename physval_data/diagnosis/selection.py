@@ -33,7 +33,8 @@ from scipy.special import chdtrc  # χ² survival; scipy.stats costs ~0.4 s to i
 __all__ = ["ADEQUACY_LEVEL", "CRITERION", "DEGENERACY_THRESHOLD", "DETECTION_THRESHOLD",
            "MARGINAL_LEVEL", "OUTSIDE_CATALOGUE", "UNEXPLAINED", "Adequacy", "FitResult",
            "Selection", "bootstrap_adequacy", "chi2_adequacy", "combined_adequacy",
-           "degenerate_with", "marginal_note", "select_by_bic", "settle_open_world"]
+           "degenerate_with", "marginal_note", "select_by_bic", "settle_open_world",
+           "settle_simulated"]
 
 ADEQUACY_LEVEL = 0.01
 """A model whose goodness-of-fit p-value is below this level is declared inadequate. [-]"""
@@ -344,3 +345,38 @@ def settle_open_world(diagnosis: Any, before: Adequacy, after: Adequacy,
             changes["degenerate_with"] = []
     changes["notes"] = notes
     return dataclasses.replace(diagnosis, **changes)
+
+
+def settle_simulated(diagnosis: Any, against: str) -> Any:
+    """For a simulator's own output: no mismatch when the reference already fits it.
+
+    Discretisation errors are smooth and systematic, so some smooth effect always "explains"
+    them by ΔBIC while being physically negligible; an output whose reference fit is adequate
+    (within the numerical sd it was given) therefore misses no physics.
+
+    Parameters
+    ----------
+    diagnosis : Diagnosis
+        A protocol's diagnosis of simulated data (a dataclass with ``adequacy_before``,
+        ``mismatch``, ``fit_before``, ``fit_after`` and ``notes``).
+    against : str
+        What the sd of the simulated results was, for the note (e.g. "the solver's own
+        numerical uncertainty").
+
+    Returns
+    -------
+    Diagnosis
+        ``none`` (fit after = fit before) when the reference fit is adequate, else the same
+        diagnosis; a note gives the reference's p-value either way.
+    """
+    before = diagnosis.adequacy_before
+    note = f"simulated data: the reference's goodness of fit against {against} p = " \
+           f"{before.p_value:.3g}"
+    if before.adequate and diagnosis.mismatch:
+        note += (f"; consistent at the {before.level:g} level, so the best candidate "
+                 f"({diagnosis.fit_after.effect}) is not declared")
+        return dataclasses.replace(diagnosis, mismatch=False, effect="none", parameters={},
+                                   fit_after=diagnosis.fit_before, degenerate_with=[],
+                                   adequacy_after=before, notes=[*diagnosis.notes, note])
+    return dataclasses.replace(diagnosis, notes=[*diagnosis.notes, note])
+

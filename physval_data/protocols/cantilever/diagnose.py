@@ -65,6 +65,7 @@ from physval_data.diagnosis.selection import (
     degenerate_with,
     select_by_bic,
     settle_open_world,
+    settle_simulated,
 )
 from physval_data.protocols.cantilever.combinations import fit_combinations, safe_fit
 from physval_data.protocols.cantilever.consistency import nuisance_pulls, sample_consistency
@@ -578,14 +579,6 @@ them while being physically negligible (a fraction of an element)."""
 def _gate_consistent_simulation(result: CantileverDiagnosis) -> CantileverDiagnosis:
     """For simulated data: no mismatch when the reference fit is adequate (the χ² test of
     :func:`~physval_data.diagnosis.selection.chi2_adequacy`, which ``diagnose_data(...,
-    scan=False)`` applies to every candidate of simulated data)."""
-    before = result.adequacy_before
-    note = (f"simulated data: the reference's goodness of fit against the solver's own "
-            f"numerical uncertainty p = {before.p_value:.3g}")
-    if before.adequate and result.mismatch:
-        note += (f"; consistent at the {before.level:g} level, so the best candidate "
-                 f"({result.fit_after.effect}) is not declared")
-        return dataclasses.replace(result, mismatch=False, effect="none", parameters={},
-                                   fit_after=result.fit_before, degenerate_with=[],
-                                   adequacy_after=before, notes=[*result.notes, note])
-    return dataclasses.replace(result, notes=[*result.notes, note])
+    scan=False)`` applies to every candidate of simulated data;
+    :func:`~physval_data.diagnosis.selection.settle_simulated`)."""
+    return settle_simulated(result, "the solver's own numerical uncertainty")

@@ -23,6 +23,7 @@ import dataclasses
 import numpy as np
 import xarray as xr
 
+from physval_data.diagnosis.selection import settle_simulated
 from physval_data.protocols.stick_slip.diagnose import StickSlipDiagnosis, diagnose_stick_slip
 from physval_data.protocols.stick_slip.readings import stick_slip_data
 
@@ -94,13 +95,4 @@ def diagnose_simulated_stick_slip(simulated: xr.Dataset, measured: xr.Dataset,
     """
     result = diagnose_stick_slip(measured, data=simulated_data(simulated, measured,
                                                                numerical_sd), pairs=False)
-    before = result.adequacy_before
-    note = (f"simulated data: the reference's goodness of fit against sd {numerical_sd:g} "
-            f"p = {before.p_value:.3g}")
-    if before.adequate and result.mismatch:
-        note += (f"; consistent at the {before.level:g} level, so the best candidate "
-                 f"({result.fit_after.effect}) is not declared")
-        return dataclasses.replace(result, mismatch=False, effect="none", parameters={},
-                                   fit_after=result.fit_before, degenerate_with=[],
-                                   adequacy_after=before, notes=[*result.notes, note])
-    return dataclasses.replace(result, notes=[*result.notes, note])
+    return settle_simulated(result, f"sd {numerical_sd:g}")
