@@ -4,6 +4,7 @@ rendered in a real headless Chromium (skipped, with the reason, where Chromium i
 from __future__ import annotations
 
 import base64
+import dataclasses
 import io
 import json
 import re
@@ -257,6 +258,21 @@ def test_several_campaigns_show_the_worst_grade_and_their_number() -> None:
     assert table.rows == (("code", "n=5", "fail (0.70), worst of 4 campaigns (C2)"),)
     single = tb.results_table(rows[:1])
     assert single.rows == (("code", "n=5", "pass (0.90)"),)
+
+
+def test_a_protocols_failed_criteria_get_a_column_only_where_it_has_them() -> None:
+    # Stick-slip's own criteria (a tip that moved where the reference sticks) say which
+    # solver holds and which creeps; the other protocols have none and no such column.
+    holds = dataclasses.replace(_row(1, "OK", 0.8), protocol="stick_slip",
+                                failed_criteria="none")
+    creeps = dataclasses.replace(holds, solver="creeper", grade="fail",
+                                 failed_criteria="tip moved where the reference sticks (3 "
+                                                 "points, up to 0.0046 L)")
+    table = tb.protocol_table([holds, creeps], "stick_slip")
+    assert table.columns[-1].markdown == "failed criteria"
+    assert [r[-1] for r in table.rows] == ["none", creeps.failed_criteria]
+    plain = tb.protocol_table([_row(1, "pass", 0.9)], "cantilever")
+    assert "failed criteria" not in [c.markdown for c in plain.columns]
 
 
 def test_empty_store_still_reports(tmp_path: Path) -> None:

@@ -160,7 +160,8 @@ def collect(store: Store) -> ReportData:
             resolution_key=_resolution_key(e.solver or ""),
             default=_is_default(e.solver or "", e.variant),
             u_num_share=_float(a, "u_num_share"),
-            consistent_grade=str(a.get("consistent_grade", ""))))
+            consistent_grade=str(a.get("consistent_grade", "")),
+            failed_criteria=str(a.get("failed_criteria", ""))))
     data.grade_rules = sorted(r for r in rules if r)
     data.codes = _codes(store)
     studies: dict[str, Entry] = {}

@@ -111,6 +111,9 @@ class ScoreRow:
         the grade has none, or u_num is unknown). [-]
     consistent_grade : str
         The χ² test's own pass / OK / fail (what a refine grade would be within its band).
+    failed_criteria : str
+        A protocol's own failed criteria ("none"; "" when it has none: stick-slip's tip that
+        moved where the reference sticks, or held where it slides).
     """
 
     protocol: str
@@ -128,6 +131,7 @@ class ScoreRow:
     default: bool = False
     u_num_share: float = float("nan")
     consistent_grade: str = ""
+    failed_criteria: str = ""
 
 
 @dataclass(frozen=True)
@@ -441,7 +445,9 @@ def protocol_table(rows: Sequence[ScoreRow], protocol: str) -> Table:
                      f"{p['pass']:.2f}", f"{p['OK']:.2f}", f"{p['fail']:.2f}",
                      fmt_number(r.max_abs_E_over_uval), fmt_number(r.area_metric, ".3f"),
                      fmt_number(r.u_num_share, ".2f"), str(r.n_points),
-                     str(r.n_unconverged)))
+                     str(r.n_unconverged), r.failed_criteria))
+    criteria = any(r[-1] for r in body)  # stick-slip: which hold, which creep or hop
+    body = [r if criteria else r[:-1] for r in body]
     columns = (
         Column("Solver", "Solver"), Column("Variant", "Variant"),
         Column("Resolution", "Resolution"), Column("Campaign", "Campaign"),
@@ -452,7 +458,7 @@ def protocol_table(rows: Sequence[ScoreRow], protocol: str) -> Table:
         Column("area metric", "Area metric", "r"),
         Column("u_num share", r"$u_\mathrm{num}$ share", "r"),
         Column("points", "Points", "r"), Column("unconverged", "Unconverged", "r"),
-    )
+    ) + ((Column("failed criteria", "Failed criteria"),) if criteria else ())
     notes = ("Grade: pass / OK / fail / refine by the grade rule (chi2 with the correlated"
              " covariance of E); p: probability of each grade for a fresh campaign; area metric:"
              " u-pooling (0 = perfect).",
