@@ -222,8 +222,9 @@ def test_signs_of_extensions():
         (0.4, 0.1, 0.05, 0.08),
     ],
 )
-@pytest.mark.parametrize("gamma", [5.0, 100.0])
+@pytest.mark.parametrize("gamma", [5.0, pytest.param(100.0, marks=pytest.mark.slow)])
 def test_extensions_match_independent_solve_bvp(gamma, kbar, alpha, c, delta):
+    # Γ = 100: each extension again at large deflection, 6-9 s of solve_bvp apiece (slow tier)
     h, w, tip, moment = bvp_reference(gamma, kbar, alpha, c, delta)
     sol = solve_cantilever(gamma, kbar, alpha, c, delta)
     assert abs(sol.H_over_L - h) < 1e-8

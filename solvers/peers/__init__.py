@@ -206,6 +206,8 @@ class EquilibriumMonitor:
     tol: float
     times: list[float] = field(default_factory=list)
     tips: list[np.ndarray] = field(default_factory=list)
+    _start: int = field(default=0, repr=False)
+    """First sample inside the last window (times only grow, so it only moves forward)."""
 
     def add(self, t: float, tip: np.ndarray) -> bool:
         """Record the tip at simulated time ``t`` [s]; True once the criterion holds.
@@ -222,17 +224,21 @@ class EquilibriumMonitor:
         self.tips.append(tip)
         if self.times[-1] - self.times[0] < self.window * (1 - 1e-9):
             return False
-        start = int(np.searchsorted(self.times, self.times[-1] - self.window * (1 + 1e-9)))
-        moved = max(float(np.linalg.norm(self.tips[-1] - p)) for p in self.tips[start:])
-        return moved < self.tol * self.length
+        return self._moved() < self.tol * self.length
+
+    def _moved(self) -> float:
+        """Largest tip change over the last window. [m]"""
+        first = self.times[-1] - self.window * (1 + 1e-9)
+        while self.times[self._start] < first:  # as searchsorted(times, first), side left
+            self._start += 1
+        window = np.asarray(self.tips[self._start:]) - self.tips[-1]
+        return float(np.sqrt(np.max(np.einsum("ij,ij->i", window, window))))
 
     def change(self) -> float:
         """Largest tip change over the last window, relative to L (NaN before a window)."""
         if not self.times or self.times[-1] - self.times[0] < self.window * (1 - 1e-9):
             return math.nan
-        start = int(np.searchsorted(self.times, self.times[-1] - self.window * (1 + 1e-9)))
-        return max(float(np.linalg.norm(self.tips[-1] - p))
-                   for p in self.tips[start:]) / self.length
+        return self._moved() / self.length
 
     def history(self) -> tuple[np.ndarray, np.ndarray]:
         """Recorded simulated times [s] and tip positions [m], shape (k,) and (k, 3)."""
