@@ -135,6 +135,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from physval_data.errors import ConvergenceError
+from solvers import _pd_rod_kernels
 from solvers.discrete_elastic_rod import reference_frequency
 from solvers.pd_rod import (
     CLAMPED,
@@ -317,9 +318,17 @@ def simulate_cantilevers(lengths, bending_rigidities, mass_per_lengths, n_vertic
     v = np.zeros_like(q)
     kick = np.stack([rod.force / rod.mass[:, None] for rod in rods]) * (h**2)[:, None, None]
     clamp = np.stack([rod.clamp for rod in rods])
+    out: list = [None] * size
+    if _pd_rod_kernels.enabled():
+        runs = _pd_rod_kernels.run_cases(batch, q, kick, clamp, h, int(iterations), lag,
+                                         tol * lengths, max_steps)
+        for k, (qk, steps, stationary) in enumerate(runs):
+            out[k] = (_finish(qk, rods[k], steps, int(iterations), h[k], gammas[k], static_tol)
+                      if stationary else _not_stationary(max_steps, time_step, gammas[k],
+                                                         n_vertices, int(iterations)))
+        return out
     history = [q[:, -1].copy()]
     active = np.ones(size, dtype=bool)
-    out: list = [None] * size
     for step in range(1, max_steps + 1):
         s = q[active] + h[active, None, None] * v[active] + kick[active]
         s[:, :CLAMPED] = clamp[active]
@@ -337,11 +346,17 @@ def simulate_cantilevers(lengths, bending_rigidities, mass_per_lengths, n_vertic
             return out
         history = history[-lag - 1:]
     for k in np.flatnonzero(active):
-        out[k] = ConvergenceError(
-            f"projective-dynamics: not stationary after {max_steps} steps"
-            f" ({max_steps * time_step:.3g} time scales; Gamma={gammas[k]:.4g},"
-            f" n={n_vertices}, iterations={int(iterations)})")
+        out[k] = _not_stationary(max_steps, time_step, gammas[k], n_vertices, int(iterations))
     return out
+
+
+def _not_stationary(max_steps: int, time_step: float, gamma: float, n_vertices: int,
+                    iterations: int) -> ConvergenceError:
+    """The error of a case that did not meet criterion 1 within ``max_steps`` steps."""
+    return ConvergenceError(
+        f"projective-dynamics: not stationary after {max_steps} steps"
+        f" ({max_steps * time_step:.3g} time scales; Gamma={gamma:.4g},"
+        f" n={n_vertices}, iterations={iterations})")
 
 
 def _finish(q: np.ndarray, rod: PDRod, step: int, iterations: int, h: float, gamma: float,
