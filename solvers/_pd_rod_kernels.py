@@ -81,6 +81,9 @@ def local_global(s: np.ndarray, inertia: np.ndarray, inverse: np.ndarray,
     bends = np.zeros((n - 2, 2))
     rhs = np.empty((n, 2))
     free = np.empty((m, 2))
+    transposed = np.ascontiguousarray(inverse.T)
+    x0 = np.empty(m)
+    x1 = np.empty(m)
     size = abs(radius)
     sign = 0.0 if radius == 0.0 else math.copysign(1.0, radius)
     for _ in range(iterations):
@@ -127,13 +130,17 @@ def local_global(s: np.ndarray, inertia: np.ndarray, inverse: np.ndarray,
             free[i, 0] = rhs[i + _CLAMPED, 0] - clamp_terms[i, 0]
             free[i, 1] = rhs[i + _CLAMPED, 1] - clamp_terms[i, 1]
         for i in range(m):
-            x0 = 0.0
-            x1 = 0.0
-            for j in range(m):
-                x0 += inverse[i, j] * free[j, 0]
-                x1 += inverse[i, j] * free[j, 1]
-            y[i + _CLAMPED, 0] = x0
-            y[i + _CLAMPED, 1] = x1
+            x0[i] = 0.0
+            x1[i] = 0.0
+        for j in range(m):  # row i sums over j in ascending order; the inner loop vectorises
+            f0 = free[j, 0]
+            f1 = free[j, 1]
+            for i in range(m):
+                x0[i] += transposed[j, i] * f0
+                x1[i] += transposed[j, i] * f1
+        for i in range(m):
+            y[i + _CLAMPED, 0] = x0[i]
+            y[i + _CLAMPED, 1] = x1[i]
     return y
 
 
