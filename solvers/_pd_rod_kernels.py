@@ -16,6 +16,9 @@ stationarity test (criterion 1) included, with the same formulas in the same ord
 * the global step: the product with the inverse global matrix, written as a loop (numpy calls
   BLAS there, which sums in another order, so results agree to round-off, not bit for bit).
 
+Compiled with numpy's error model: a zero-length edge gives NaN, as in numpy (then never
+stationary), not an exception.
+
 Criterion 2 (the Newton correction of the PD energy) stays in numpy, once per case
 (:func:`solvers.projective_dynamics._finish`). The switch: with numba unimportable,
 ``PHYSVAL_NUMBA=0`` or :func:`set_enabled` (False) the solver runs its numpy path. Compiled on
@@ -39,7 +42,7 @@ set_enabled = _switch.set_enabled
 _CLAMPED = 2  # as solvers.pd_rod.CLAMPED
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def local_global(s: np.ndarray, inertia: np.ndarray, inverse: np.ndarray,
                  clamp_terms: np.ndarray, stretch: float, bend: float, rest: float,
                  radius: float, iterations: int) -> np.ndarray:
@@ -144,7 +147,7 @@ def local_global(s: np.ndarray, inertia: np.ndarray, inverse: np.ndarray,
     return y
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def run_case(q0: np.ndarray, kick: np.ndarray, clamp: np.ndarray, inertia: np.ndarray,
              inverse: np.ndarray, clamp_terms: np.ndarray, stretch: float, bend: float,
              rest: float, radius: float, h: float, iterations: int, lag: int,
