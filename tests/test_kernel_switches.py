@@ -10,6 +10,7 @@ import pytest
 
 KERNEL_MODULES = ("solvers.discrete_shell._kernels", "solvers.koiter_shell._kernels",
                   "solvers._der_kernels", "solvers._friction_kernels", "solvers._pd_plate_kernels",
+                  "solvers._pd_rod_kernels",
                   "physval_data.reference._rod3d_kernels",
                   "physval_data.protocols.stick_slip._collocation_kernels")
 
