@@ -125,6 +125,10 @@ run): the default is **refine** (within its band: OK; max |E|/u_val 3.1), becaus
 half-resolution run (n = 25) leaves 4 of the 39 answered points unconverged, so their u_num
 is unknown. Its cantilever output is diagnosed ``unexplained``. Lateral buckling (tilt-0
 readings, 4 s): **pass** (P = 0.84).
+
+Kernel: a case's whole time stepping runs in :mod:`solvers._pd_rod_kernels` (numba; numpy here if
+off): default sweep with its half-resolution run 23 s CPU, was 113 s; convergence study 1.5 s,
+was 44 s (2026-12-24, one process, ``benchmarks/bench_pd_rod_kernels.py``).
 """
 
 from __future__ import annotations
