@@ -125,6 +125,10 @@ run): the default is **refine** (within its band: OK; max |E|/u_val 3.1), becaus
 half-resolution run (n = 25) leaves 4 of the 39 answered points unconverged, so their u_num
 is unknown. Its cantilever output is diagnosed ``unexplained``. Lateral buckling (tilt-0
 readings, 4 s): **pass** (P = 0.84).
+
+Kernel: a case's whole time stepping runs in :mod:`solvers._pd_rod_kernels` (numba; numpy here if
+off): default sweep with its half-resolution run 23 s CPU, was 113 s; convergence study 1.5 s,
+was 44 s (2026-12-24, one process, ``benchmarks/bench_pd_rod_kernels.py``).
 """
 
 from __future__ import annotations
@@ -135,6 +139,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from physval_data.errors import ConvergenceError
+from solvers import _pd_rod_kernels
 from solvers.discrete_elastic_rod import reference_frequency
 from solvers.pd_rod import (
     CLAMPED,
@@ -317,9 +322,17 @@ def simulate_cantilevers(lengths, bending_rigidities, mass_per_lengths, n_vertic
     v = np.zeros_like(q)
     kick = np.stack([rod.force / rod.mass[:, None] for rod in rods]) * (h**2)[:, None, None]
     clamp = np.stack([rod.clamp for rod in rods])
+    out: list = [None] * size
+    if _pd_rod_kernels.enabled():
+        runs = _pd_rod_kernels.run_cases(batch, q, kick, clamp, h, int(iterations), lag,
+                                         tol * lengths, max_steps)
+        for k, (qk, steps, stationary) in enumerate(runs):
+            out[k] = (_finish(qk, rods[k], steps, int(iterations), h[k], gammas[k], static_tol)
+                      if stationary else _not_stationary(max_steps, time_step, gammas[k],
+                                                         n_vertices, int(iterations)))
+        return out
     history = [q[:, -1].copy()]
     active = np.ones(size, dtype=bool)
-    out: list = [None] * size
     for step in range(1, max_steps + 1):
         s = q[active] + h[active, None, None] * v[active] + kick[active]
         s[:, :CLAMPED] = clamp[active]
@@ -337,11 +350,17 @@ def simulate_cantilevers(lengths, bending_rigidities, mass_per_lengths, n_vertic
             return out
         history = history[-lag - 1:]
     for k in np.flatnonzero(active):
-        out[k] = ConvergenceError(
-            f"projective-dynamics: not stationary after {max_steps} steps"
-            f" ({max_steps * time_step:.3g} time scales; Gamma={gammas[k]:.4g},"
-            f" n={n_vertices}, iterations={int(iterations)})")
+        out[k] = _not_stationary(max_steps, time_step, gammas[k], n_vertices, int(iterations))
     return out
+
+
+def _not_stationary(max_steps: int, time_step: float, gamma: float, n_vertices: int,
+                    iterations: int) -> ConvergenceError:
+    """The error of a case that did not meet criterion 1 within ``max_steps`` steps."""
+    return ConvergenceError(
+        f"projective-dynamics: not stationary after {max_steps} steps"
+        f" ({max_steps * time_step:.3g} time scales; Gamma={gamma:.4g},"
+        f" n={n_vertices}, iterations={iterations})")
 
 
 def _finish(q: np.ndarray, rod: PDRod, step: int, iterations: int, h: float, gamma: float,
