@@ -414,13 +414,13 @@ class ProjectiveDynamicsSolver(Solver):
     states): no time step, no iterations per step."""
     report_variants = "default"
     not_in_report_reason = (
-        "the default report runs its default variant only: 86 s of CPU on the bundled"
-        " campaigns (cantilever 82 s with its Richardson half-resolution run, 300"
-        " local/global iterations per step being needed for the stationary state to lie"
-        " within 1e-4 L of equilibrium; lateral buckling 4 s; 2026-12-23,"
-        " benchmarks/bench_default_sweeps.py), within the 2-minute budget; its five other"
-        " one-at-a-time cantilever variants (and two lateral ones) would add minutes of CPU"
-        " against the cold report's target, so they run with --include projective-dynamics")
+        "the default report runs its default variant only: 23 s of CPU on the bundled"
+        " cantilever with its Richardson half-resolution run since its numba kernel (113 s"
+        " before; 300 local/global iterations per step being needed for the stationary state"
+        " to lie within 1e-4 L of equilibrium), lateral buckling 3 s (2026-12-24,"
+        " benchmarks/bench_pd_rod_kernels.py, bench_default_sweeps.py); its five other"
+        " one-at-a-time cantilever variants (80 s more with the kernel, n = 100 alone 55 s)"
+        " and two lateral ones run with --include projective-dynamics")
     variants = {
         "n_vertices": Variant(50, values=(20, 100), description="number of vertices"),
         "iterations": Variant(300, values=(30, 100),
