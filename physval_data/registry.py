@@ -208,6 +208,17 @@ class Registry:
         raise UnknownSolverError(
             f"unknown solver {name!r}{hint}; known: {', '.join(sorted(self.solvers)) or 'none'}")
 
+    def is_default(self, name: str, variant: dict[str, Any]) -> bool:
+        """Whether a stored variant is a registered solver's default (False for any other
+        solver, and for a plug-in whose defaults cannot be resolved)."""
+        cls = self.solvers.get(name)
+        if cls is None:
+            return False
+        try:
+            return cls().resolve_variant() == dict(variant)
+        except Exception:  # noqa: BLE001 - a broken plug-in must not break its callers
+            return False
+
     def stale_variant(self, name: str, variant: dict[str, Any]) -> bool:
         """Whether a stored variant of a registered solver names other parameters than the
         solver has now (results of an earlier version of it); False for any other solver."""

@@ -273,16 +273,21 @@ def diagnose_simulated_store(store: Store, known: dict[int, int | None] | None =
     return ids
 
 
-def is_default_variant(entry: Entry) -> bool:
-    """Whether a solver output is its solver's default variant (an unregistered solver's
-    output counts as its default)."""
-    from physval_data.errors import UnknownSolverError
+def diagnoses_output(protocol, entry: Entry) -> bool:
+    """Whether the main job and the report diagnose this solver output: its protocol
+    diagnoses simulated data, the output is not of an earlier set of its solver's variant
+    parameters (:meth:`~physval_data.registry.Registry.stale_variant`), and, where the
+    protocol diagnoses defaults only
+    (:attr:`~physval_data.protocols.contract.Protocol.simulated_diagnosis_defaults_only`), it is
+    a registered solver's default or an outside solver's output."""
     from physval_data.registry import registry
 
-    try:
-        return registry().get(entry.solver or "").resolve_variant() == dict(entry.variant)
-    except UnknownSolverError:
-        return True
+    solvers = registry()
+    name = entry.solver or ""
+    if not protocol.offers("diagnose_simulated") or solvers.stale_variant(name, entry.variant):
+        return False
+    return (not protocol.simulated_diagnosis_defaults_only or name not in solvers.solvers
+            or solvers.is_default(name, entry.variant))
 
 
 def diagnose_simulated_entry(store: Store, entry: Entry, latest: dict[int, Entry]
@@ -302,18 +307,15 @@ def diagnose_simulated_entry(store: Store, entry: Entry, latest: dict[int, Entry
     Returns
     -------
     int or None
-        The diagnosis dataset id; None when the protocol does not diagnose solver outputs
-        (or, :attr:`~physval_data.protocols.contract.Protocol.simulated_diagnosis_defaults_only`,
-        not this variant), the campaign is not the latest version, or the diagnosis failed (a
-        one-line warning).
+        The diagnosis dataset id; None when this output is not diagnosed
+        (:func:`diagnoses_output`), the campaign is not the latest version, or the diagnosis
+        failed (a one-line warning).
     """
     from physval_data.protocols.registry import get_protocol
 
     measured = latest.get(entry.parents[0]) if entry.parents else None
     protocol = get_protocol(entry.protocol)
-    if measured is None or not protocol.offers("diagnose_simulated"):
-        return None
-    if protocol.simulated_diagnosis_defaults_only and not is_default_variant(entry):
+    if measured is None or not diagnoses_output(protocol, entry):
         return None
     digest = simulated_digest(measured, entry)
     parents = [measured.id, entry.id]

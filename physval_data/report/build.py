@@ -92,16 +92,6 @@ def _resolution_key(solver: str) -> str | None:
     return getattr(cls, "resolution", None) if cls is not None else None
 
 
-def _is_default(solver: str, variant: dict[str, Any]) -> bool:
-    cls = registry().solvers.get(solver)
-    if cls is None:
-        return False
-    try:
-        return cls().resolve_variant() == variant
-    except Exception:  # a broken plugin must not break the report
-        return False
-
-
 def _float(attrs: dict, key: str) -> float:
     try:
         return float(attrs[key])
@@ -158,7 +148,7 @@ def collect(store: Store) -> ReportData:
             area_metric=_float(a, "area_metric"), n_points=int(a.get("n_points", 0)),
             n_unconverged=int(a.get("n_unconverged", 0)),
             resolution_key=_resolution_key(e.solver or ""),
-            default=_is_default(e.solver or "", e.variant),
+            default=registry().is_default(e.solver or "", e.variant),
             u_num_share=_float(a, "u_num_share"),
             consistent_grade=str(a.get("consistent_grade", "")),
             failed_criteria=str(a.get("failed_criteria", ""))))

@@ -83,14 +83,12 @@ def solver_diagnoses(store: Store, campaigns: list[int] | None = None) -> list[t
     list of tuple
         (simulated entry, diagnosis JSON dict) per dataset, in store order.
     """
-    from physval_data.diagnosis.stored import is_default_variant
-    from physval_data.registry import registry
+    from physval_data.diagnosis.stored import diagnoses_output
 
     entries = [(protocol, entry) for protocol in protocol_registry()
                if protocol.offers("diagnose_simulated")
                for entry in store.entries(protocol=protocol.name, kind="simulated")
-               if not registry().stale_variant(entry.solver or "", entry.variant)
-               and (not protocol.simulated_diagnosis_defaults_only or is_default_variant(entry))]
+               if diagnoses_output(protocol, entry)]
     return [(entry, _stored_or_computed(store, protocol, entry)) for protocol, entry in entries
             if campaigns is None or entry.campaign_id in campaigns]
 
@@ -132,6 +130,8 @@ def diagnosis_table(diagnoses: list[tuple]) -> tb.Table:
              tb.fmt_number(_number(best) if result["mismatch"] else 0.0, ".3g")),
         ))
     rows.sort(key=lambda r: r[0])
+    from physval_data.protocols.stick_slip.simulated import NUMERICAL_SD as STICK_SLIP_SD
+
     return tb.Table(
         key="diagnosis",
         caption="Diagnosis: which physics each simulator's output differs by",
@@ -139,9 +139,9 @@ def diagnosis_table(diagnoses: list[tuple]) -> tb.Table:
         rows=tuple(r[1] for r in rows),
         notes=("Each simulated dataset is diagnosed against the exact elastica with the solver's"
                " own Richardson uncertainty as the sd of its results (cantilever), or against"
-               " the stuck / sliding elastica with Q/P sd 0.001 (stick-slip: each friction"
-               " solver's default variant); 'none' means its output is consistent with the"
-               " reference within that uncertainty.",
+               f" the stuck / sliding elastica with Q/P sd {STICK_SLIP_SD:g} (stick-slip: each"
+               " friction solver's default variant); 'none' means its output is consistent with"
+               " the reference within that uncertainty.",
                "ΔBIC: BIC(none) - BIC(effect) of the declared effect (an effect is declared when"
                " it exceeds the diagnosis threshold and the reference fit is inconsistent).",
                "Fit after: goodness of fit of the settled model at the 1 % level; "
